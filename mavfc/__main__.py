@@ -1,0 +1,3 @@
+from mavfc.cli import main
+
+raise SystemExit(main())

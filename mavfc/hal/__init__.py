@@ -1,0 +1,1 @@
+"""Hardware abstraction: the interface the modules see (``base``) and its hardware backends."""

@@ -1,0 +1,115 @@
+"""The HAL interface. Real drivers (MPU-6050 over I2C, PWM, serial) and the simulator implement
+these Protocols, so the same modules fly in SIL, HIL and on the Pi unchanged.
+
+Every source is *polled* by its module: ``read()`` returns the newest sample not yet returned, or
+``None``. Samples carry the time they were taken, on the autopilot's injected clock.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol, runtime_checkable
+
+Vec3 = tuple[float, float, float]
+
+
+class ImuSample(NamedTuple):
+    timestamp_sample_us: int
+    gyro_frd_rad_s: Vec3
+    accel_frd_m_s2: Vec3  # specific force
+    temperature_c: float = float("nan")
+
+
+class MagSample(NamedTuple):
+    timestamp_sample_us: int
+    field_frd_gauss: Vec3
+
+
+class BaroSample(NamedTuple):
+    timestamp_sample_us: int
+    pressure_pa: float
+    temperature_c: float
+
+
+class GpsSample(NamedTuple):
+    timestamp_sample_us: int
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+    vel_ned_m_s: Vec3
+    fix_type: int
+    satellites: int
+    eph_m: float
+    epv_m: float
+
+
+class TruthState(NamedTuple):
+    """Ground truth (simulator) or an external motion-capture fix (hardware)."""
+
+    timestamp_sample_us: int
+    position_ned_m: Vec3
+    velocity_ned_m_s: Vec3
+    acceleration_ned_m_s2: Vec3
+    q_wxyz: tuple[float, float, float, float]
+    rates_frd_rad_s: Vec3
+    # Geodetic origin of the NED frame (the simulator's home / the mocap frame's survey point).
+    ref_lat_deg: float = float("nan")
+    ref_lon_deg: float = float("nan")
+    ref_alt_amsl_m: float = float("nan")
+
+
+class BatterySample(NamedTuple):
+    timestamp_sample_us: int
+    voltage_v: float
+    current_a: float
+    discharged_mah: float
+
+
+@runtime_checkable
+class ImuSource(Protocol):
+    def read(self) -> ImuSample | None: ...
+
+
+@runtime_checkable
+class MagSource(Protocol):
+    def read(self) -> MagSample | None: ...
+
+
+@runtime_checkable
+class BaroSource(Protocol):
+    def read(self) -> BaroSample | None: ...
+
+
+@runtime_checkable
+class GpsSource(Protocol):
+    def read(self) -> GpsSample | None: ...
+
+
+@runtime_checkable
+class TruthSource(Protocol):
+    def read(self) -> TruthState | None: ...
+
+
+@runtime_checkable
+class BatterySource(Protocol):
+    def read(self) -> BatterySample | None: ...
+
+
+@runtime_checkable
+class MotorOutput(Protocol):
+    def write(self, control: tuple[float, float, float, float], armed: bool) -> None:
+        """Per-motor normalised thrust in [0, 1] (motor order of :mod:`mavfc.lib.mixer`)."""
+        ...
+
+
+@dataclass
+class Hal:
+    """What one platform offers. Absent devices are ``None``; modules that need them stand aside."""
+
+    imu: ImuSource | None = None
+    mag: MagSource | None = None
+    baro: BaroSource | None = None
+    gps: GpsSource | None = None
+    truth: TruthSource | None = None
+    battery: BatterySource | None = None
+    motors: MotorOutput | None = None

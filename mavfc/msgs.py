@@ -1,0 +1,438 @@
+"""Every bus topic of mavfc as a small immutable typed record.
+
+Conventions (they hold for every record below, so they are stated once):
+
+* Every record starts with ``timestamp_us`` (when it was published, on the injected clock) and
+  ``timestamp_sample_us`` (when the underlying sensor sample was taken). Controllers compute
+  ``dt`` from ``timestamp_sample_us`` so jitter in publication does not become jitter in control.
+* World frame is NED (x north, y east, z down, metres); body frame is FRD (x forward, y right,
+  z down). Quaternions are Hamilton, ordered ``(w, x, y, z)`` and rotate body -> world (NED).
+  The only frame conversions live in :mod:`mavfc.frames`.
+* Units and frames are in the field names: ``_rad_s``, ``_m_s2``, ``_ned_m``, ``_frd``, ``_norm``
+  (normalised, dimensionless).
+* In setpoint records a NaN field means "not set" (PX4's convention): consumers test with
+  ``math.isfinite`` and fall back to holding / the level below.
+
+Records are ``typing.NamedTuple``: immutable (the bus hands the same object to every
+subscriber, so immutability is what makes sharing safe) and about 2.5x cheaper to build than a
+frozen slots dataclass (0.6 vs 1.5 us, architecture-anchors section 8), which matters on the
+gyro-rate topics. ``TOPICS`` maps each topic name to its record type; one type may back several
+topics (``vehicle_attitude`` and ``vehicle_attitude_groundtruth``).
+"""
+
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+from typing import NamedTuple
+
+NAN = math.nan
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+VEC3_NAN: Vec3 = (NAN, NAN, NAN)
+VEC3_ZERO: Vec3 = (0.0, 0.0, 0.0)
+
+
+# --------------------------------------------------------------------------- enums
+
+
+class NavState(IntEnum):
+    """Flight mode as the commander owns it. Names follow PX4; the paper's modes map onto them:
+    RATE = ACRO, ANGLE = STABILIZED, ANGLE + altitude hold = ALTCTL, POSITION = POSCTL,
+    TRAJECTORY = AUTO_MISSION. Altitude hold inside ACRO is the ``alt_hold`` flag of
+    :class:`VehicleStatus`."""
+
+    MANUAL = 0
+    ACRO = 1
+    STABILIZED = 2
+    ALTCTL = 3
+    POSCTL = 4
+    AUTO_TAKEOFF = 5
+    AUTO_LOITER = 6
+    AUTO_MISSION = 7
+    AUTO_RTL = 8
+    AUTO_LAND = 9
+    OFFBOARD = 10
+
+
+class OffboardLevel(IntEnum):
+    """Which setpoint an offboard / command-sender client streams (PX4 offboard_control_mode)."""
+
+    NONE = 0
+    POSITION = 1
+    VELOCITY = 2
+    ATTITUDE = 3
+    RATES = 4
+
+
+class CommandResult(IntEnum):
+    """Mirrors MAV_RESULT so the MAVLink module can forward it unchanged."""
+
+    ACCEPTED = 0
+    TEMPORARILY_REJECTED = 1
+    DENIED = 2
+    UNSUPPORTED = 3
+    FAILED = 4
+    IN_PROGRESS = 5
+
+
+# --------------------------------------------------------------------------- sensors
+
+
+class SensorImu(NamedTuple):
+    """One IMU sample, SI units, FRD body frame, after scale/offset but before bias removal."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    gyro_frd_rad_s: Vec3
+    accel_frd_m_s2: Vec3  # specific force: reads (0, 0, -9.81) level at rest
+    temperature_c: float = NAN
+
+
+class SensorMag(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    field_frd_gauss: Vec3
+
+
+class SensorBaro(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    pressure_pa: float
+    temperature_c: float
+    altitude_amsl_m: float  # ISA altitude from pressure
+
+
+class SensorGps(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+    vel_ned_m_s: Vec3
+    fix_type: int  # MAVLink GPS_FIX_TYPE (3 = 3D)
+    satellites: int
+    eph_m: float
+    epv_m: float
+
+
+# --------------------------------------------------------------------------- estimates
+
+
+class VehicleAttitude(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    q_wxyz: Quat  # body FRD -> world NED
+    yaw_valid: bool = True  # False for the IMU-only AHRS: heading drifts, only yaw rate is controlled
+
+
+class VehicleAngularVelocity(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    rates_frd_rad_s: Vec3  # bias-corrected body rates
+
+
+class VehicleLocalPosition(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    position_ned_m: Vec3
+    velocity_ned_m_s: Vec3
+    acceleration_ned_m_s2: Vec3 = VEC3_ZERO
+    heading_rad: float = NAN
+    xy_valid: bool = True
+    z_valid: bool = True
+    ref_lat_deg: float = NAN  # origin of the local frame (home / EKF origin)
+    ref_lon_deg: float = NAN
+    ref_alt_amsl_m: float = NAN
+
+
+class VehicleLandDetected(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    landed: bool
+    ground_contact: bool = False
+
+
+# --------------------------------------------------------------------------- commander
+
+
+class VehicleStatus(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    armed: bool
+    nav_state: NavState
+    alt_hold: bool = False  # paper's altitude hold inside RATE / ANGLE
+    failsafe: bool = False
+    arming_time_us: int = 0
+    prearm_ok: bool = True
+
+
+class VehicleControlMode(NamedTuple):
+    """Flags every controller obeys (PX4 vehicle_control_mode). Controllers never decide the mode."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    armed: bool
+    rates_enabled: bool
+    attitude_enabled: bool
+    altitude_enabled: bool
+    position_enabled: bool
+    velocity_enabled: bool = False
+
+
+class VehicleCommand(NamedTuple):
+    """A command for the commander (MAV_CMD numbering), from MAVLink, the CLI or an experiment."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    command: int
+    param1: float = NAN
+    param2: float = NAN
+    param3: float = NAN
+    param4: float = NAN
+    param5: float = NAN
+    param6: float = NAN
+    param7: float = NAN
+    frame: int = 0
+    source_system: int = 0
+    source_component: int = 0
+    link_id: int = -1  # which MAVLink link it came in on (-1 = internal)
+
+
+class VehicleCommandAck(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    command: int
+    result: CommandResult
+    target_system: int = 0
+    target_component: int = 0
+    link_id: int = -1
+    reason: str = ""
+
+
+# --------------------------------------------------------------------------- setpoints
+
+
+class PilotSetpoint(NamedTuple):
+    """The paper's "command sender" message: what the pilot (or a script) asks for in the current
+    mode. Only the fields the mode uses are read; NaN = unset. RATE mode: ``rates_frd_rad_s`` +
+    ``thrust_norm``; ANGLE: ``roll_rad``, ``pitch_rad``, ``yaw_rate_rad_s`` + ``thrust_norm``;
+    altitude hold: ``altitude_m`` (height above the local origin, NaN = hold current);
+    POSITION: ``position_ned_m`` and ``yaw_rad``."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    rates_frd_rad_s: Vec3 = VEC3_NAN
+    roll_rad: float = NAN
+    pitch_rad: float = NAN
+    yaw_rad: float = NAN
+    yaw_rate_rad_s: float = NAN
+    thrust_norm: float = NAN
+    altitude_m: float = NAN
+    position_ned_m: Vec3 = VEC3_NAN
+
+
+class ManualControlSetpoint(NamedTuple):
+    """Sticks, normalised: roll/pitch/yaw in [-1, 1], throttle in [0, 1] (MANUAL_CONTROL)."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    roll: float
+    pitch: float
+    yaw: float
+    throttle: float
+
+
+class OffboardSetpoint(NamedTuple):
+    """What an offboard client streams (SET_POSITION_TARGET_* / SET_ATTITUDE_TARGET)."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    level: OffboardLevel
+    position_ned_m: Vec3 = VEC3_NAN
+    velocity_ned_m_s: Vec3 = VEC3_NAN
+    acceleration_ned_m_s2: Vec3 = VEC3_NAN
+    yaw_rad: float = NAN
+    yaw_rate_rad_s: float = NAN
+    q_wxyz: tuple[float, ...] = (NAN, NAN, NAN, NAN)
+    rates_frd_rad_s: Vec3 = VEC3_NAN
+    thrust_norm: float = NAN
+
+
+class MissionItem(NamedTuple):
+    """One navigation item in local NED (the mission module converts from global frames)."""
+
+    position_ned_m: Vec3
+    acceptance_radius_m: float = NAN  # NaN = the trajectory follower's default
+    hold_time_s: float = 0.0
+    yaw_rad: float = NAN
+    kind: int = 16  # MAV_CMD_NAV_* (16 waypoint, 22 takeoff, 21 land, 20 RTL, 19 loiter time)
+    speed_m_s: float = NAN  # NaN = unchanged (DO_CHANGE_SPEED folds into the next item)
+
+
+class Mission(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    items: tuple[MissionItem, ...]
+    mission_id: int = 0  # changes on every upload so the navigator restarts
+    start_index: int = 0
+
+
+class MissionProgress(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    mission_id: int
+    current_index: int
+    reached_index: int  # -1 = none reached yet
+    finished: bool
+
+
+class TrajectorySetpoint(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    position_ned_m: Vec3 = VEC3_NAN
+    velocity_ned_m_s: Vec3 = VEC3_NAN
+    yaw_rad: float = NAN
+    yaw_rate_rad_s: float = NAN
+
+
+class VehicleAttitudeSetpoint(NamedTuple):
+    """Tilt in Euler ZYX angles: the paper commands roll/pitch + yaw rate. ``yaw_rad`` NaN = yaw-rate
+    control only (no heading, IMU-only AHRS)."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    roll_rad: float
+    pitch_rad: float
+    yaw_rad: float = NAN
+    yaw_rate_rad_s: float = 0.0
+    thrust_norm: float = NAN
+
+
+class VehicleRatesSetpoint(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    rates_frd_rad_s: Vec3
+    thrust_norm: float = NAN
+
+
+class VehicleThrustSetpoint(NamedTuple):
+    """Base (collective) thrust from the altitude controller, normalised [0, 1] of full thrust."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    thrust_norm: float
+
+
+class ActuatorControls(NamedTuple):
+    """Rate controller -> mixer: torque in [-1, 1] per FRD axis, collective thrust in [0, 1]."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    torque_frd_norm: Vec3
+    thrust_norm: float
+
+
+class ActuatorMotors(NamedTuple):
+    """Per-motor normalised thrust command in [0, 1]; motor order in :mod:`mavfc.lib.mixer`."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    control: tuple[float, float, float, float]
+    armed: bool
+
+
+class ControlAllocatorStatus(NamedTuple):
+    """What the mixer could not deliver, fed back to the integrators (anti-windup).
+    ``saturation_frd`` per axis: +1 = saturated in the positive direction, -1 negative, 0 free."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    saturation_frd: tuple[int, int, int]
+    thrust_saturation: int  # +1 top, -1 bottom, 0 free
+    unallocated_torque_frd: Vec3 = VEC3_ZERO
+
+
+class RateCtrlStatus(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    integrator_frd: Vec3
+
+
+class ParameterUpdate(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    instance: int  # counts changes
+    name: str = ""  # last parameter changed ("" = many)
+
+
+class BatteryStatus(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    voltage_v: float
+    current_a: float
+    remaining_frac: float  # [0, 1]
+    discharged_mah: float
+    cell_count: int = 4
+
+
+class HomePosition(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float
+    position_ned_m: Vec3 = VEC3_ZERO
+    valid: bool = True
+
+
+class StatusText(NamedTuple):
+    timestamp_us: int
+    timestamp_sample_us: int
+    severity: int  # MAV_SEVERITY (0 emergency .. 7 debug)
+    text: str
+
+
+# --------------------------------------------------------------------------- registry
+
+TOPICS: dict[str, type] = {
+    "sensor_imu": SensorImu,
+    "sensor_mag": SensorMag,
+    "sensor_baro": SensorBaro,
+    "sensor_gps": SensorGps,
+    "vehicle_attitude": VehicleAttitude,
+    "vehicle_attitude_groundtruth": VehicleAttitude,
+    "vehicle_angular_velocity": VehicleAngularVelocity,
+    "vehicle_angular_velocity_groundtruth": VehicleAngularVelocity,
+    "vehicle_local_position": VehicleLocalPosition,
+    "vehicle_local_position_groundtruth": VehicleLocalPosition,
+    "vehicle_land_detected": VehicleLandDetected,
+    "vehicle_status": VehicleStatus,
+    "vehicle_control_mode": VehicleControlMode,
+    "vehicle_command": VehicleCommand,
+    "vehicle_command_ack": VehicleCommandAck,
+    "pilot_setpoint": PilotSetpoint,
+    "manual_control_setpoint": ManualControlSetpoint,
+    "offboard_setpoint": OffboardSetpoint,
+    "mission": Mission,
+    "mission_progress": MissionProgress,
+    "trajectory_setpoint": TrajectorySetpoint,
+    "vehicle_attitude_setpoint": VehicleAttitudeSetpoint,
+    "vehicle_rates_setpoint": VehicleRatesSetpoint,
+    "vehicle_thrust_setpoint": VehicleThrustSetpoint,
+    "actuator_controls": ActuatorControls,
+    "actuator_motors": ActuatorMotors,
+    "control_allocator_status": ControlAllocatorStatus,
+    "rate_ctrl_status": RateCtrlStatus,
+    "parameter_update": ParameterUpdate,
+    "battery_status": BatteryStatus,
+    "home_position": HomePosition,
+    "statustext": StatusText,
+}
+
+# Topics whose every message matters (commands, acks, text): the bus keeps a queue for them.
+QUEUED_TOPICS: dict[str, int] = {
+    "vehicle_command": 16,
+    "vehicle_command_ack": 16,
+    "statustext": 16,
+}

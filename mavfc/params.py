@@ -1,0 +1,223 @@
+"""Typed, bounded, documented parameters (PX4 module.yaml / ArduPilot var_info, in Python).
+
+Each module declares its ``Param``s beside its code. The registry owns the values, validates every
+set (type, finiteness, range), gives each name a stable index for the MAVLink parameter protocol
+(the sorted order of all names, so indices do not depend on module load order), persists values
+to a file written atomically, and tells listeners when a value changes. Modules copy values into
+their lib objects only on that event (PX4 ``parameters_updated()``), never per tick.
+
+Names are at most 16 characters: that is MAVLink's ``param_id`` length.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+MAX_NAME_LEN = 16
+
+
+@dataclass(frozen=True, slots=True)
+class Param:
+    name: str
+    default: float
+    min: float = -math.inf
+    max: float = math.inf
+    type: str = "float"  # "float" or "int" (ints travel bytewise as MAV_PARAM_TYPE_INT32)
+    unit: str = ""
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if not (0 < len(self.name) <= MAX_NAME_LEN) or not self.name.replace("_", "").isalnum():
+            raise ValueError(f"bad parameter name {self.name!r} (1..16 chars, A-Z 0-9 _)")
+        if self.name != self.name.upper():
+            raise ValueError(f"parameter names are upper case: {self.name!r}")
+        if self.type not in ("float", "int"):
+            raise ValueError(f"{self.name}: type must be 'float' or 'int'")
+        if not (self.min <= self.default <= self.max):
+            raise ValueError(f"{self.name}: default {self.default} outside [{self.min}, {self.max}]")
+
+    @property
+    def is_int(self) -> bool:
+        return self.type == "int"
+
+
+def axis_params(prefix: str, axes: Mapping[str, Mapping[str, float]], *, unit: str, what: str,
+                min_: float = 0.0, max_: float = math.inf) -> tuple[Param, ...]:
+    """One template for per-axis gain groups (ArduPilot's nested ``RAT_RLL_`` prefixes) so the 3x3
+    rate gains are not written out by hand: ``axis_params("MC_", {"ROLLRATE": {"P": 0.1}}, ...)``
+    gives ``MC_ROLLRATE_P``."""
+    out = []
+    for axis, gains in axes.items():
+        for term, default in gains.items():
+            out.append(Param(f"{prefix}{axis}_{term}", default, min_, max_, unit=unit,
+                             description=f"{what}: {axis.lower()} {term} gain"))
+    return tuple(out)
+
+
+@dataclass(frozen=True, slots=True)
+class SetResult:
+    ok: bool
+    value: float
+    reason: str = ""
+
+
+Listener = Callable[[str, float], None]
+
+
+class ParamRegistry:
+    def __init__(self) -> None:
+        self._decl: dict[str, Param] = {}
+        self._values: dict[str, float] = {}
+        self._sorted: list[str] = []
+        self._index: dict[str, int] = {}
+        self._listeners: list[Listener] = []
+        self.instance = 0
+        # When set, every accepted change is written here at once (atomically), so values survive
+        # a restart or a power cut without a separate "save" step.
+        self.autosave_path: Path | None = None
+
+    # ------------------------------------------------------------------ declaration
+    def declare(self, params: Iterable[Param]) -> None:
+        for p in params:
+            old = self._decl.get(p.name)
+            if old is not None:
+                if old != p:
+                    raise ValueError(f"parameter {p.name} declared twice with different metadata")
+                continue
+            self._decl[p.name] = p
+            self._values[p.name] = int(p.default) if p.is_int else float(p.default)
+        self._sorted = sorted(self._decl)
+        self._index = {n: i for i, n in enumerate(self._sorted)}
+
+    def declaration(self, name: str) -> Param:
+        return self._decl[name]
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._decl
+
+    def __len__(self) -> int:
+        return len(self._sorted)
+
+    def names(self) -> list[str]:
+        """All names in stable index order."""
+        return list(self._sorted)
+
+    def index(self, name: str) -> int:
+        return self._index[name]
+
+    def name_at(self, index: int) -> str:
+        return self._sorted[index]
+
+    # ------------------------------------------------------------------ values
+    def get(self, name: str) -> float:
+        return self._values[name]
+
+    __getitem__ = get
+
+    def validate(self, name: str, value: float) -> SetResult:
+        p = self._decl.get(name)
+        if p is None:
+            return SetResult(False, math.nan, f"unknown parameter {name}")
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            return SetResult(False, self._values[name], f"{name}: not a number")
+        if not math.isfinite(v):
+            return SetResult(False, self._values[name], f"{name}: value must be finite")
+        if p.is_int:
+            if v != int(v):
+                return SetResult(False, self._values[name], f"{name}: integer parameter")
+            v = int(v)
+        if v < p.min or v > p.max:
+            return SetResult(False, self._values[name], f"{name}: {value:g} outside [{p.min:g}, {p.max:g}]")
+        return SetResult(True, v)
+
+    def set(self, name: str, value: float, notify: bool = True) -> SetResult:
+        """Validate and store. On refusal the old value is kept and returned in the result."""
+        r = self.validate(name, value)
+        if not r.ok:
+            return r
+        if self._values[name] != r.value:
+            self._values[name] = r.value
+            self.instance += 1
+            if notify:
+                self._notify(name, r.value)
+        return r
+
+    def set_many(self, values: Mapping[str, float]) -> list[SetResult]:
+        """Set several values and notify once (used by profiles and file loads)."""
+        results = [self.set(n, v, notify=False) for n, v in values.items()]
+        if any(r.ok for r in results):
+            self._notify("", math.nan)
+        return results
+
+    def reset_defaults(self) -> None:
+        self.set_many({n: p.default for n, p in self._decl.items()})
+
+    def on_change(self, listener: Listener) -> None:
+        self._listeners.append(listener)
+
+    def _notify(self, name: str, value: float) -> None:
+        if self.autosave_path is not None:
+            self.save(self.autosave_path)
+        for cb in self._listeners:
+            cb(name, value)
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike[str], only_changed: bool = True) -> None:
+        """Write ``NAME<TAB>VALUE`` lines atomically (temp file + rename), so a crash mid-write
+        never leaves a half-written parameter file behind."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        lines = ["# mavfc parameters: NAME<TAB>VALUE"]
+        for n in self._sorted:
+            v = self._values[n]
+            if only_changed and v == self._decl[n].default:
+                continue
+            lines.append(f"{n}\t{v!r}")
+        fd, tmp = tempfile.mkstemp(prefix=path.name, dir=path.parent)
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write("\n".join(lines) + "\n")
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+    def load(self, path: str | os.PathLike[str]) -> list[str]:
+        """Load a file written by :meth:`save`. Unknown or invalid entries are skipped and reported,
+        never fatal: a stale file must not stop the vehicle from booting."""
+        problems: list[str] = []
+        values: dict[str, float] = {}
+        for lineno, line in enumerate(Path(path).read_text().splitlines(), 1):
+            line = line.strip()
+            if not line or line.startswith("#"):
+                continue
+            parts = line.split()
+            if len(parts) != 2:
+                problems.append(f"line {lineno}: expected NAME VALUE")
+                continue
+            name, raw = parts
+            r = self.validate(name, raw)
+            if r.ok:
+                values[name] = r.value
+            else:
+                problems.append(f"line {lineno}: {r.reason}")
+        self.set_many(values)
+        return problems
+
+
+# Named gain sets. A profile only lists what differs from the declared defaults (which are "default").
+PROFILES: dict[str, dict[str, float]] = {}
+
+
+def register_profile(name: str, values: Mapping[str, float]) -> None:
+    PROFILES.setdefault(name, {}).update(values)
