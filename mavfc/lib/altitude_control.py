@@ -1,0 +1,126 @@
+"""Altitude control: height error -> collective thrust (the paper's "altitude PID -> base thrust").
+
+Two strategies with one interface, chosen by the ``MPC_ALT_CTRL`` parameter:
+
+* :class:`PaperAltitudeControl` - the paper's single PID on height, added to the hover thrust;
+* :class:`CascadeAltitudeControl` - PX4-style: height P -> climb-rate setpoint (limited) ->
+  climb-rate PI -> vertical acceleration -> thrust around the hover point.
+
+Both divide by the *measured* tilt cosine so a banked vehicle keeps its height (at 20 deg of bank
+the vertical component of thrust is 6 % lower), clamp to thrust limits, and stop integrating in the
+direction the mixer reports saturated (anti-windup).
+
+Frames: NED, so height is ``-z`` and climb rate is ``-vz``. Plain floats (hot loop, no numpy).
+"""
+
+from __future__ import annotations
+
+import math
+
+G = 9.80665
+_COS_MIN = 0.5  # do not compensate beyond 60 deg of tilt: at that point thrust is needed for attitude
+
+
+def _clamp(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
+class _AltitudeBase:
+    __slots__ = ("hover", "thr_min", "thr_max", "integ", "i_limit", "last_thrust")
+
+    def __init__(self) -> None:
+        self.hover = 0.5
+        self.thr_min = 0.08
+        self.thr_max = 1.0
+        self.integ = 0.0
+        self.i_limit = 0.4
+        self.last_thrust = 0.0
+
+    def set_hover_thrust(self, hover_norm: float) -> None:
+        self.hover = hover_norm
+
+    def set_thrust_limits(self, thr_min: float, thr_max: float) -> None:
+        self.thr_min, self.thr_max = thr_min, thr_max
+
+    def set_integrator_limit(self, limit: float) -> None:
+        self.i_limit = limit
+
+    def reset(self, integrator: float = 0.0) -> None:
+        self.integ = integrator
+
+    def _finish(self, thrust_level: float, cos_tilt: float) -> float:
+        c = cos_tilt if cos_tilt > _COS_MIN else _COS_MIN
+        t = _clamp(thrust_level / c, self.thr_min, self.thr_max)
+        self.last_thrust = t
+        return t
+
+    def _integrate(self, rate: float, dt: float, saturation: int) -> None:
+        if (saturation > 0 and rate > 0.0) or (saturation < 0 and rate < 0.0):
+            return
+        self.integ = _clamp(self.integ + rate * dt, -self.i_limit, self.i_limit)
+
+
+class PaperAltitudeControl(_AltitudeBase):
+    """thrust = hover + Kp e + Ki integral(e) - Kd climb-rate-error, with e = height error (m)."""
+
+    __slots__ = ("kp", "ki", "kd")
+
+    def __init__(self, kp: float = 1.868, ki: float = 0.00654, kd: float = 0.560) -> None:
+        super().__init__()
+        self.kp, self.ki, self.kd = kp, ki, kd
+
+    def set_gains(self, kp: float, ki: float, kd: float) -> None:
+        self.kp, self.ki, self.kd = kp, ki, kd
+
+    def update(self, z: float, vz: float, z_sp: float, vz_sp: float, cos_tilt: float, dt: float,
+               saturation: int = 0) -> float:
+        if not (dt > 0.0) or not (math.isfinite(z) and math.isfinite(vz)):
+            return self.last_thrust
+        vz_ff = vz_sp if math.isfinite(vz_sp) else 0.0
+        e = (z - z_sp) if math.isfinite(z_sp) else 0.0  # height error = -(z_sp - z)
+        self._integrate(self.ki * e, dt, saturation)
+        u = self.kp * e + self.integ + self.kd * (vz - vz_ff)  # D on measured climb rate (-vz)
+        return self._finish(self.hover + u, cos_tilt)
+
+
+class CascadeAltitudeControl(_AltitudeBase):
+    """Height P -> climb-rate setpoint -> climb-rate PI -> acceleration -> thrust."""
+
+    __slots__ = ("kp_pos", "kp_vel", "ki_vel", "kd_vel", "v_up", "v_down", "_last_vz")
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.kp_pos, self.kp_vel, self.ki_vel, self.kd_vel = 1.5, 4.0, 2.0, 0.0
+        self.v_up, self.v_down = 3.0, 1.5
+        self._last_vz = math.nan
+
+    def set_gains(self, kp_pos: float, kp_vel: float, ki_vel: float, kd_vel: float = 0.0) -> None:
+        self.kp_pos, self.kp_vel, self.ki_vel, self.kd_vel = kp_pos, kp_vel, ki_vel, kd_vel
+
+    def set_velocity_limits(self, up_m_s: float, down_m_s: float) -> None:
+        self.v_up, self.v_down = up_m_s, down_m_s
+
+    def update(self, z: float, vz: float, z_sp: float, vz_sp: float, cos_tilt: float, dt: float,
+               saturation: int = 0) -> float:
+        if not (dt > 0.0) or not (math.isfinite(z) and math.isfinite(vz)):
+            return self.last_thrust
+        vz_ff = vz_sp if math.isfinite(vz_sp) else 0.0
+        vz_cmd = self.kp_pos * (z_sp - z) + vz_ff if math.isfinite(z_sp) else vz_ff
+        limited = vz_cmd < -self.v_up or vz_cmd > self.v_down
+        vz_cmd = _clamp(vz_cmd, -self.v_up, self.v_down)  # NED: negative = climbing
+        err_up = vz - vz_cmd  # climb-rate error, positive = should climb faster
+        accel_meas = 0.0
+        if self.kd_vel and self._last_vz == self._last_vz:
+            accel_meas = (vz - self._last_vz) / dt
+        self._last_vz = vz
+        # Integrate in normalised-thrust units so the limit and anti-windup flag share one scale.
+        # Not while the climb rate is limited: the velocity error then is the transient of a large
+        # step, not a steady disturbance, and integrating it leaves a slow tail after the step.
+        if not limited:
+            self._integrate(self.ki_vel * err_up * self.hover / G, dt, saturation)
+        a_up = self.kp_vel * err_up + self.kd_vel * accel_meas
+        thrust_level = self.hover * (1.0 + a_up / G) + self.integ
+        return self._finish(thrust_level, cos_tilt)
+
+
+ALTITUDE_CONTROLLERS = {"paper": PaperAltitudeControl, "cascade": CascadeAltitudeControl}

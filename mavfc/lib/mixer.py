@@ -1,0 +1,180 @@
+r"""X-quadcopter mixer with attitude priority and saturation feedback.
+
+Geometry (FRD body axes, seen from above; motor order = the paper's, clockwise from
+front-left)::
+
+                 front (+x)
+          0 FL (CW)    1 FR (CCW)
+                 \    /
+                  +--+      -> +y (right)
+                 /    \
+          3 BL (CCW)   2 BR (CW)
+
+    0 FL (+x, -y)  CW   -> reaction torque -z        1 FR (+x, +y)  CCW  -> reaction torque +z
+    2 BR (-x, +y)  CW   -> reaction torque -z        3 BL (-x, -y)  CCW  -> reaction torque +z
+
+Derivation of the signs. A rotor at ``r = (x, y, 0)`` pushes the body with ``F = (0, 0, -T)``
+(up, i.e. -z in FRD). Its torque about the centre of mass is
+
+    tau = r x F = (y * Fz - 0, 0 - x * Fz, 0) = (-y T, +x T, 0).
+
+* Roll (+x torque, right side down) grows with thrust on rotors with ``y < 0``: the **left**
+  motors FL and BL get ``+r``, the right ones ``-r``.
+* Pitch (+y torque, nose up) grows with thrust on rotors with ``x > 0``: the **front** motors FL
+  and FR get ``+p``.
+* Yaw: a rotor spinning clockwise seen from above has its angular velocity along +z (down, in
+  FRD); the air drags it back and the motor's reaction on the frame is along -z. So CW rotors
+  (FL, BR) yaw the body nose-left and the CCW ones (FR, BL) nose-right: yaw+ (nose right)
+  needs more thrust (hence more drag torque) on **FR and BL**.
+
+Hence::
+
+    m0 = T + r + p - y      (FL)
+    m1 = T - r + p + y      (FR)
+    m2 = T - r - p - y      (BR)
+    m3 = T + r - p + y      (BL)
+
+(The paper prints the same pattern with other signs because it uses other, unstated axes.)
+Inputs are normalised: ``torque`` in [-1, 1] per axis (the rate controller's output), ``thrust``
+in [0, 1]; outputs are normalised motor commands in ``[idle, 1]``.
+
+Desaturation (attitude priority, after PX4's ``MultirotorMixer`` in air mode):
+
+1. Roll and pitch first. Their differential spans ``2 (|r| + |p|)``. If it fits in
+   ``[idle, 1]`` the collective is shifted (up or down) just enough to fit it; otherwise roll and
+   pitch are scaled down together (direction kept) to the available span and the collective is
+   centred.
+2. Yaw last (lowest priority: ~1.5 rad/s^2 of authority on the reference airframe versus ~26 for
+   roll/pitch). It gets only the head-room left at that collective and is reduced to fit; it never
+   moves the collective and never reduces roll/pitch. Why not let yaw move the collective too:
+   a hard yaw command would then sag or lift the vehicle, and yaw is the axis we can least afford
+   to trade altitude for.
+3. Flags, for the integrators' anti-windup: per axis, the sign of the command when it was not
+   fully delivered; thrust +1 when the collective had to move down (top saturated: requested
+   thrust not available), -1 when it had to move up (bottom saturated / below idle).
+
+Disarmed gives all zeros (motors stopped), no flags. Non-finite inputs count as 0 (and are
+flagged on nothing); NaN never reaches a motor.
+
+Cost: ``mix`` ~1.3 us per call (timeit, dev VM).
+"""
+
+from __future__ import annotations
+
+import math
+
+from mavfc.frames import Vec3
+
+__all__ = ["EFFECTIVENESS", "MIX_MATRIX", "Mixer", "ROTOR_POSITIONS_FRD", "ROTOR_SPIN"]
+
+_H = math.sqrt(0.5)
+
+#: Unit-length rotor directions from the centre of mass, FRD (multiply by the arm length).
+ROTOR_POSITIONS_FRD: tuple[Vec3, Vec3, Vec3, Vec3] = (
+    (_H, -_H, 0.0),   # 0 front-left
+    (_H, _H, 0.0),    # 1 front-right
+    (-_H, _H, 0.0),   # 2 back-right
+    (-_H, -_H, 0.0),  # 3 back-left
+)
+
+#: Spin direction seen from above: +1 = clockwise (reaction torque on the frame -z), -1 = CCW.
+ROTOR_SPIN: tuple[int, int, int, int] = (1, -1, 1, -1)
+
+#: motor_i = sum_j MIX_MATRIX[i][j] * (roll, pitch, yaw, thrust)[j]  (before desaturation).
+MIX_MATRIX: tuple[tuple[float, float, float, float], ...] = (
+    (1.0, 1.0, -1.0, 1.0),
+    (-1.0, 1.0, 1.0, 1.0),
+    (-1.0, -1.0, -1.0, 1.0),
+    (1.0, -1.0, 1.0, 1.0),
+)
+
+#: Sign of the body torque (roll, pitch, yaw) each motor's *extra* thrust produces, and its
+#: collective contribution: rows = (roll, pitch, yaw, thrust), columns = motors 0..3. It is the
+#: transpose of :data:`MIX_MATRIX` because the X layout is symmetric; physically roll ~ -y_i,
+#: pitch ~ +x_i, yaw ~ -spin_i (see the module docstring).
+EFFECTIVENESS: tuple[tuple[float, float, float, float], ...] = (
+    (1.0, -1.0, -1.0, 1.0),   # roll  (+x torque): left motors
+    (1.0, 1.0, -1.0, -1.0),   # pitch (+y torque): front motors
+    (-1.0, 1.0, -1.0, 1.0),   # yaw   (+z torque): CCW motors
+    (1.0, 1.0, 1.0, 1.0),     # collective thrust
+)
+
+_isfinite = math.isfinite
+_ZERO4 = (0.0, 0.0, 0.0, 0.0)
+_NO_FLAGS = (0, 0, 0)
+
+
+def _fin(v: float) -> float:
+    return v if _isfinite(v) else 0.0
+
+
+class Mixer:
+    """Normalised torque + thrust -> four motor commands with attitude-priority desaturation."""
+
+    __slots__ = ("_idle",)
+
+    def __init__(self, idle_norm: float = 0.05) -> None:
+        self._idle = 0.0
+        self.set_idle(idle_norm)
+
+    def set_idle(self, idle_norm: float) -> None:
+        """Armed minimum motor command (keeps the props spinning), in [0, 1)."""
+        v = float(idle_norm)
+        if not 0.0 <= v < 1.0:
+            raise ValueError(f"idle_norm must be in [0, 1), got {idle_norm!r}")
+        self._idle = v
+
+    @property
+    def idle_norm(self) -> float:
+        return self._idle
+
+    def mix(self, torque: Vec3, thrust: float, armed: bool = True
+            ) -> tuple[tuple[float, float, float, float], tuple[int, int, int], int]:
+        if not armed:
+            return _ZERO4, _NO_FLAGS, 0
+        r, p, y = torque
+        t = thrust
+        if not _isfinite(r + p + y + t):
+            r, p, y, t = _fin(r), _fin(p), _fin(y), _fin(t)
+        idle = self._idle
+        span = 1.0 - idle
+        fr = fp = fy = 0
+        # 1. roll/pitch: the differential is +-(|r| + |p|) around the collective
+        half = abs(r) + abs(p)
+        if 2.0 * half > span:
+            k = span / (2.0 * half)
+            r *= k
+            p *= k
+            fr = 1 if r > 0.0 else -1 if r < 0.0 else 0
+            fp = 1 if p > 0.0 else -1 if p < 0.0 else 0
+            half = 0.5 * span
+            c = idle + half
+        else:
+            lo = idle + half
+            hi = 1.0 - half
+            c = lo if t < lo else (hi if t > hi else t)
+        ft = 1 if c < t else (-1 if c > t else 0)
+        a = r + p   # m0 without T, yaw
+        b = p - r   # m1 without T, yaw
+        # m2 = c - a - y, m3 = c - b + y
+        # 2. yaw with the head-room left: +y raises m1, m3 and lowers m0, m2
+        if y > 0.0:
+            ymax = min(1.0 - (c + b), 1.0 - (c - b), (c + a) - idle, (c - a) - idle)
+            if y > ymax:
+                y = ymax if ymax > 0.0 else 0.0
+                fy = 1
+        elif y < 0.0:
+            ymax = min((c + b) - idle, (c - b) - idle, 1.0 - (c + a), 1.0 - (c - a))
+            if -y > ymax:
+                y = -ymax if ymax > 0.0 else 0.0
+                fy = -1
+        m0 = c + a - y
+        m1 = c + b + y
+        m2 = c - a - y
+        m3 = c - b + y
+        # float round-off guard: the algebra above keeps every motor within [idle, 1]
+        m0 = idle if m0 < idle else (1.0 if m0 > 1.0 else m0)
+        m1 = idle if m1 < idle else (1.0 if m1 > 1.0 else m1)
+        m2 = idle if m2 < idle else (1.0 if m2 > 1.0 else m2)
+        m3 = idle if m3 < idle else (1.0 if m3 > 1.0 else m3)
+        return (m0, m1, m2, m3), (fr, fp, fy), ft

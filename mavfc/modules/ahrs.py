@@ -1,0 +1,101 @@
+"""AHRS shell: turns ``sensor_imu`` (+ ``sensor_mag``) into ``vehicle_attitude`` and
+``vehicle_angular_velocity`` with a filter chosen by ``ATT_ALGO`` (Madgwick, IMU or MARG variant).
+
+Why the extras around the filter:
+* it starts aligned from the first accelerometer (+ magnetometer) sample, so the vehicle can arm
+  at once instead of waiting for the filter to converge from identity;
+* with ``ATT_ACC_COMP`` it removes the vehicle's own acceleration (from the position estimate)
+  from the specific force before the correction step: in accelerated flight the accelerometer
+  otherwise pulls the estimate toward the thrust axis (PX4 attitude_estimator_q does the same);
+* yaw is flagged invalid in the IMU-only variant, so controllers hold yaw *rate*, as the paper does.
+
+It publishes the attitude first and the rates second: the attitude controller (triggered by the
+attitude) then writes the rate setpoint that the rate controller (triggered by the rates) uses
+in the same pass.
+"""
+
+from __future__ import annotations
+
+import math
+
+from mavfc.lib.madgwick import AHRS_FILTERS
+from mavfc.modules.base import Module, ModuleContext
+from mavfc.msgs import VehicleAngularVelocity, VehicleAttitude
+from mavfc.params import Param
+
+_ALGOS = tuple(AHRS_FILTERS)
+
+
+class AhrsModule(Module):
+    NAME = "ahrs"
+    TRIGGER = "sensor_imu"
+    SUBSCRIBES = ("sensor_mag", "vehicle_local_position")
+    PUBLISHES = ("vehicle_attitude", "vehicle_angular_velocity")
+    PARAMS = (
+        Param("ATT_ALGO", 0, 0, len(_ALGOS) - 1, "int", "", "AHRS filter: " +
+              ", ".join(f"{i} = {n}" for i, n in enumerate(_ALGOS))),
+        Param("ATT_BETA", 0.05, 0.0, 2.0, unit="", description="Madgwick gain (accelerometer/magnetometer trust)"),
+        Param("ATT_ZETA", 0.01, 0.0, 1.0, unit="", description="Madgwick gyro-bias gain (0 = no bias estimate)"),
+        Param("ATT_MAG_EN", 0, 0, 1, "int", "", "Use the magnetometer (MARG variant) when one is present"),
+        Param("ATT_ACC_COMP", 1, 0, 1, "int", "", "Compensate accelerometer for the vehicle's own acceleration"),
+    )
+
+    def __init__(self, ctx: ModuleContext) -> None:
+        super().__init__(ctx)
+        self._imu_sub = self.sub("sensor_imu")
+        self._mag_sub = self.sub("sensor_mag")
+        self._lpos_sub = self.sub("vehicle_local_position")
+        self._att_pub = self.pub("vehicle_attitude")
+        self._rates_pub = self.pub("vehicle_angular_velocity")
+        self._filter = None
+        self._algo = -1
+        self._last_sample_us = -1
+        self._mag = None
+
+    def on_params(self) -> None:
+        algo = int(self.p("ATT_ALGO"))
+        if algo != self._algo:
+            old = self._filter
+            self._filter = AHRS_FILTERS[_ALGOS[algo]](beta=self.p("ATT_BETA"), zeta=self.p("ATT_ZETA"))
+            if old is not None:  # bumpless swap: hand over the attitude
+                self._filter.q = old.q
+            self._algo = algo
+        self._filter.set_gains(self.p("ATT_BETA"), self.p("ATT_ZETA"))
+        self._use_mag = bool(self.p("ATT_MAG_EN"))
+        self._acc_comp = bool(self.p("ATT_ACC_COMP"))
+
+    def run(self) -> None:
+        imu = self._imu_sub.update()
+        if imu is None:
+            return
+        f = self._filter
+        mag_msg = self._mag_sub.update() if self._use_mag else None
+        if mag_msg is not None:
+            self._mag = mag_msg.field_frd_gauss
+        t = imu.timestamp_sample_us
+        if self._last_sample_us < 0:
+            f.init_from_accel(imu.accel_frd_m_s2, self._mag)
+            self._last_sample_us = t
+            return
+        dt = (t - self._last_sample_us) * 1e-6
+        self._last_sample_us = t
+        if not (0.0 < dt <= 0.05):
+            dt = 0.004 if dt <= 0.0 else 0.05
+        comp = (0.0, 0.0, 0.0)
+        if self._acc_comp:
+            lpos = self._lpos_sub.latest()
+            if lpos is not None:
+                comp = lpos.acceleration_ned_m_s2
+        if self._mag is not None:
+            f.update_marg(imu.gyro_frd_rad_s, imu.accel_frd_m_s2, self._mag, dt, comp)
+            yaw_valid = True
+        else:
+            f.update_imu(imu.gyro_frd_rad_s, imu.accel_frd_m_s2, dt, comp)
+            yaw_valid = False
+        q = f.q
+        if not all(map(math.isfinite, q)):  # never publish NaN: restart from the accelerometer
+            f.init_from_accel(imu.accel_frd_m_s2, self._mag)
+            return
+        now = self.clock.now_us()
+        self._att_pub.publish(VehicleAttitude(now, t, q, yaw_valid))
+        self._rates_pub.publish(VehicleAngularVelocity(now, t, f.rates))

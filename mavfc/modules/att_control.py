@@ -1,0 +1,74 @@
+"""Attitude controller shell (PX4 mc_att_control): attitude setpoint -> body-rate setpoint.
+
+Triggered by ``vehicle_attitude``. The control law is a strategy chosen by ``MC_ATT_CTRL``
+(0 = the paper's Euler-angle P, 1 = tilt-prioritised quaternion P). Heading is held only when the
+setpoint gives a yaw *and* the estimate says yaw is valid; otherwise yaw rate is controlled, as in
+the paper (no magnetometer, yaw not observable).
+"""
+
+from __future__ import annotations
+
+import math
+
+from mavfc.lib.attitude_control import ATTITUDE_CONTROLLERS
+from mavfc.modules.base import Module, ModuleContext
+from mavfc.msgs import VehicleRatesSetpoint
+from mavfc.params import Param
+
+_STRATEGIES = tuple(ATTITUDE_CONTROLLERS)
+
+
+class AttControlModule(Module):
+    NAME = "att_control"
+    TRIGGER = "vehicle_attitude"
+    SUBSCRIBES = ("vehicle_attitude_setpoint", "vehicle_control_mode")
+    PUBLISHES = ("vehicle_rates_setpoint",)
+    PARAMS = (
+        Param("MC_ATT_CTRL", 1, 0, len(_STRATEGIES) - 1, "int", "", "Attitude control law: " +
+              ", ".join(f"{i} = {n}" for i, n in enumerate(_STRATEGIES))),
+        Param("MC_ROLL_P", 8.0, 0.0, 30.0, unit="1/s", description="Roll angle P gain (rate sp per rad)"),
+        Param("MC_PITCH_P", 8.0, 0.0, 30.0, unit="1/s", description="Pitch angle P gain"),
+        Param("MC_YAW_P", 3.0, 0.0, 30.0, unit="1/s", description="Yaw angle P gain"),
+        Param("MC_YAW_WEIGHT", 0.4, 0.0, 1.0, unit="", description="Yaw weight in the quaternion law"),
+        Param("MC_RP_RATE_MAX", 220.0, 1.0, 1800.0, unit="deg/s", description="Max roll/pitch rate setpoint"),
+        Param("MC_YAWRATE_MAX", 200.0, 1.0, 1800.0, unit="deg/s", description="Max yaw rate setpoint"),
+    )
+
+    def __init__(self, ctx: ModuleContext) -> None:
+        super().__init__(ctx)
+        self._att_sub = self.sub("vehicle_attitude")
+        self._sp_sub = self.sub("vehicle_attitude_setpoint")
+        self._mode_sub = self.sub("vehicle_control_mode")
+        self._rates_pub = self.pub("vehicle_rates_setpoint")
+        self._strategy = -1
+        self._ctrl = None
+
+    def on_params(self) -> None:
+        s = int(self.p("MC_ATT_CTRL"))
+        if s != self._strategy:
+            self._ctrl = ATTITUDE_CONTROLLERS[_STRATEGIES[s]]()
+            self._strategy = s
+        c = self._ctrl
+        c.set_gains(self.p("MC_ROLL_P"), self.p("MC_PITCH_P"), self.p("MC_YAW_P"))
+        c.set_rate_limits(math.radians(self.p("MC_RP_RATE_MAX")), math.radians(self.p("MC_YAWRATE_MAX")))
+        if hasattr(c, "set_yaw_weight"):
+            c.set_yaw_weight(self.p("MC_YAW_WEIGHT"))
+
+    def run(self) -> None:
+        att = self._att_sub.update()
+        if att is None:
+            return
+        mode = self._mode_sub.latest()
+        if mode is None or not mode.attitude_enabled:
+            return
+        sp = self._sp_sub.latest()
+        now = self.clock.now_us()
+        if sp is None:
+            rates = (0.0, 0.0, 0.0)
+            thrust = math.nan
+        else:
+            yaw_sp = sp.yaw_rad if att.yaw_valid else math.nan
+            yaw_rate = sp.yaw_rate_rad_s if sp.yaw_rate_rad_s == sp.yaw_rate_rad_s else 0.0
+            rates = self._ctrl.update(att.q_wxyz, sp.roll_rad, sp.pitch_rad, yaw_sp, yaw_rate)
+            thrust = sp.thrust_norm
+        self._rates_pub.publish(VehicleRatesSetpoint(now, att.timestamp_sample_us, rates, thrust))

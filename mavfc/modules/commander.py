@@ -1,0 +1,352 @@
+"""Commander: the one owner of arming and the flight mode (PX4 commander).
+
+It drains ``vehicle_command``, answers each with exactly one ``vehicle_command_ack``, and
+publishes ``vehicle_status`` and the ``vehicle_control_mode`` flags that every controller obeys.
+Controllers never decide the mode; the navigator asks for mode changes through
+``vehicle_command`` like any other client.
+
+Commands are idempotent (MAVSDK resends up to four times): arming an armed vehicle or selecting
+the current mode is ACCEPTED again. NaN parameters mean "default" and are never compared with
+magic numbers.
+"""
+
+from __future__ import annotations
+
+import math
+
+from mavfc.frames import local_ned_to_global
+from mavfc.modules.base import Module, ModuleContext
+from mavfc.msgs import (
+    CommandResult,
+    HomePosition,
+    NavState,
+    OffboardLevel,
+    StatusText,
+    VehicleCommandAck,
+    VehicleControlMode,
+    VehicleStatus,
+)
+from mavfc.params import Param
+
+# MAV_CMD ids the commander understands.
+CMD_NAV_WAYPOINT = 16
+CMD_NAV_RTL = 20
+CMD_NAV_LAND = 21
+CMD_NAV_TAKEOFF = 22
+CMD_DO_SET_MODE = 176
+CMD_DO_CHANGE_SPEED = 178
+CMD_DO_SET_HOME = 179
+CMD_DO_REPOSITION = 192
+CMD_DO_SET_MISSION_CURRENT = 224
+CMD_PREFLIGHT_REBOOT_SHUTDOWN = 246
+CMD_MISSION_START = 300
+CMD_COMPONENT_ARM_DISARM = 400
+FORCE_MAGIC = 21196.0
+
+# PX4 (main_mode, sub_mode) <-> NavState (see mavlink-contract section 3).
+PX4_MODES: dict[tuple[int, int], NavState] = {
+    (1, 0): NavState.MANUAL, (2, 0): NavState.ALTCTL, (3, 0): NavState.POSCTL,
+    (4, 2): NavState.AUTO_TAKEOFF, (4, 3): NavState.AUTO_LOITER, (4, 4): NavState.AUTO_MISSION,
+    (4, 5): NavState.AUTO_RTL, (4, 6): NavState.AUTO_LAND, (5, 0): NavState.ACRO,
+    (6, 0): NavState.OFFBOARD, (7, 0): NavState.STABILIZED,
+}
+NAV_TO_PX4 = {v: k for k, v in PX4_MODES.items()}
+
+_POSITION_MODES = {NavState.POSCTL, NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER, NavState.AUTO_MISSION,
+                   NavState.AUTO_RTL, NavState.AUTO_LAND}
+
+
+def control_flags(nav: NavState, alt_hold_in_acro: bool, offboard: OffboardLevel) -> tuple[bool, bool, bool, bool]:
+    """(rates, attitude, altitude, position) enabled for a mode: the whole mode table in one place."""
+    if nav == NavState.ACRO:
+        return True, False, alt_hold_in_acro, False
+    if nav in (NavState.MANUAL, NavState.STABILIZED):
+        return True, True, False, False
+    if nav == NavState.ALTCTL:
+        return True, True, True, False
+    if nav == NavState.OFFBOARD:
+        if offboard == OffboardLevel.RATES:
+            return True, False, False, False
+        if offboard == OffboardLevel.ATTITUDE:
+            return True, True, False, False
+        return True, True, True, True
+    return True, True, True, True
+
+
+class CommanderModule(Module):
+    NAME = "commander"
+    TRIGGER = None
+    RATE_HZ = 50.0
+    SUBSCRIBES = ("vehicle_command", "vehicle_attitude", "vehicle_local_position", "vehicle_land_detected",
+                  "offboard_setpoint", "mission", "battery_status")
+    PUBLISHES = ("vehicle_status", "vehicle_control_mode", "vehicle_command_ack", "home_position", "statustext")
+    PARAMS = (
+        Param("COM_ACRO_ALTH", 0, 0, 1, "int", "", "Altitude hold inside ACRO (the paper's rate mode + alt hold)"),
+        Param("COM_DISARM_LAND", 2.0, -1.0, 20.0, unit="s", description="Auto-disarm after landing (-1 = off)"),
+        Param("COM_DISARM_PRFLT", 10.0, -1.0, 60.0, unit="s", description="Auto-disarm if no takeoff (-1 = off)"),
+        Param("COM_OF_LOSS_T", 1.0, 0.1, 60.0, unit="s", description="Offboard setpoint loss timeout (wall time)"),
+        Param("COM_OBL_RC_ACT", 0, 0, 1, "int", "", "Offboard loss action: 0 = Hold (loiter), 1 = Land"),
+        Param("COM_ARM_CHK", 1, 0, 1, "int", "", "Run pre-arm checks before arming"),
+    )
+
+    def __init__(self, ctx: ModuleContext) -> None:
+        super().__init__(ctx)
+        self._cmd_sub = self.sub("vehicle_command")
+        self._att_sub = self.sub("vehicle_attitude")
+        self._lpos_sub = self.sub("vehicle_local_position")
+        self._land_sub = self.sub("vehicle_land_detected")
+        self._ob_sub = self.sub("offboard_setpoint")
+        self._mission_sub = self.sub("mission")
+        self._bat_sub = self.sub("battery_status")
+        self._status_pub = self.pub("vehicle_status")
+        self._mode_pub = self.pub("vehicle_control_mode")
+        self._ack_pub = self.pub("vehicle_command_ack")
+        self._home_pub = self.pub("home_position")
+        self._text_pub = self.pub("statustext")
+        self.armed = False
+        self.nav = NavState.POSCTL
+        self.failsafe = False
+        self._arm_time_us = 0
+        self._landed_since_us = -1
+        self._took_off = False
+        self._offboard_level = OffboardLevel.NONE
+        self._ob_seen_gen = -1
+        self._ob_last_peer_us = -(10**12)
+        self._home: HomePosition | None = None
+
+    # ------------------------------------------------------------------ helpers
+    def _text(self, severity: int, text: str) -> None:
+        now = self.clock.now_us()
+        self._text_pub.publish(StatusText(now, now, severity, text))
+
+    def _ack(self, cmd, result: CommandResult, reason: str = "") -> None:  # type: ignore[no-untyped-def]
+        now = self.clock.now_us()
+        self._ack_pub.publish(VehicleCommandAck(now, now, cmd.command, result, cmd.source_system,
+                                                cmd.source_component, cmd.link_id, reason))
+        if reason and result != CommandResult.ACCEPTED:
+            self._text(4, reason)
+
+    def _position_valid(self) -> bool:
+        lpos = self._lpos_sub.latest()
+        return lpos is not None and lpos.xy_valid and lpos.z_valid
+
+    def _offboard_fresh(self) -> bool:
+        return (self.peer_clock.now_us() - self._ob_last_peer_us) <= self.p("COM_OF_LOSS_T") * 1e6
+
+    def prearm_failure(self) -> str:
+        """Empty when the vehicle may arm; else the reason (shown to the user as STATUSTEXT)."""
+        if self._att_sub.latest() is None:
+            return "Preflight Fail: attitude estimate missing"
+        if self.nav in _POSITION_MODES and not self._position_valid():
+            return "Preflight Fail: position estimate missing"
+        bat = self._bat_sub.latest()
+        if bat is not None and bat.remaining_frac < 0.1:
+            return "Preflight Fail: battery low"
+        return ""
+
+    # ------------------------------------------------------------------ state changes
+    def set_armed(self, armed: bool, reason: str = "") -> None:
+        if armed == self.armed:
+            return
+        self.armed = armed
+        now = self.clock.now_us()
+        if armed:
+            self._arm_time_us = now
+            self._took_off = False
+            self.failsafe = False
+            self._set_home()
+        self._text(6, ("Armed" if armed else "Disarmed") + (f" by {reason}" if reason else ""))
+
+    def _set_home(self, lat: float = math.nan, lon: float = math.nan, alt: float = math.nan) -> None:
+        lpos = self._lpos_sub.latest()
+        if lpos is None:
+            return
+        now = self.clock.now_us()
+        if math.isfinite(lat) and math.isfinite(lon):
+            from mavfc.frames import global_to_local_ned
+
+            a = alt if math.isfinite(alt) else lpos.ref_alt_amsl_m
+            ned = global_to_local_ned(lat, lon, a, lpos.ref_lat_deg, lpos.ref_lon_deg, lpos.ref_alt_amsl_m)
+        else:
+            ned = lpos.position_ned_m
+            if math.isfinite(lpos.ref_lat_deg):
+                lat, lon, alt = local_ned_to_global(ned, lpos.ref_lat_deg, lpos.ref_lon_deg, lpos.ref_alt_amsl_m)
+        self._home = HomePosition(now, now, lat, lon, alt, ned, True)
+        self._home_pub.publish(self._home)
+
+    def set_nav(self, nav: NavState) -> str:
+        """Switch mode; returns "" or why the switch is refused."""
+        if nav in _POSITION_MODES and not self._position_valid():
+            return f"{nav.name}: no position estimate"
+        if nav == NavState.OFFBOARD and not self._offboard_fresh():
+            return "Offboard: no setpoints streaming"
+        if nav == NavState.AUTO_MISSION:
+            m = self._mission_sub.latest()
+            if m is None or not m.items:
+                return "Mission: no mission uploaded"
+        if nav != self.nav:
+            self.nav = nav
+            self.failsafe = False
+        return ""
+
+    # ------------------------------------------------------------------ command handlers
+    def _cmd_arm(self, cmd) -> None:  # type: ignore[no-untyped-def]
+        force = cmd.param2 == FORCE_MAGIC  # NaN compares False: never a force by accident
+        if not math.isfinite(cmd.param1) or cmd.param1 not in (0.0, 1.0):
+            self._ack(cmd, CommandResult.DENIED, "Arm: param1 must be 0 or 1")
+            return
+        if cmd.param1 == 1.0:
+            if not self.armed and not force and self.p("COM_ARM_CHK"):
+                why = self.prearm_failure()
+                if why:
+                    self._ack(cmd, CommandResult.DENIED, why)
+                    return
+            self.set_armed(True, "command")
+        else:
+            land = self._land_sub.latest()
+            if self.armed and not force and land is not None and not land.landed:
+                self._ack(cmd, CommandResult.DENIED, "Disarm refused: vehicle in air")
+                return
+            self.set_armed(False, "command")
+        self._ack(cmd, CommandResult.ACCEPTED)
+
+    def _cmd_set_mode(self, cmd) -> None:  # type: ignore[no-untyped-def]
+        p1, p2, p3 = cmd.param1, cmd.param2, cmd.param3
+        if not (math.isfinite(p1) and math.isfinite(p2)):
+            self._ack(cmd, CommandResult.DENIED, "Set mode: missing mode")
+            return
+        if p2 > 255:  # the full 32-bit custom_mode (what QGC sends to APM-style autopilots)
+            cm = int(p2)
+            main, sub = (cm >> 16) & 0xFF, (cm >> 24) & 0xFF
+        else:
+            if not (int(p1) & 1):
+                self._ack(cmd, CommandResult.UNSUPPORTED, "Set mode: only custom (PX4) modes")
+                return
+            main, sub = int(p2), int(p3) if math.isfinite(p3) else 0
+        if main == 4 and sub == 1:  # AUTO/READY: treat as Hold
+            sub = 3
+        nav = PX4_MODES.get((main, sub))
+        if nav is None:
+            self._ack(cmd, CommandResult.UNSUPPORTED, f"Set mode: unknown mode {main}/{sub}")
+            return
+        why = self.set_nav(nav)
+        self._ack(cmd, CommandResult.DENIED if why else CommandResult.ACCEPTED, why)
+
+    def _cmd_nav(self, nav: NavState, need_armed: bool):  # type: ignore[no-untyped-def]
+        def handler(cmd) -> None:  # type: ignore[no-untyped-def]
+            if need_armed and not self.armed:
+                self._ack(cmd, CommandResult.DENIED, f"{nav.name}: arm first")
+                return
+            why = self.set_nav(nav)
+            self._ack(cmd, CommandResult.DENIED if why else CommandResult.ACCEPTED, why)
+        return handler
+
+    def _cmd_accept(self, cmd) -> None:  # type: ignore[no-untyped-def]
+        self._ack(cmd, CommandResult.ACCEPTED)
+
+    def _cmd_set_home(self, cmd) -> None:  # type: ignore[no-untyped-def]
+        if cmd.param1 == 1.0:
+            self._set_home()
+        elif math.isfinite(cmd.param5) and math.isfinite(cmd.param6) and abs(cmd.param5) <= 90 \
+                and abs(cmd.param6) <= 180:
+            self._set_home(cmd.param5, cmd.param6, cmd.param7)
+        else:
+            self._ack(cmd, CommandResult.DENIED, "Set home: invalid location")
+            return
+        self._ack(cmd, CommandResult.ACCEPTED)
+
+    def _cmd_reposition(self, cmd) -> None:  # type: ignore[no-untyped-def]
+        if not self.armed:
+            self._ack(cmd, CommandResult.DENIED, "Reposition: arm first")
+            return
+        if (math.isfinite(cmd.param5) and abs(cmd.param5) > 90) or (math.isfinite(cmd.param6)
+                                                                    and abs(cmd.param6) > 180):
+            self._ack(cmd, CommandResult.DENIED, "Reposition: invalid location")
+            return
+        why = self.set_nav(NavState.AUTO_LOITER)
+        self._ack(cmd, CommandResult.DENIED if why else CommandResult.ACCEPTED, why)
+
+    def _cmd_change_speed(self, cmd) -> None:  # type: ignore[no-untyped-def]
+        if not math.isfinite(cmd.param2) or cmd.param2 < -2 or cmd.param2 > 50:
+            self._ack(cmd, CommandResult.DENIED, "Change speed: invalid speed")
+            return
+        self._ack(cmd, CommandResult.ACCEPTED)
+
+    def _cmd_reboot(self, cmd) -> None:  # type: ignore[no-untyped-def]
+        if self.armed:
+            self._ack(cmd, CommandResult.DENIED, "Reboot refused: armed")
+            return
+        self._ack(cmd, CommandResult.ACCEPTED)
+
+    def _handlers(self):  # type: ignore[no-untyped-def]
+        return {
+            CMD_COMPONENT_ARM_DISARM: self._cmd_arm,
+            CMD_DO_SET_MODE: self._cmd_set_mode,
+            CMD_NAV_TAKEOFF: self._cmd_nav(NavState.AUTO_TAKEOFF, True),
+            CMD_NAV_LAND: self._cmd_nav(NavState.AUTO_LAND, True),
+            CMD_NAV_RTL: self._cmd_nav(NavState.AUTO_RTL, True),
+            CMD_MISSION_START: self._cmd_nav(NavState.AUTO_MISSION, False),
+            CMD_DO_REPOSITION: self._cmd_reposition,
+            CMD_DO_CHANGE_SPEED: self._cmd_change_speed,
+            CMD_DO_SET_HOME: self._cmd_set_home,
+            CMD_DO_SET_MISSION_CURRENT: self._cmd_accept,
+            CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._cmd_reboot,
+        }
+
+    # ------------------------------------------------------------------ run
+    def run(self) -> None:
+        handlers = getattr(self, "_handler_table", None)
+        if handlers is None:
+            handlers = self._handler_table = self._handlers()
+        for cmd in self._cmd_sub.drain():
+            h = handlers.get(cmd.command)
+            if h is None:
+                self._ack(cmd, CommandResult.UNSUPPORTED)
+            else:
+                h(cmd)
+        self._track_offboard()
+        self._auto_disarm()
+        self._publish()
+
+    def _track_offboard(self) -> None:
+        ob = self._ob_sub.latest()
+        gen = self.bus.generation("offboard_setpoint")
+        if ob is not None and gen != self._ob_seen_gen:
+            self._ob_seen_gen = gen
+            self._ob_last_peer_us = self.peer_clock.now_us()
+            self._offboard_level = ob.level
+        if self.nav == NavState.OFFBOARD and not self._offboard_fresh():
+            action = NavState.AUTO_LAND if self.p("COM_OBL_RC_ACT") else NavState.AUTO_LOITER
+            what = "landing" if action == NavState.AUTO_LAND else "holding"
+            self._text(4, f"Failsafe: offboard setpoints lost, {what}")
+            if self.set_nav(action):
+                self.nav = NavState.AUTO_LAND
+            self.failsafe = True
+
+    def _auto_disarm(self) -> None:
+        land = self._land_sub.latest()
+        now = self.clock.now_us()
+        if not self.armed or land is None:
+            self._landed_since_us = -1
+            return
+        if not land.landed:
+            self._took_off = True
+            self._landed_since_us = -1
+            return
+        if self._landed_since_us < 0:
+            self._landed_since_us = now
+        limit = self.p("COM_DISARM_LAND") if self._took_off else self.p("COM_DISARM_PRFLT")
+        if limit >= 0 and now - self._landed_since_us >= limit * 1e6 and (
+                self._took_off or self.nav not in (NavState.AUTO_TAKEOFF,)):
+            self.set_armed(False, "auto-disarm (landed)")
+
+    def _publish(self) -> None:
+        now = self.clock.now_us()
+        alt_acro = bool(self.p("COM_ACRO_ALTH"))
+        rates, att, alt, pos = control_flags(self.nav, alt_acro, self._offboard_level)
+        alt_hold = alt and not pos
+        self._status_pub.publish(VehicleStatus(now, now, self.armed, self.nav, alt_hold, self.failsafe,
+                                               self._arm_time_us, not self.prearm_failure()))
+        self._mode_pub.publish(VehicleControlMode(now, now, self.armed, rates, att, alt, pos,
+                                                  self.nav == NavState.OFFBOARD
+                                                  and self._offboard_level == OffboardLevel.VELOCITY))

@@ -1,0 +1,47 @@
+"""Mixer shell: ``actuator_controls`` -> per-motor commands on the HAL motor output.
+
+Publishes what it sent (``actuator_motors``) and what it could not deliver
+(``control_allocator_status``), which the rate and altitude integrators use for anti-windup.
+Disarmed it commands zero; armed it never goes below ``MOT_IDLE`` so the props keep spinning.
+"""
+
+from __future__ import annotations
+
+from mavfc.lib.mixer import Mixer
+from mavfc.modules.base import Module, ModuleContext
+from mavfc.msgs import ActuatorMotors, ControlAllocatorStatus
+from mavfc.params import Param
+
+
+class MixerModule(Module):
+    NAME = "mixer"
+    TRIGGER = "actuator_controls"
+    SUBSCRIBES = ("vehicle_control_mode",)
+    PUBLISHES = ("actuator_motors", "control_allocator_status")
+    PARAMS = (Param("MOT_IDLE", 0.05, 0.0, 0.3, unit="norm", description="Motor idle thrust when armed"),)
+
+    def __init__(self, ctx: ModuleContext) -> None:
+        super().__init__(ctx)
+        self._ctl_sub = self.sub("actuator_controls")
+        self._mode_sub = self.sub("vehicle_control_mode")
+        self._motors_pub = self.pub("actuator_motors")
+        self._status_pub = self.pub("control_allocator_status")
+        self._mixer = Mixer()
+        self._out = self.hal.motors
+
+    def on_params(self) -> None:
+        self._mixer = Mixer(idle_norm=self.p("MOT_IDLE"))
+
+    def run(self) -> None:
+        c = self._ctl_sub.update()
+        if c is None:
+            return
+        mode = self._mode_sub.latest()
+        armed = mode is not None and mode.armed
+        motors, sat, thr_sat = self._mixer.mix(c.torque_frd_norm, c.thrust_norm, armed)
+        if self._out is not None:
+            self._out.write(motors, armed)
+        now = self.clock.now_us()
+        t = c.timestamp_sample_us
+        self._motors_pub.publish(ActuatorMotors(now, t, motors, armed))
+        self._status_pub.publish(ControlAllocatorStatus(now, t, sat, thr_sat))

@@ -1,0 +1,305 @@
+"""Navigator: the AUTO modes (PX4 navigator), one small class per mode on a common base.
+
+Each mode has ``on_activation`` (latch targets) and ``on_active`` (return the position target for
+this step). The navigator publishes ``trajectory_setpoint`` for the position controller, reports
+mission progress, and asks the commander for mode changes through ``vehicle_command`` (takeoff
+done -> Hold, mission done -> Hold, RTL/mission LAND item -> Land) exactly as any other client
+would. The mission mode flies the paper's trajectory algorithm (:mod:`mavfc.lib.trajectory`) with
+its end-point bug fixed, acceptance radius per item and a hold after the last point.
+"""
+
+from __future__ import annotations
+
+import math
+
+from mavfc.frames import global_to_local_ned
+from mavfc.lib.trajectory import LineTrajectory
+from mavfc.modules.base import Module, ModuleContext
+from mavfc.msgs import (
+    MissionItem,
+    MissionProgress,
+    NavState,
+    TrajectorySetpoint,
+    Vec3,
+    VehicleCommand,
+)
+from mavfc.params import Param
+
+NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
+_POSITION_KINDS = {NAV_WAYPOINT, NAV_LOITER_TIME, NAV_TAKEOFF}
+NAN3 = (math.nan, math.nan, math.nan)
+
+
+class _Mode:
+    """A navigator mode. ``target`` is a position (NaN axes velocity-controlled) and ``velocity``."""
+
+    def __init__(self, nav: NavigatorModule) -> None:
+        self.nav = nav
+
+    def on_activation(self, pos: Vec3) -> None: ...
+
+    def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
+        raise NotImplementedError
+
+
+class _Takeoff(_Mode):
+    def on_activation(self, pos: Vec3) -> None:
+        alt = self.nav.takeoff_alt_m
+        self.target = (pos[0], pos[1], self.nav.home_z - alt)
+
+    def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
+        if abs(pos[2] - self.target[2]) < 0.15:
+            self.nav.request_mode(4, 3)  # done: Hold (AUTO.LOITER) at the takeoff point
+        return self.target, NAN3
+
+
+class _Loiter(_Mode):
+    def on_activation(self, pos: Vec3) -> None:
+        self.target = self.nav.last_target if self.nav.last_target is not None else pos
+
+    def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
+        return self.target, NAN3
+
+
+class _Land(_Mode):
+    def on_activation(self, pos: Vec3) -> None:
+        self.xy = (pos[0], pos[1])
+
+    def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
+        return (self.xy[0], self.xy[1], math.nan), (math.nan, math.nan, self.nav.p("MPC_LAND_SPEED"))
+
+
+class _Rtl(_Mode):
+    def on_activation(self, pos: Vec3) -> None:
+        home = self.nav.home_ned
+        self.alt_z = min(pos[2], home[2] - self.nav.p("RTL_RETURN_ALT"))
+        self.phase = "climb"
+
+    def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
+        home = self.nav.home_ned
+        if self.phase == "climb":
+            if abs(pos[2] - self.alt_z) < 0.3:
+                self.phase = "return"
+            return (pos[0], pos[1], self.alt_z), NAN3
+        if self.phase == "return":
+            if math.hypot(pos[0] - home[0], pos[1] - home[1]) < 0.3:
+                self.phase = "land"
+            return (home[0], home[1], self.alt_z), NAN3
+        return (home[0], home[1], math.nan), (math.nan, math.nan, self.nav.p("MPC_LAND_SPEED"))
+
+
+class _Mission(_Mode):
+    def on_activation(self, pos: Vec3) -> None:
+        self.mission_id = -1
+        self.land_xy: tuple[float, float] | None = None
+        self._start(pos)
+
+    def _start(self, pos: Vec3) -> None:
+        m = self.nav.mission
+        if m is None:
+            return
+        self.mission_id = m.mission_id
+        self.items = list(m.items)
+        self.index = min(max(self.nav.start_index, 0), max(len(self.items) - 1, 0))
+        self.reached = -1
+        self.finished = False
+        self._load_run(pos)
+
+    def _load_run(self, pos: Vec3) -> None:
+        """Feed the consecutive position items from ``index`` to the line follower."""
+        self.run_start = self.index
+        wps = []
+        i = self.index
+        while i < len(self.items) and self.items[i].kind in _POSITION_KINDS:
+            it: MissionItem = self.items[i]
+            p = it.position_ned_m
+            if it.kind == NAV_TAKEOFF:
+                p = (pos[0], pos[1], p[2])  # climb straight up over the launch point
+            acc = it.acceptance_radius_m if it.acceptance_radius_m > 0 else self.nav.p("NAV_ACC_RAD")
+            wps.append((p, acc, it.hold_time_s))
+            if math.isfinite(it.speed_m_s) and it.speed_m_s > 0:
+                self.nav.cruise_speed = it.speed_m_s
+            i += 1
+        self.run_end = i
+        self.traj = LineTrajectory(acceptance_radius_m=self.nav.p("NAV_ACC_RAD"))
+        self.traj.set_cruise_speed(self.nav.cruise_speed)
+        self.traj.set_waypoints(wps)
+
+    def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
+        nav = self.nav
+        if nav.mission is not None and nav.mission.mission_id != self.mission_id:
+            self._start(pos)
+        if nav.mission is None or not self.items:
+            return pos, NAN3
+        if self.land_xy is not None:
+            return (self.land_xy[0], self.land_xy[1], math.nan), (math.nan, math.nan, nav.p("MPC_LAND_SPEED"))
+        self.traj.set_cruise_speed(nav.cruise_speed)
+        target = self.traj.update(pos, t_s)
+        self.index = self.run_start + min(self.traj.current_index, self.run_end - self.run_start - 1) \
+            if self.run_end > self.run_start else self.index
+        last = self.traj.reached_index
+        if last >= 0:
+            self.reached = self.run_start + last
+        if self.traj.finished or self.run_end == self.run_start:
+            nxt = self.run_end
+            if nxt >= len(self.items):
+                if not self.finished:
+                    self.finished = True
+                    self.index = len(self.items) - 1
+                return target, (0.0, 0.0, 0.0)
+            kind = self.items[nxt].kind
+            self.index = nxt
+            if kind == NAV_LAND:
+                p = self.items[nxt].position_ned_m
+                self.land_xy = (p[0], p[1]) if math.isfinite(p[0]) and math.isfinite(p[1]) else (pos[0], pos[1])
+                self.reached = nxt
+            elif kind == NAV_RTL:
+                self.reached = nxt
+                nav.request_mode(4, 5)
+            else:  # unknown kind: skip it
+                self.index = nxt + 1
+                self._load_run(pos)
+            return target, NAN3
+        return target, self.traj.target_velocity
+
+
+class NavigatorModule(Module):
+    NAME = "navigator"
+    TRIGGER = "vehicle_local_position"
+    SUBSCRIBES = ("vehicle_status", "mission", "vehicle_command", "home_position")
+    PUBLISHES = ("trajectory_setpoint", "mission_progress", "vehicle_command")
+    PARAMS = (
+        Param("MIS_TAKEOFF_ALT", 2.5, 0.5, 100.0, unit="m", description="Takeoff altitude above home"),
+        Param("RTL_RETURN_ALT", 10.0, 0.0, 150.0, unit="m", description="RTL: climb to at least this above home"),
+        Param("MPC_LAND_SPEED", 0.7, 0.2, 3.0, unit="m/s", description="Landing descent speed"),
+        Param("MPC_XY_CRUISE", 1.0, 0.1, 20.0, unit="m/s", description="Mission cruise speed"),
+        Param("NAV_ACC_RAD", 0.3, 0.05, 10.0, unit="m", description="Default waypoint acceptance radius"),
+    )
+
+    def __init__(self, ctx: ModuleContext) -> None:
+        super().__init__(ctx)
+        self._lpos_sub = self.sub("vehicle_local_position")
+        self._status_sub = self.sub("vehicle_status")
+        self._mission_sub = self.sub("mission")
+        self._cmd_sub = self.sub("vehicle_command")
+        self._home_sub = self.sub("home_position")
+        self._traj_pub = self.pub("trajectory_setpoint")
+        self._progress_pub = self.pub("mission_progress")
+        self._cmd_pub = self.pub("vehicle_command")
+        self._modes: dict[NavState, _Mode] = {
+            NavState.AUTO_TAKEOFF: _Takeoff(self), NavState.AUTO_LOITER: _Loiter(self),
+            NavState.AUTO_LAND: _Land(self), NavState.AUTO_RTL: _Rtl(self), NavState.AUTO_MISSION: _Mission(self),
+        }
+        self._active: NavState | None = None
+        self.last_target: Vec3 | None = None
+        self.mission = None
+        self.start_index = 0
+        self.cruise_speed = 1.0
+        self.takeoff_alt_m = 2.5
+        self._takeoff_override = math.nan
+        self._reposition: Vec3 | None = None
+        self._last_progress: tuple[int, int, int, bool] | None = None
+        self._lpos = None
+        self._requested: tuple[int, int] | None = None
+
+    def on_params(self) -> None:
+        self.cruise_speed = self.p("MPC_XY_CRUISE")
+        self.takeoff_alt_m = self.p("MIS_TAKEOFF_ALT")
+
+    @property
+    def home_ned(self) -> Vec3:
+        h = self._home_sub.latest()
+        return h.position_ned_m if h is not None else (0.0, 0.0, 0.0)
+
+    @property
+    def home_z(self) -> float:
+        return self.home_ned[2]
+
+    def request_mode(self, main: int, sub: int) -> None:
+        if self._requested == (main, sub):
+            return
+        self._requested = (main, sub)
+        now = self.clock.now_us()
+        self._cmd_pub.publish(VehicleCommand(now, now, 176, 1.0, float(main), float(sub)))
+
+    def _global_to_local(self, lat: float, lon: float, alt: float, pos: Vec3) -> Vec3 | None:
+        lp = self._lpos
+        if lp is None or not math.isfinite(lp.ref_lat_deg):
+            return None
+        n, e, d = global_to_local_ned(lat, lon, alt if math.isfinite(alt) else lp.ref_alt_amsl_m,
+                                      lp.ref_lat_deg, lp.ref_lon_deg, lp.ref_alt_amsl_m)
+        return (n, e, d if math.isfinite(alt) else pos[2])
+
+    def _commands(self, pos: Vec3, status) -> None:  # type: ignore[no-untyped-def]
+        for cmd in self._cmd_sub.drain():
+            c = cmd.command
+            if c == 178 and math.isfinite(cmd.param2):  # DO_CHANGE_SPEED
+                self.cruise_speed = cmd.param2 if cmd.param2 > 0 else self.p("MPC_XY_CRUISE")
+            elif c == 22:  # NAV_TAKEOFF: param7 = AMSL altitude (NaN = MIS_TAKEOFF_ALT)
+                lp = self._lpos
+                if math.isfinite(cmd.param7) and lp is not None and math.isfinite(lp.ref_alt_amsl_m):
+                    home_alt = lp.ref_alt_amsl_m - self.home_z
+                    self.takeoff_alt_m = max(0.5, cmd.param7 - home_alt)
+                else:
+                    self.takeoff_alt_m = self.p("MIS_TAKEOFF_ALT")
+            elif c == 192 and status.armed:  # DO_REPOSITION
+                if math.isfinite(cmd.param5) and math.isfinite(cmd.param6) and abs(cmd.param5) <= 90:
+                    tgt = self._global_to_local(cmd.param5, cmd.param6, cmd.param7, pos)
+                    if tgt is not None:
+                        self._reposition = tgt
+                elif math.isfinite(cmd.param7) and self.last_target is not None:
+                    tgt = self._global_to_local(math.nan, math.nan, cmd.param7, pos)
+                if math.isfinite(cmd.param4) and cmd.param4 > 0:
+                    self.cruise_speed = cmd.param4
+            elif c == 224 and math.isfinite(cmd.param1):  # DO_SET_MISSION_CURRENT
+                self.start_index = int(cmd.param1)
+                m = self._modes[NavState.AUTO_MISSION]
+                if self._active == NavState.AUTO_MISSION:
+                    m.on_activation(pos)
+
+    def run(self) -> None:
+        lpos = self._lpos_sub.update()
+        status = self._status_sub.latest()
+        if lpos is None or status is None:
+            return
+        self._lpos = lpos
+        pos = lpos.position_ned_m
+        m = self._mission_sub.update()
+        if m is not None:
+            if self.mission is None or m.mission_id != self.mission.mission_id:
+                self.start_index = m.start_index
+            self.mission = m
+        self._commands(pos, status)
+        nav = status.nav_state
+        mode = self._modes.get(nav) if status.armed else None
+        if mode is None:
+            self._active = None
+            self._requested = None
+            self.last_target = None
+            self._publish_progress()
+            return
+        if nav != self._active:
+            self._requested = None
+            mode.on_activation(pos)
+            self._active = nav
+        if self._reposition is not None and nav == NavState.AUTO_LOITER:
+            mode.target = self._reposition  # type: ignore[attr-defined]
+            self._reposition = None
+        t_s = lpos.timestamp_sample_us * 1e-6
+        target, vel = mode.on_active(pos, t_s)
+        if all(map(math.isfinite, target)):
+            self.last_target = target
+        now = self.clock.now_us()
+        self._traj_pub.publish(TrajectorySetpoint(now, lpos.timestamp_sample_us, target, vel))
+        self._publish_progress()
+
+    def _publish_progress(self) -> None:
+        mm = self._modes[NavState.AUTO_MISSION]
+        if self.mission is None:
+            return
+        cur = getattr(mm, "index", self.start_index)
+        key = (self.mission.mission_id, cur, getattr(mm, "reached", -1), getattr(mm, "finished", False))
+        if key != self._last_progress:
+            self._last_progress = key
+            now = self.clock.now_us()
+            self._progress_pub.publish(MissionProgress(now, now, *key))

@@ -1,0 +1,97 @@
+"""Rate controller shell (PX4 mc_rate_control): body-rate PID -> normalised torque for the mixer.
+
+Triggered by ``vehicle_angular_velocity``. The thrust it passes on comes from the altitude
+controller when altitude hold is active, else from the rate setpoint (pilot / attitude loop).
+Saturation flags from the mixer stop the integrators winding up on the saturated axis.
+"""
+
+from __future__ import annotations
+
+import math
+
+from mavfc.lib.rate_control import RateControl
+from mavfc.modules.base import Module, ModuleContext
+from mavfc.msgs import ActuatorControls, RateCtrlStatus
+from mavfc.params import Param, axis_params
+
+_DT_MIN, _DT_MAX = 0.000125, 0.02  # clamp as PX4 does: a late sample must not kick the D term
+_AXES = ("ROLLRATE", "PITCHRATE", "YAWRATE")
+
+
+class RateControlModule(Module):
+    NAME = "rate_control"
+    TRIGGER = "vehicle_angular_velocity"
+    SUBSCRIBES = ("vehicle_rates_setpoint", "vehicle_thrust_setpoint", "vehicle_control_mode",
+                  "control_allocator_status", "vehicle_land_detected")
+    PUBLISHES = ("actuator_controls", "rate_ctrl_status")
+    PARAMS = axis_params("MC_", {
+        "ROLLRATE": {"P": 0.30, "I": 0.40, "D": 0.004},
+        "PITCHRATE": {"P": 0.30, "I": 0.40, "D": 0.004},
+        "YAWRATE": {"P": 0.60, "I": 0.30, "D": 0.0},
+    }, unit="norm/(rad/s)", what="Body-rate PID", max_=50.0) + (
+        Param("MC_RR_INT_LIM", 0.30, 0.0, 1.0, unit="norm", description="Roll/pitch rate integrator limit"),
+        Param("MC_YR_INT_LIM", 0.30, 0.0, 1.0, unit="norm", description="Yaw rate integrator limit"),
+        Param("MC_RATE_D_CUT", 40.0, 0.0, 500.0, unit="Hz", description="D-term low-pass cutoff (0 = off)"),
+        Param("MC_TORQUE_MAX", 1.0, 0.0, 1.0, unit="norm", description="Torque output limit per axis"),
+    )
+
+    def __init__(self, ctx: ModuleContext) -> None:
+        super().__init__(ctx)
+        self._rates_sub = self.sub("vehicle_angular_velocity")
+        self._sp_sub = self.sub("vehicle_rates_setpoint")
+        self._thr_sub = self.sub("vehicle_thrust_setpoint")
+        self._mode_sub = self.sub("vehicle_control_mode")
+        self._sat_sub = self.sub("control_allocator_status")
+        self._land_sub = self.sub("vehicle_land_detected")
+        self._ctl_pub = self.pub("actuator_controls")
+        self._status_pub = self.pub("rate_ctrl_status")
+        self._ctrl = RateControl()
+        self._last_us = -1
+        self._n = 0
+
+    def on_params(self) -> None:
+        p = self.p
+        self._ctrl.set_gains(tuple(p(f"MC_{a}_P") for a in _AXES), tuple(p(f"MC_{a}_I") for a in _AXES),
+                             tuple(p(f"MC_{a}_D") for a in _AXES))
+        rr = p("MC_RR_INT_LIM")
+        self._ctrl.set_integrator_limits((rr, rr, p("MC_YR_INT_LIM")))
+        self._ctrl.set_output_limit(p("MC_TORQUE_MAX"))
+        self._ctrl.set_d_cutoff(p("MC_RATE_D_CUT"))
+
+    def run(self) -> None:
+        rates_msg = self._rates_sub.update()
+        if rates_msg is None:
+            return
+        mode = self._mode_sub.latest()
+        now = self.clock.now_us()
+        t = rates_msg.timestamp_sample_us
+        if mode is None or not mode.armed or not mode.rates_enabled:
+            self._ctrl.reset_integral()
+            self._last_us = t
+            self._ctl_pub.publish(ActuatorControls(now, t, (0.0, 0.0, 0.0), 0.0))
+            return
+        dt = (t - self._last_us) * 1e-6 if self._last_us >= 0 else 0.004
+        self._last_us = t
+        dt = _DT_MIN if dt < _DT_MIN else (_DT_MAX if dt > _DT_MAX else dt)
+        sp = self._sp_sub.latest()
+        if sp is None:
+            rates_sp = (0.0, 0.0, 0.0)
+            thrust = math.nan
+        else:
+            rates_sp = sp.rates_frd_rad_s
+            thrust = sp.thrust_norm
+        if mode.altitude_enabled:
+            thr = self._thr_sub.latest()
+            if thr is not None:
+                thrust = thr.thrust_norm
+        if thrust != thrust:  # NaN: nothing commands thrust -> idle
+            thrust = 0.0
+        sat = self._sat_sub.latest()
+        land = self._land_sub.latest()
+        torque = self._ctrl.update(rates_msg.rates_frd_rad_s, rates_sp, dt,
+                                   sat.saturation_frd if sat is not None else (0, 0, 0),
+                                   land.landed if land is not None else False)
+        self._ctl_pub.publish(ActuatorControls(now, t, torque, thrust))
+        self._n += 1
+        if self._n % 25 == 0:  # integrator status for logging, decimated: not needed every tick
+            self._status_pub.publish(RateCtrlStatus(now, t, self._ctrl.integrator))

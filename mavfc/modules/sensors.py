@@ -1,0 +1,60 @@
+"""Slow sensors: magnetometer, barometer, GPS and battery, polled from the HAL at ``SENS_RATE_HZ``.
+
+Kept apart from the IMU module so the gyro-rate path does not pay for devices that update at
+5-100 Hz.
+"""
+
+from __future__ import annotations
+
+from mavfc.modules.base import Module, ModuleContext
+from mavfc.msgs import BatteryStatus, SensorBaro, SensorGps, SensorMag
+from mavfc.params import Param
+
+_P0 = 101325.0
+
+
+def pressure_altitude_m(pressure_pa: float) -> float:
+    """ISA altitude from static pressure (troposphere formula)."""
+    return 44330.77 * (1.0 - (pressure_pa / _P0) ** 0.190263)
+
+
+class SensorsModule(Module):
+    NAME = "sensors"
+    TRIGGER = None
+    RATE_PARAM = "SENS_RATE_HZ"
+    PUBLISHES = ("sensor_mag", "sensor_baro", "sensor_gps", "battery_status")
+    PARAMS = (
+        Param("SENS_RATE_HZ", 100, 10, 500, "int", "Hz", "Polling rate of magnetometer, barometer, GPS, battery"),
+        Param("BAT1_CAPACITY", 5000, 100, 100000, "int", "mAh", "Battery capacity (remaining from discharged mAh)"),
+        Param("BAT1_N_CELLS", 4, 1, 14, "int", "", "Number of cells in series"),
+        Param("BAT1_V_EMPTY", 3.5, 2.5, 4.0, unit="V", description="Cell voltage at empty"),
+        Param("BAT1_V_CHARGED", 4.05, 3.5, 4.4, unit="V", description="Cell voltage when full"),
+    )
+
+    def __init__(self, ctx: ModuleContext) -> None:
+        super().__init__(ctx)
+        self._mag_pub = self.pub("sensor_mag")
+        self._baro_pub = self.pub("sensor_baro")
+        self._gps_pub = self.pub("sensor_gps")
+        self._bat_pub = self.pub("battery_status")
+
+    def run(self) -> None:
+        now = self.clock.now_us()
+        hal = self.hal
+        if hal.mag is not None and (m := hal.mag.read()) is not None:
+            self._mag_pub.publish(SensorMag(now, m.timestamp_sample_us, m.field_frd_gauss))
+        if hal.baro is not None and (b := hal.baro.read()) is not None:
+            self._baro_pub.publish(SensorBaro(now, b.timestamp_sample_us, b.pressure_pa, b.temperature_c,
+                                              pressure_altitude_m(b.pressure_pa)))
+        if hal.gps is not None and (g := hal.gps.read()) is not None:
+            self._gps_pub.publish(SensorGps(now, g.timestamp_sample_us, g.lat_deg, g.lon_deg, g.alt_amsl_m,
+                                            g.vel_ned_m_s, g.fix_type, g.satellites, g.eph_m, g.epv_m))
+        if hal.battery is not None and (s := hal.battery.read()) is not None:
+            cap = self.p("BAT1_CAPACITY")
+            by_charge = 1.0 - s.discharged_mah / cap
+            cells = int(self.p("BAT1_N_CELLS"))
+            v_empty, v_full = self.p("BAT1_V_EMPTY"), self.p("BAT1_V_CHARGED")
+            by_voltage = (s.voltage_v / cells - v_empty) / (v_full - v_empty)
+            remaining = max(0.0, min(1.0, min(by_charge, by_voltage + 0.15)))
+            self._bat_pub.publish(BatteryStatus(now, s.timestamp_sample_us, s.voltage_v, s.current_a, remaining,
+                                                s.discharged_mah, cells))

@@ -1,0 +1,59 @@
+"""Estimator that reads an external truth source (the simulator's ground truth, or a motion-capture
+system on hardware) through the HAL.
+
+``EST_TRUTH_ATT = 1`` reproduces the paper's SIL setup, where the simulator supplied orientation
+and position. With ``0`` it publishes only the local position and the IMU -> AHRS chain supplies the
+attitude (``--feedback sensors``). It runs at the inner-loop rate; the position is decimated to
+``EST_POS_RATE_HZ``, the rate at which the position controller then runs.
+"""
+
+from __future__ import annotations
+
+from mavfc.frames import euler_from_q
+from mavfc.modules.base import Module, ModuleContext
+from mavfc.modules.imu import IMU_RATE
+from mavfc.msgs import VehicleAngularVelocity, VehicleAttitude, VehicleLocalPosition
+from mavfc.params import Param
+
+
+class TruthEstimatorModule(Module):
+    NAME = "truth_estimator"
+    TRIGGER = None
+    RATE_PARAM = "IMU_RATE_HZ"
+    PUBLISHES = ("vehicle_attitude", "vehicle_angular_velocity", "vehicle_local_position")
+    PARAMS = (
+        IMU_RATE,
+        Param("EST_TRUTH_ATT", 1, 0, 1, "int", "", "Publish attitude and rates from the truth source (1) "
+              "or leave them to the AHRS (0)"),
+        Param("EST_POS_RATE_HZ", 100, 10, 1000, "int", "Hz", "Local position publication rate"),
+    )
+
+    def __init__(self, ctx: ModuleContext) -> None:
+        super().__init__(ctx)
+        self._att_pub = self.pub("vehicle_attitude")
+        self._rates_pub = self.pub("vehicle_angular_velocity")
+        self._lpos_pub = self.pub("vehicle_local_position")
+        self._next_pos_us = 0
+
+    def on_params(self) -> None:
+        self._att = bool(self.p("EST_TRUTH_ATT"))
+        self._pos_period_us = int(1e6 / self.p("EST_POS_RATE_HZ"))
+
+    def run(self) -> None:
+        src = self.hal.truth
+        if src is None:
+            return
+        s = src.read()
+        if s is None:
+            return
+        now = self.clock.now_us()
+        t = s.timestamp_sample_us
+        if now >= self._next_pos_us:
+            self._next_pos_us = max(self._next_pos_us + self._pos_period_us, now)
+            yaw = euler_from_q(s.q_wxyz)[2]
+            self._lpos_pub.publish(VehicleLocalPosition(
+                now, t, s.position_ned_m, s.velocity_ned_m_s, s.acceleration_ned_m_s2, yaw, True, True,
+                s.ref_lat_deg, s.ref_lon_deg, s.ref_alt_amsl_m))
+        if self._att:
+            self._att_pub.publish(VehicleAttitude(now, t, s.q_wxyz, True))
+            self._rates_pub.publish(VehicleAngularVelocity(now, t, s.rates_frd_rad_s))

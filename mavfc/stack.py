@@ -1,0 +1,44 @@
+"""The standard module set, in run order. One list for SIL, HIL and the Pi.
+
+Scheduled modules run in list order within a tick (commander first, so the mode flags are fresh;
+then the estimators, whose publications trigger the control chain). Triggered modules run in list
+order on their topic: the setpoint producers on ``vehicle_local_position`` (flight-mode manager,
+navigator) come before the position controller that consumes their output.
+"""
+
+from __future__ import annotations
+
+import mavfc.profiles  # noqa: F401  (registers the named gain profiles)
+from mavfc.modules.ahrs import AhrsModule
+from mavfc.modules.att_control import AttControlModule
+from mavfc.modules.base import Module
+from mavfc.modules.commander import CommanderModule
+from mavfc.modules.flight_mode_manager import FlightModeManagerModule
+from mavfc.modules.imu import ImuModule
+from mavfc.modules.land_detector import LandDetectorModule
+from mavfc.modules.mixer import MixerModule
+from mavfc.modules.navigator import NavigatorModule
+from mavfc.modules.pos_control import PosControlModule
+from mavfc.modules.rate_control import RateControlModule
+from mavfc.modules.sensors import SensorsModule
+from mavfc.modules.truth_estimator import TruthEstimatorModule
+
+FEEDBACKS = ("truth", "sensors")
+
+
+def flight_modules(feedback: str = "sensors") -> list[type[Module]]:
+    """``truth``: attitude, rates and position from the truth source (the paper's SIL setup).
+    ``sensors``: the IMU -> AHRS chain supplies attitude and rates; position still comes from the
+    truth source until a position estimator exists."""
+    if feedback not in FEEDBACKS:
+        raise ValueError(f"feedback must be one of {FEEDBACKS}, got {feedback!r}")
+    mods: list[type[Module]] = [CommanderModule, LandDetectorModule, SensorsModule, TruthEstimatorModule]
+    if feedback == "sensors":
+        mods += [ImuModule, AhrsModule]
+    mods += [FlightModeManagerModule, NavigatorModule, PosControlModule, AttControlModule, RateControlModule,
+             MixerModule]
+    return mods
+
+
+def feedback_overrides(feedback: str) -> dict[str, float]:
+    return {"EST_TRUTH_ATT": 1 if feedback == "truth" else 0}

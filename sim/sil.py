@@ -1,0 +1,74 @@
+"""Software-in-the-loop in one process: the simulator and the autopilot advanced in lockstep.
+
+Every control period: the plant steps ``physics_hz / rate_hz`` physics steps (an integer), the
+lockstep clock jumps to the new time, and the autopilot runs one tick, whose mixer output the
+plant applies during the next period. Nothing waits on the wall clock, so a run is deterministic
+(same seed, same numbers, bit for bit) and as fast as the CPU allows.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from mavfc.clock import Clock, LockstepClock
+from mavfc.loop import Autopilot
+from mavfc.modules.base import Module
+from mavfc.stack import feedback_overrides, flight_modules
+
+from .sitl import Simulator, SimulatorConfig
+
+
+@dataclass
+class SilConfig:
+    rate_hz: int = 250  # inner-loop (IMU / control) rate
+    physics_hz: int = 1000
+    seed: int = 0
+    feedback: str = "sensors"  # "truth" or "sensors"
+    profile: str = "default"
+    integrator: str = "semi_implicit"
+    params: dict[str, float] = field(default_factory=dict)
+    home: tuple[float, float, float] = (47.397742, 8.545594, 488.0)
+    wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    wind_gust_sigma_m_s: float = 0.0
+
+
+class Sil:
+    def __init__(self, cfg: SilConfig | None = None, extra_modules: Sequence[type[Module]] = (),
+                 peer_clock: Clock | None = None) -> None:
+        self.cfg = cfg = cfg or SilConfig()
+        if cfg.physics_hz % cfg.rate_hz:
+            raise ValueError(f"physics rate {cfg.physics_hz} Hz must be a multiple of the control rate "
+                             f"{cfg.rate_hz} Hz (lockstep needs an integer ratio)")
+        lat, lon, alt = cfg.home
+        self.sim = Simulator(SimulatorConfig(
+            physics_hz=cfg.physics_hz, imu_hz=cfg.rate_hz, seed=cfg.seed, integrator=cfg.integrator,
+            sensor_noise=cfg.feedback == "sensors", home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+            wind_ned_m_s=cfg.wind_ned_m_s, wind_gust_sigma_m_s=cfg.wind_gust_sigma_m_s))
+        self.clock = LockstepClock()
+        overrides = {"IMU_RATE_HZ": cfg.rate_hz, **feedback_overrides(cfg.feedback), **cfg.params}
+        self.ap = Autopilot(self.sim.hal(), self.clock, [*flight_modules(cfg.feedback), *extra_modules],
+                            profile=cfg.profile, param_overrides=overrides, peer_clock=peer_clock)
+        self.period_us = 1_000_000 // cfg.rate_hz
+        self.bus = self.ap.bus
+
+    @property
+    def t_s(self) -> float:
+        return self.clock.now_us() * 1e-6
+
+    def step(self) -> None:
+        t = self.clock.now_us() + self.period_us
+        self.sim.step_to(t)
+        self.clock.set_us(t)
+        self.ap.tick()
+
+    def run_for(self, seconds: float, each_tick: Callable[[Sil], None] | None = None) -> None:
+        n = int(round(seconds * 1e6 / self.period_us))
+        step = self.step
+        if each_tick is None:
+            for _ in range(n):
+                step()
+        else:
+            for _ in range(n):
+                step()
+                each_tick(self)

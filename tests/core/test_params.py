@@ -1,0 +1,60 @@
+import math
+
+import pytest
+
+from mavfc.params import Param, ParamRegistry, axis_params
+
+
+def _reg() -> ParamRegistry:
+    r = ParamRegistry()
+    r.declare([Param("B_GAIN", 1.0, 0.0, 5.0), Param("A_MODE", 2, 0, 3, "int")])
+    return r
+
+
+def test_stable_sorted_indices_and_types():
+    r = _reg()
+    assert r.names() == ["A_MODE", "B_GAIN"]
+    assert r.index("B_GAIN") == 1
+    assert isinstance(r.get("A_MODE"), int)
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, 6.0, -1.0, "abc"])
+def test_bad_values_refused_and_old_value_kept(value):
+    r = _reg()
+    res = r.set("B_GAIN", value)
+    assert not res.ok and res.reason
+    assert r.get("B_GAIN") == 1.0 and res.value == 1.0
+
+
+def test_int_param_refuses_fraction_and_unknown_name():
+    r = _reg()
+    assert not r.set("A_MODE", 1.5).ok
+    assert not r.set("NOPE", 1.0).ok
+
+
+def test_change_notifies_once_and_persists_atomically(tmp_path):
+    r = _reg()
+    seen = []
+    r.on_change(lambda n, v: seen.append((n, v)))
+    r.autosave_path = tmp_path / "params.txt"
+    assert r.set("B_GAIN", 2.5).ok
+    assert r.set("B_GAIN", 2.5).ok  # unchanged: no second notification
+    assert seen == [("B_GAIN", 2.5)]
+    r2 = _reg()
+    assert r2.load(tmp_path / "params.txt") == []
+    assert r2.get("B_GAIN") == 2.5
+
+
+def test_load_skips_garbage_lines(tmp_path):
+    p = tmp_path / "p.txt"
+    p.write_text("B_GAIN 9\nA_MODE 1\nJUNK\nUNKNOWN 3\n")
+    r = _reg()
+    problems = r.load(p)
+    assert len(problems) == 3 and r.get("A_MODE") == 1 and r.get("B_GAIN") == 1.0
+
+
+def test_names_limited_to_16_chars_and_axis_template():
+    with pytest.raises(ValueError):
+        Param("THIS_NAME_IS_TOO_LONG", 0.0)
+    ps = axis_params("MC_", {"ROLLRATE": {"P": 0.1, "I": 0.2}}, unit="", what="x")
+    assert [p.name for p in ps] == ["MC_ROLLRATE_P", "MC_ROLLRATE_I"]
