@@ -121,7 +121,9 @@ class _Mission(_Mode):
                 self.nav.cruise_speed = it.speed_m_s
             i += 1
         self.run_end = i
-        self.traj = LineTrajectory(acceptance_radius_m=self.nav.p("NAV_ACC_RAD"))
+        self.traj = LineTrajectory(sample_spacing_m=self.nav.p("NAV_LINE_STEP"),
+                                   acceptance_radius_m=self.nav.p("NAV_ACC_RAD"),
+                                   lookahead_m=self.nav.p("NAV_LOOKAHEAD"))
         self.traj.set_cruise_speed(self.nav.cruise_speed)
         self.traj.set_waypoints(wps)
 
@@ -174,6 +176,8 @@ class NavigatorModule(Module):
         Param("MPC_LAND_SPEED", 0.7, 0.2, 3.0, unit="m/s", description="Landing descent speed"),
         Param("MPC_XY_CRUISE", 1.0, 0.1, 20.0, unit="m/s", description="Mission cruise speed"),
         Param("NAV_ACC_RAD", 0.3, 0.05, 10.0, unit="m", description="Default waypoint acceptance radius"),
+        Param("NAV_LINE_STEP", 0.05, 0.01, 5.0, unit="m", description="Spacing of the line points on a leg"),
+        Param("NAV_LOOKAHEAD", 0.5, 0.05, 20.0, unit="m", description="How far the carrot may lead the vehicle"),
     )
 
     def __init__(self, ctx: ModuleContext) -> None:
