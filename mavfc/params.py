@@ -134,7 +134,7 @@ class ParamRegistry:
                 return SetResult(False, self._values[name], f"{name}: integer parameter")
             v = int(v)
         if v < p.min or v > p.max:
-            return SetResult(False, self._values[name], f"{name}: {value:g} outside [{p.min:g}, {p.max:g}]")
+            return SetResult(False, self._values[name], f"{name}: {v:g} outside [{p.min:g}, {p.max:g}]")
         return SetResult(True, v)
 
     def set(self, name: str, value: float, notify: bool = True) -> SetResult:
