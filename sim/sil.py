@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from mavfc.clock import Clock, LockstepClock
 from mavfc.loop import Autopilot
 from mavfc.modules.base import Module
+from mavfc.params import ParamRegistry
 from mavfc.stack import feedback_overrides, flight_modules
 
 from .sitl import Simulator, SimulatorConfig
@@ -35,7 +36,7 @@ class SilConfig:
 
 class Sil:
     def __init__(self, cfg: SilConfig | None = None, extra_modules: Sequence[type[Module]] = (),
-                 peer_clock: Clock | None = None) -> None:
+                 peer_clock: Clock | None = None, params: ParamRegistry | None = None) -> None:
         self.cfg = cfg = cfg or SilConfig()
         if cfg.physics_hz % cfg.rate_hz:
             raise ValueError(f"physics rate {cfg.physics_hz} Hz must be a multiple of the control rate "
@@ -46,11 +47,27 @@ class Sil:
             sensor_noise=cfg.feedback == "sensors", home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
             wind_ned_m_s=cfg.wind_ned_m_s, wind_gust_sigma_m_s=cfg.wind_gust_sigma_m_s))
         self.clock = LockstepClock()
-        overrides = {"IMU_RATE_HZ": cfg.rate_hz, **feedback_overrides(cfg.feedback), **cfg.params}
-        self.ap = Autopilot(self.sim.hal(), self.clock, [*flight_modules(cfg.feedback), *extra_modules],
-                            profile=cfg.profile, param_overrides=overrides, peer_clock=peer_clock)
+        self._modules = [*flight_modules(cfg.feedback), *extra_modules]
+        self._peer_clock = peer_clock
         self.period_us = 1_000_000 // cfg.rate_hz
+        self._boot(params)
+
+    def _boot(self, params: ParamRegistry | None) -> None:
+        cfg = self.cfg
+        overrides = {"IMU_RATE_HZ": cfg.rate_hz, **feedback_overrides(cfg.feedback), **cfg.params}
+        self.ap = Autopilot(self.sim.hal(), self.clock, self._modules, params=params, profile=cfg.profile,
+                            param_overrides=overrides, peer_clock=self._peer_clock)
         self.bus = self.ap.bus
+
+    def reboot(self, params: ParamRegistry | None = None) -> None:
+        """Restart the autopilot (PREFLIGHT_REBOOT_SHUTDOWN) on the same simulated vehicle: a new
+        bus, new modules, parameters from ``params`` (e.g. reloaded from the parameter file)."""
+        for m in self.ap.modules:
+            close = getattr(m, "close", None)
+            if close is not None:
+                close()
+        self.sim.set_motors((0.0, 0.0, 0.0, 0.0), False)
+        self._boot(params)
 
     @property
     def t_s(self) -> float:

@@ -20,7 +20,7 @@ Defaults follow PX4 (MC_ROLL_P 6.5, MC_PITCH_P 6.5, MC_YAW_P 2.8, MC_ROLLRATE_MA
 MC_YAWRATE_MAX 200 deg/s, MC_YAW_WEIGHT 0.4). Both classes are stateless between calls (no
 integrators), so they need no reset and can be swapped at any time without a bump.
 
-Cost (timeit, dev VM): Euler ~1.6 us, quaternion ~3.5 us per ``update``.
+Cost (timeit best-of-5, dev VM): Euler ~0.95 us, quaternion ~2.4 us per ``update``.
 """
 
 from __future__ import annotations

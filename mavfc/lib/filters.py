@@ -15,7 +15,8 @@ Conventions shared by both classes:
 * ``set_cutoff`` keeps the current output (re-seeds the state) so a live parameter change does
   not kick the loop.
 
-Cost (CPython 3.11, the dev VM): ``LowPass1.update`` ~0.15 us, ``LowPass2.update`` ~0.25 us.
+Cost (timeit best-of-5, CPython 3.11, the dev VM): ``LowPass1.update`` ~0.07 us, ``LowPass2.update``
+~0.14 us.
 """
 
 from __future__ import annotations

@@ -17,6 +17,18 @@ quaternion kinematics ``q_dot = q (x) (0, w) / 2`` and the magnetometer part nee
 reference's earth field ``b = (b_x, 0, b_z)`` only assumes world x points to magnetic north in
 the horizontal plane, which NED does, and it takes ``b_z`` (positive = down in NED) as measured.
 
+**One deliberate deviation from the C code (MARG).** The C code sets ``_2bx = sqrt(hx^2 + hy^2)``
+and ``_2bz = h_z`` and then uses them where the paper's equations have ``2 b_x`` and ``2 b_z``:
+its reference field is *half* the measured one. The minimiser is the same, but the residual at
+the true attitude is then ``m_hat / 2`` instead of 0, so the (normalised) gradient near the
+optimum points mostly along ``q`` and is thrown away by the renormalisation: the correction
+gain collapses. Measured: a 115 deg heading error was still 3 deg off after 40 s (and the tilt
+wandered by up to 9 deg meanwhile); with the paper's ``2 b`` it is within 1 deg in 12 s and
+converges exactly. This port uses the paper's equations (``_2bx = 2 |h_xy|``, ``_2bz = 2 h_z``).
+The IMU variant is the C code exactly. As with any Madgwick MARG, the magnetometer term also acts
+on roll/pitch, so a large heading error (or a magnetic disturbance) tilts the estimate while it
+is being corrected; start with :meth:`Madgwick.init_from_accel` *with* the magnetometer.
+
 **Gyro bias.** The normalised gradient step ``s_hat`` corresponds to the angular-rate error
 ``w_err = 2 q* (x) s_hat`` (body frame). The filter corrects at ``-beta`` times it, so a constant
 gyro bias ``b`` is balanced by a persistent ``w_err`` along ``b``; integrating ``bias += zeta
@@ -27,7 +39,7 @@ Note: the normalised gradient makes the correction sliding-mode-like (constant m
 ``beta``); without sensor noise a bias smaller than ``2 beta`` leaves only an O(beta dt) offset.
 With real accelerometer noise the gradient direction is randomised near the optimum, the
 correction becomes effectively proportional and an uncompensated bias leaves an offset of order
-``bias * noise / beta`` -- the offset the bias estimate removes (``tests/lib/test_madgwick.py``
+``bias * noise / beta`` -- the offset the bias estimate removes (``tests/lib/test_lib_madgwick.py``
 shows both with MPU-6050 noise).
 
 **Linear-acceleration compensation.** In accelerated flight the accelerometer measures
@@ -38,9 +50,10 @@ correction step. **Norm gate**: when ``| |a| - g | > accel_reject_frac * g`` (af
 the accelerometer is not trusted and the step is gyro-only (0 or inf disables the gate). Inputs
 are in SI units (m/s^2, rad/s, any unit for the magnetometer: it is normalised).
 
-Cost (timeit, CPython 3.11 on the dev VM, ``tests/lib/test_madgwick.py::test_cost_per_call``
-prints it with ``-s``): ``update_imu`` ~3.3 us with bias estimation on (~3 us without, ~4 us with
-acceleration compensation); ``update_marg`` ~6.5 us.
+Cost (timeit best-of-5, CPython 3.11 on the dev VM; ``tests/lib/test_lib_madgwick.py::
+test_cost_per_call`` prints it with ``-s``): ``update_imu`` ~1.5 us (bias estimation off),
+~1.8 us (on), ~2.0 us with acceleration compensation; ``update_marg`` ~2.6 / ~3.0 us. The
+machine is noisy (+-40 %); the perf anchors measured a plain float port at 3.0 / 7.0 us.
 """
 
 from __future__ import annotations
@@ -57,6 +70,10 @@ _sqrt = math.sqrt
 _isfinite = math.isfinite
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)
 _G = GRAVITY_M_S2
+# A gradient below 1e-12 is round-off at the optimum: normalising it would turn noise into a
+# full-size beta step in a random direction, so the correction is skipped (the reference code
+# only skips an exact zero).
+_GRAD_EPS2 = 1e-24
 
 
 @runtime_checkable
@@ -168,6 +185,11 @@ class Madgwick:
     def q(self) -> Quat:
         return self._q
 
+    @q.setter
+    def q(self, q: Quat) -> None:
+        """Hand an attitude over (bumpless strategy swap); normalised, bias estimate kept."""
+        self._q = q_normalize(tuple(float(v) for v in q))  # type: ignore[arg-type]
+
     @property
     def rates(self) -> Vec3:
         """Bias-corrected body rates of the last update (rad/s, FRD)."""
@@ -239,7 +261,7 @@ class Madgwick:
                   + _8q2 * q2q2 + _4q2 * az)
             s3 = 4.0 * q1q1 * q3 - _2q1 * ax + 4.0 * q2q2 * q3 - _2q2 * ay
             sn = s0 * s0 + s1 * s1 + s2 * s2 + s3 * s3
-            if sn > 0.0:
+            if sn > _GRAD_EPS2:
                 used = True
                 inv = 1.0 / _sqrt(sn)
                 s0 *= inv
@@ -337,9 +359,9 @@ class Madgwick:
                   - mx * q2q2 - mx * q3q3)
             hy = (_2q0mx * q3 + my * q0q0 - _2q0mz * q1 + _2q1mx * q2 - my * q1q1 + my * q2q2
                   + _2q2 * mz * q3 - my * q3q3)
-            _2bx = _sqrt(hx * hx + hy * hy)
-            _2bz = (-_2q0mx * q2 + _2q0my * q1 + mz * q0q0 + _2q1mx * q3 - mz * q1q1 + _2q2 * my * q3
-                    - mz * q2q2 + mz * q3q3)
+            _2bx = 2.0 * _sqrt(hx * hx + hy * hy)
+            _2bz = 2.0 * (-_2q0mx * q2 + _2q0my * q1 + mz * q0q0 + _2q1mx * q3 - mz * q1q1 + _2q2 * my * q3
+                          - mz * q2q2 + mz * q3q3)
             _4bx = 2.0 * _2bx
             _4bz = 2.0 * _2bz
             # objective residuals shared by the four gradient components
@@ -351,14 +373,14 @@ class Madgwick:
             fb2 = _2bx * (q0q2 + q1q3) + _2bz * (0.5 - q1q1 - q2q2) - mz
             s0 = (-_2q2 * fg0 + _2q1 * fg1 - _2bz * q2 * fb0 + (-_2bx * q3 + _2bz * q1) * fb1
                   + _2bx * q2 * fb2)
-            s1 = (_2q2 * fg0 + _2q3 * fg1 - 4.0 * q1 * fg2 + _2bz * q3 * fb0
+            s1 = (_2q3 * fg0 + _2q0 * fg1 - 4.0 * q1 * fg2 + _2bz * q3 * fb0
                   + (_2bx * q2 + _2bz * q0) * fb1 + (_2bx * q3 - _4bz * q1) * fb2)
             s2 = (-_2q0 * fg0 + _2q3 * fg1 - 4.0 * q2 * fg2 + (-_4bx * q2 - _2bz * q0) * fb0
                   + (_2bx * q1 + _2bz * q3) * fb1 + (_2bx * q0 - _4bz * q2) * fb2)
             s3 = (_2q1 * fg0 + _2q2 * fg1 + (-_4bx * q3 + _2bz * q1) * fb0
                   + (-_2bx * q0 + _2bz * q2) * fb1 + _2bx * q1 * fb2)
             sn = s0 * s0 + s1 * s1 + s2 * s2 + s3 * s3
-            if sn > 0.0:
+            if sn > _GRAD_EPS2:
                 used = True
                 inv = 1.0 / _sqrt(sn)
                 s0 *= inv

@@ -56,7 +56,7 @@ Desaturation (attitude priority, after PX4's ``MultirotorMixer`` in air mode):
 Disarmed gives all zeros (motors stopped), no flags. Non-finite inputs count as 0 (and are
 flagged on nothing); NaN never reaches a motor.
 
-Cost: ``mix`` ~1.3 us per call (timeit, dev VM).
+Cost: ``mix`` ~0.65 us per call (timeit best-of-5, dev VM; ~0.7 us when desaturating).
 """
 
 from __future__ import annotations

@@ -26,8 +26,8 @@ Design choices and why:
 Output: ``clamp(P + I + D + feedforward, +-output_limit)``, with I the integrator *after* this
 step's update.
 
-Cost: ``update`` ~0.8 us per call (timeit, CPython 3.11 on the dev VM, D filter on and D from
-the measurement derivative; ``tests/lib/test_pid.py`` prints the figure with ``-s``).
+Cost: ``update`` ~0.45 us per call (timeit best-of-5, CPython 3.11 on the dev VM, D filter on and
+D from the measurement derivative; ``tests/lib/test_lib_pid.py`` prints the figure with ``-s``).
 """
 
 from __future__ import annotations

@@ -45,8 +45,8 @@ Thrust shaping, shared by both strategies (PX4 ``PositionControl``):
 Why NaN-safe: a non-finite result (NaN position estimate with a finite setpoint, NaN yaw) returns
 the previous output and leaves the integrators untouched; so does ``dt <= 0``.
 
-Cost (timeit, dev VM): ~6 us (paper) and ~6 us (cascade) per ``update``; the position loop runs at
-50-250 Hz, so these were not unrolled to the last microsecond.
+Cost (timeit best-of-5, dev VM): ~2.5 us (paper) and ~2.3 us (cascade) per ``update``; the
+position loop runs at 50-250 Hz, so the paper strategy keeps its three Pid objects.
 """
 
 from __future__ import annotations
@@ -218,8 +218,8 @@ class PaperPositionControl(_PositionControlBase):
       mixer's ``thrust_saturation`` or the thrust-limit flag of the previous step.
 
     Default gains are for a generic ~1.5 kg quad with attitude loops much faster than 2 rad/s:
-    xy ``(0.25, 0.0, 0.25)`` (the paper uses no x/y integral either) -> about 1.6 rad/s natural frequency; z ``(0.2, 0.05, 0.16)`` at
-    hover 0.5 (z gains scale with the hover thrust).
+    xy ``(0.25, 0.0, 0.25)`` (the paper uses no x/y integral either) -> about 1.6 rad/s natural
+    frequency; z ``(0.2, 0.05, 0.16)`` at hover 0.5 (z gains scale with the hover thrust).
     """
 
     __slots__ = ("_pid_x", "_pid_y", "_pid_z", "_sat_x", "_sat_y", "_i_lim_xy")
@@ -490,6 +490,8 @@ def _constrain_xy(v0x: float, v0y: float, v1x: float, v1y: float, vmax: float) -
         k = vmax / n0
         return v0x * k, v0y * k
     a = v1x * v1x + v1y * v1y
+    if not a > 0.0:
+        return sx, sy  # only reachable with NaN input: let the caller's NaN guard see it
     b = 2.0 * (v0x * v1x + v0y * v1y)
     c = n0 * n0 - vmax * vmax
     disc = b * b - 4.0 * a * c

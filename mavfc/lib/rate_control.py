@@ -27,10 +27,11 @@ Choices, after PX4:
 * Non-finite results never leave: an axis whose torque comes out non-finite (NaN gyro) outputs 0
   and keeps its state; ``dt <= 0`` or non-finite returns the previous torque.
 
-Why unrolled floats rather than three :class:`mavfc.lib.pid.Pid` objects: measured with timeit on
-the dev VM (CPython 3.11), this ``update`` costs ~2.3 us per call against ~3.6 us for three
-``Pid.update`` calls plus tuple packing; it is the 1 kHz inner loop, so the 1.5x matters.
-``tests/lib/test_rate_control.py::test_cost_per_call`` prints the figure with ``-s``.
+Why unrolled floats rather than three :class:`mavfc.lib.pid.Pid` objects: measured with timeit
+(best of 7 x 100k, CPython 3.11, dev VM), this ``update`` costs ~1.2 us per call against ~1.5 us
+for three ``Pid.update`` calls plus the NaN handling and tuple packing -- and it does more (PX4's
+I-gain fade). 20 % on the 1 kHz inner loop is measurable, so the axes stay unrolled.
+``tests/lib/test_lib_rate_control.py::test_cost_per_call`` prints the figure with ``-s``.
 """
 
 from __future__ import annotations

@@ -19,8 +19,9 @@ What is fixed or extended here, and why:
   point was accepted.
 * **Spacing by distance** (``sample_spacing_m``, default 0.25 m) instead of a fixed count, so
   long and short legs get the same carrot step: ``N = ceil(length / spacing)`` (at least 1).
-* **Per-waypoint acceptance radius and hold time.** A waypoint is reached when the vehicle is
-  within its radius (NaN = the default ``acceptance_radius_m``); the follower then holds it until
+* **Per-waypoint acceptance radius and hold time.** A waypoint is reached as soon as the vehicle
+  is within its radius (NaN = the default ``acceptance_radius_m``), checked every step, whatever
+  is left of the line (so a large "fly-by" radius takes effect); the follower then holds it until
   ``hold_time_s`` has elapsed on the caller's clock (``t_s`` is passed in; no clock is read).
   Intermediate points use the default radius.
 * **Implicit line queue.** ``line`` is represented by (start, end, N, index of the front) and
@@ -31,19 +32,23 @@ What is fixed or extended here, and why:
 
 **Cruise mode** (``set_cruise_speed(v > 0)``, off by default = the paper's algorithm). Jumping
 the carrot point to point only as the vehicle reaches each one makes the vehicle crawl (the
-position error never exceeds about one spacing). In cruise mode the front point is also popped
-when its *scheduled* time has come, ``t >= t_leg_start + s_i / v`` (``s_i`` = distance of point i
-along the leg), provided the point after it is within ``lookahead_m`` of the vehicle: the carrot
-advances along the line at the cruise speed but never more than ``lookahead_m`` ahead of the
-vehicle, and never beyond the waypoint (the end point is popped only by acceptance).
-:attr:`target_velocity` is then the leg direction times the cruise speed (a feed-forward for the
-position controller), and zero once the carrot sits on the waypoint or while holding. Choose
-``sample_spacing_m`` about ``v * dt`` of the calling loop (e.g. 0.04 m at 2 m/s and 50 Hz) so the
-carrot moves smoothly, and ``lookahead_m`` about ``v / kp_position`` so the feed-forward and the
-position error agree when the carrot stops at the waypoint. This is the discrete algorithm with
-time-driven pops, rather than a continuous carrot, so the paper's mode stays a special case.
+position error never exceeds about one spacing, so the speed is about spacing x position gain).
+In cruise mode the line points are popped by *schedule* instead of by proximity: point i (at
+``s_i = i * step`` along the leg) is popped once ``t >= t_leg_start + s_i / v``, but only while
+the point after it is no more than ``lookahead_m`` ahead of the vehicle's along-track position.
+So the carrot advances along the line at the cruise speed, waits for a vehicle that falls
+behind, and never passes the waypoint (which is left only by acceptance). Popping by proximity
+as well would let a follower that uses the feed-forward push the carrot faster than the
+schedule (the carrot always sits one radius ahead of it), so proximity pops are not used in
+this mode. :attr:`target_velocity` is then the leg direction times the cruise speed (a
+feed-forward for the position controller), and zero once the carrot sits on the waypoint or
+while holding. Choose ``sample_spacing_m`` about ``v * dt`` of the calling loop (e.g. 0.04 m at
+2 m/s and 50 Hz) so the carrot moves smoothly, and ``lookahead_m`` about ``v / kp_position`` so
+the feed-forward and the position error agree when the carrot stops at the waypoint. This is
+the discrete algorithm with time-driven pops rather than a continuous carrot, so the paper's
+mode stays a special case of the same code path.
 
-Cost: ``update`` ~1-2 us per call in the common case (one distance check).
+Cost: ``update`` ~0.8 us per call in the common case (timeit best-of-5, dev VM).
 """
 
 from __future__ import annotations
@@ -62,7 +67,13 @@ _ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
 class LineTrajectory:
-    """Waypoint follower producing a position target (and a velocity hint) each step."""
+    """Waypoint follower producing a position target (and a velocity hint) each step.
+
+    ``sample_spacing_m``: maximum distance between line points; ``acceptance_radius_m``: default
+    waypoint radius and the radius of the intermediate points (paper mode); ``cruise_speed_m_s``:
+    0 = the paper's algorithm, > 0 = cruise mode; ``lookahead_m``: cruise mode only, how far the
+    carrot may run ahead of the vehicle along the leg.
+    """
 
     __slots__ = ("_spacing", "_radius", "_lookahead", "_cruise",
                  "_wps", "_next", "_cur", "_reached",
@@ -230,46 +241,50 @@ class LineTrajectory:
             self._target_vel = _ZERO3
             return self._target
         r2_line = self._radius * self._radius
-        look2 = self._lookahead * self._lookahead
         cruise = self._cruise
-        vel = _ZERO3
         # Each pass either returns or changes state (leg -> hold -> next leg), so the loop ends.
         while True:
             if self._leg_n:
-                n = self._leg_n
-                i = self._leg_i
-                while True:
-                    fx, fy, fz = self._point(i)
-                    ddx = fx - px
-                    ddy = fy - py
-                    ddz = fz - pz
-                    d2 = ddx * ddx + ddy * ddy + ddz * ddz
-                    if i >= n:
-                        if d2 <= self._leg_r2:
-                            break  # waypoint reached
-                        self._leg_i = i
-                        self._target = self._leg_end
-                        self._target_vel = _ZERO3
-                        return self._target
-                    if d2 <= r2_line:
-                        i += 1
-                        continue
-                    if cruise > 0.0 and t_s >= self._leg_t0 + i * self._leg_step / cruise:
-                        nx, ny, nz = self._point(i + 1)
-                        ex = nx - px
-                        ey = ny - py
-                        ez = nz - pz
-                        if ex * ex + ey * ey + ez * ez <= look2:
-                            i += 1
-                            continue
-                    self._leg_i = i
+                end = self._leg_end
+                ex = end[0] - px
+                ey = end[1] - py
+                ez = end[2] - pz
+                if ex * ex + ey * ey + ez * ez > self._leg_r2:
+                    n = self._leg_n
+                    i = self._leg_i
                     if cruise > 0.0:
+                        # schedule-driven carrot, at most lookahead ahead (along the leg)
+                        s0 = self._leg_start
                         d = self._leg_dir
-                        vel = (d[0] * cruise, d[1] * cruise, d[2] * cruise)
-                    self._target = (fx, fy, fz)
-                    self._target_vel = vel
+                        s_veh = (px - s0[0]) * d[0] + (py - s0[1]) * d[1] + (pz - s0[2]) * d[2]
+                        step = self._leg_step
+                        due = (t_s - self._leg_t0) * cruise
+                        limit = s_veh + self._lookahead
+                        while i < n and i * step <= due and (i + 1) * step <= limit:
+                            i += 1
+                    else:
+                        # the paper: pop the front once the vehicle is within the radius of it
+                        while i < n:
+                            fx, fy, fz = self._point(i)
+                            dx = fx - px
+                            dy = fy - py
+                            dz = fz - pz
+                            if dx * dx + dy * dy + dz * dz > r2_line:
+                                break
+                            i += 1
+                    self._leg_i = i
+                    if i >= n:
+                        self._target = end
+                        self._target_vel = _ZERO3
+                    else:
+                        self._target = self._point(i)
+                        if cruise > 0.0:
+                            d = self._leg_dir
+                            self._target_vel = (d[0] * cruise, d[1] * cruise, d[2] * cruise)
+                        else:
+                            self._target_vel = _ZERO3
                     return self._target
-                # reached the waypoint of this leg
+                # within the waypoint's acceptance radius: reached (whatever is left of the line)
                 self._leg_n = 0
                 self._reached.append(self._cur)
                 self._holding = True

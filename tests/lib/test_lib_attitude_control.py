@@ -103,15 +103,15 @@ def test_converges_with_ideal_rate_integrator_and_antipodal_flips(cls, start, go
     q_goal = q_from_euler(*goal)
     err = _angle_between(q, q_goal)
     # WHEN the loop runs, with the state quaternion sign flipped every step (PX4's unwinding test)
-    for i in range(MAX_ITERATIONS):
+    steps = 0
+    while err >= CONVERGED_RAD and steps < MAX_ITERATIONS:
         rates = ctrl.update(q, goal[0], goal[1], goal[2], 0.0)
         q = _integrate(q, rates, DT)
         q = (-q[0], -q[1], -q[2], -q[3])
         err = _angle_between(q, q_goal)
-        if err < CONVERGED_RAD:
-            break
+        steps += 1
     # THEN it converges within the iteration budget (a sign flip must not make it unwind)
-    assert err < CONVERGED_RAD, f"{cls.__name__} stuck at {math.degrees(err):.3f} deg after {i} steps"
+    assert err < CONVERGED_RAD, f"{cls.__name__} stuck at {math.degrees(err):.3f} deg after {steps} steps"
 
 
 @pytest.mark.parametrize(("start", "goal"), START_GOAL)
