@@ -54,7 +54,9 @@ class Sil:
 
     def _boot(self, params: ParamRegistry | None) -> None:
         cfg = self.cfg
-        overrides = {"IMU_RATE_HZ": cfg.rate_hz, **feedback_overrides(cfg.feedback), **cfg.params}
+        # What an operator sets for the flying site: the simulated field's declination.
+        site = {"ATT_MAG_DECL": self.sim.params.mag.declination_deg}
+        overrides = {"IMU_RATE_HZ": cfg.rate_hz, **feedback_overrides(cfg.feedback), **site, **cfg.params}
         self.ap = Autopilot(self.sim.hal(), self.clock, self._modules, params=params, profile=cfg.profile,
                             param_overrides=overrides, peer_clock=self._peer_clock)
         self.bus = self.ap.bus

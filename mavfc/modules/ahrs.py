@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 
+from mavfc.frames import q_mul
 from mavfc.lib.madgwick import AHRS_FILTERS
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.msgs import VehicleAngularVelocity, VehicleAttitude
@@ -36,7 +37,9 @@ class AhrsModule(Module):
               ", ".join(f"{i} = {n}" for i, n in enumerate(_ALGOS))),
         Param("ATT_BETA", 0.05, 0.0, 2.0, unit="", description="Madgwick gain (accelerometer/magnetometer trust)"),
         Param("ATT_ZETA", 0.01, 0.0, 1.0, unit="", description="Madgwick gyro-bias gain (0 = no bias estimate)"),
-        Param("ATT_MAG_EN", 0, 0, 1, "int", "", "Use the magnetometer (MARG variant) when one is present"),
+        Param("ATT_MAG_EN", 1, 0, 1, "int", "", "Use the magnetometer (MARG variant) when one is present"),
+        Param("ATT_MAG_DECL", 0.0, -180.0, 180.0, unit="deg", description="Magnetic declination (east +): "
+              "turns the MARG heading from magnetic to true north"),
         Param("ATT_ACC_COMP", 1, 0, 1, "int", "", "Compensate accelerometer for the vehicle's own acceleration"),
     )
 
@@ -62,6 +65,8 @@ class AhrsModule(Module):
             self._algo = algo
         self._filter.set_gains(self.p("ATT_BETA"), self.p("ATT_ZETA"))
         self._use_mag = bool(self.p("ATT_MAG_EN"))
+        half = math.radians(self.p("ATT_MAG_DECL")) * 0.5
+        self._decl_q = (math.cos(half), 0.0, 0.0, math.sin(half))  # rotation about world down
         self._acc_comp = bool(self.p("ATT_ACC_COMP"))
 
     def run(self) -> None:
@@ -93,6 +98,8 @@ class AhrsModule(Module):
             f.update_imu(imu.gyro_frd_rad_s, imu.accel_frd_m_s2, dt, comp)
             yaw_valid = False
         q = f.q
+        if yaw_valid and self._decl_q[3]:  # the filter's world is magnetic NED; publish true NED
+            q = q_mul(self._decl_q, q)
         if not all(map(math.isfinite, q)):  # never publish NaN: restart from the accelerometer
             f.init_from_accel(imu.accel_frd_m_s2, self._mag)
             return

@@ -304,6 +304,10 @@ class CommanderModule(Module):
                 self._ack(cmd, CommandResult.UNSUPPORTED)
             else:
                 h(cmd)
+        if self._home is None and not self.armed:
+            lpos = self._lpos_sub.latest()
+            if lpos is not None and lpos.xy_valid and math.isfinite(lpos.ref_lat_deg):
+                self._set_home()  # as PX4: home is where the vehicle boots, reset at arming
         self._track_offboard()
         self._auto_disarm()
         self._publish()
