@@ -291,9 +291,10 @@ class TrajectorySetpoint(NamedTuple):
     timestamp_us: int
     timestamp_sample_us: int
     position_ned_m: Vec3 = VEC3_NAN
-    velocity_ned_m_s: Vec3 = VEC3_NAN
+    velocity_ned_m_s: Vec3 = VEC3_NAN  # feed-forward when the position is also set
     yaw_rad: float = NAN
     yaw_rate_rad_s: float = NAN
+    acceleration_ned_m_s2: Vec3 = VEC3_NAN  # feed-forward
 
 
 class VehicleAttitudeSetpoint(NamedTuple):

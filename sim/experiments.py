@@ -148,7 +148,7 @@ def _fly(run: Run, setup: Callable[[Pilot], None], step: Callable[[Pilot], None]
                 extra(s, row)
             run.rows.append(row)
 
-    sil.step()  # one tick so the estimators publish before arming
+    sil.run_for(0.5)  # on the ground: let the estimators start before arming (pre-arm checks need them)
     setup(pilot)
     sil.run_for(SETTLE_S, tick)
     run.t_step = sil.t_s

@@ -394,7 +394,10 @@ class CascadePositionControl(_PositionControlBase):
         self._last = (0.0, 0.0, self._hover)
 
     def update(self, pos: Vec3, vel: Vec3, pos_sp: Vec3, vel_sp: Vec3, yaw: float, dt: float,
-               thrust_saturation: int = 0, acc: Vec3 | None = None) -> tuple[float, float, float]:
+               thrust_saturation: int = 0, acc: Vec3 | None = None,
+               acc_sp: Vec3 | None = None) -> tuple[float, float, float]:
+        """``acc_sp`` (NED m/s^2, NaN components = none): acceleration feed-forward from a trajectory,
+        so the vehicle does not have to lag the carrot to build the error that accelerates it."""
         if not 0.0 < dt < _INF:
             return self._last
         px, py, pz = pos
@@ -439,6 +442,11 @@ class CascadePositionControl(_PositionControlBase):
         a_n = self._kpv_xy * ex + self._ix - self._kdv_xy * ax
         a_e = self._kpv_xy * ey + self._iy - self._kdv_xy * ay
         a_d = self._kpv_z * ez + self._iz - self._kdv_z * az
+        if acc_sp is not None:
+            gx, gy, gz = acc_sp
+            a_n += gx if gx == gx else 0.0
+            a_e += gy if gy == gy else 0.0
+            a_d += gz if gz == gz else 0.0
 
         hover = self._hover
         roll, pitch, thrust, tan_t, vsat = attitude_from_acceleration(

@@ -75,7 +75,8 @@ class LineTrajectory:
     carrot may run ahead of the vehicle along the leg.
     """
 
-    __slots__ = ("_spacing", "_radius", "_lookahead", "_cruise",
+    __slots__ = ("_spacing", "_radius", "_lookahead", "_cruise", "_accel", "_leg_len", "_leg_v", "_leg_a",
+                 "_target_acc",
                  "_wps", "_next", "_cur", "_reached",
                  "_leg_n", "_leg_i", "_leg_start", "_leg_end", "_leg_step", "_leg_dir", "_leg_t0",
                  "_leg_r2", "_holding", "_hold_until", "_finished", "_target", "_target_vel",
@@ -93,6 +94,11 @@ class LineTrajectory:
         self._radius = r
         self._lookahead = 1.0
         self._cruise = 0.0
+        self._accel = 0.0
+        self._leg_len = 0.0
+        self._leg_v = 0.0
+        self._leg_a = 0.0
+        self._target_acc: Vec3 = _ZERO3
         self.set_cruise_speed(cruise_speed_m_s)
         self.set_lookahead(lookahead_m)
         self._wps: tuple[Waypoint, ...] = ()
@@ -108,6 +114,41 @@ class LineTrajectory:
         """Carrot speed along a leg (m/s); 0, negative or NaN = off (the paper's algorithm)."""
         v = float(m_s)
         self._cruise = v if 0.0 < v < math.inf else 0.0
+
+    def set_acceleration(self, m_s2: float) -> None:
+        """Cruise mode: ramp the carrot speed up from rest at the start of each leg and down to rest
+        at its end with this acceleration (m/s^2; 0 = constant speed). Without it the vehicle reaches
+        each corner still moving at cruise speed and overshoots into the next leg."""
+        v = float(m_s2)
+        self._accel = v if 0.0 < v < math.inf else 0.0
+
+    def _profile(self, t: float) -> tuple[float, float]:
+        """(distance along the leg, speed) of the scheduled carrot ``t`` s after the leg started:
+        trapezoidal (or triangular, on a short leg) with ``_accel``, constant without. Sets the
+        carrot's acceleration along the leg in ``_leg_a`` as a side result."""
+        v = self._cruise
+        a = self._accel
+        self._leg_a = 0.0
+        if a <= 0.0:
+            return t * v, v
+        length = self._leg_len
+        s_a = v * v / (2.0 * a)
+        if 2.0 * s_a > length:  # triangular: never reaches cruise speed
+            s_a = 0.5 * length
+            v = math.sqrt(a * length)
+        t_a = v / a
+        t_c = (length - 2.0 * s_a) / v if v > 0.0 else 0.0
+        if t <= t_a:
+            self._leg_a = a
+            return 0.5 * a * t * t, a * t
+        if t <= t_a + t_c:
+            return s_a + v * (t - t_a), v
+        t_end = 2.0 * t_a + t_c
+        if t >= t_end:
+            return length, 0.0
+        r = t_end - t
+        self._leg_a = -a
+        return length - 0.5 * a * r * r, a * r
 
     def set_lookahead(self, m: float) -> None:
         """Cruise mode: how far the carrot may run ahead of the vehicle (m)."""
@@ -158,7 +199,7 @@ class LineTrajectory:
         self._hold_until = 0.0
         self._finished = not self._wps
         self._latched = None
-        self._target_vel = _ZERO3
+        self._target_vel = self._target_acc = _ZERO3
 
     # ------------------------------------------------------------------ state
 
@@ -194,6 +235,11 @@ class LineTrajectory:
         return self._target
 
     @property
+    def target_acceleration(self) -> Vec3:
+        """Acceleration feed-forward of the carrot (trapezoidal cruise mode), else zero."""
+        return self._target_acc
+
+    @property
     def target_velocity(self) -> Vec3:
         """Velocity feed-forward hint for the last target: leg direction x cruise speed while the
         carrot moves along a leg in cruise mode; zero otherwise."""
@@ -214,6 +260,12 @@ class LineTrajectory:
         return (s[0] + k * (e[0] - s[0]), s[1] + k * (e[1] - s[1]), s[2] + k * (e[2] - s[2]))
 
     def _start_leg(self, pos: Vec3, t_s: float) -> None:
+        # A leg after a reached waypoint starts at that waypoint, not wherever inside its acceptance
+        # radius the vehicle happened to be: the flown path is then the straight line between the
+        # waypoints, not a chain of lines offset by up to one radius. The first leg starts at the
+        # vehicle (the paper's start = current position).
+        if self._reached and self._reached[-1] == self._next - 1:
+            pos = self._wps[self._next - 1][0]
         end, radius, _ = self._wps[self._next]
         self._cur = self._next
         self._next += 1
@@ -229,6 +281,7 @@ class LineTrajectory:
         self._leg_step = length / n
         self._leg_dir = (dx / length, dy / length, dz / length) if length > 0.0 else _ZERO3
         self._leg_t0 = t_s
+        self._leg_len = length
         self._leg_r2 = radius * radius
 
     def update(self, position: Vec3, t_s: float) -> Vec3:
@@ -238,7 +291,7 @@ class LineTrajectory:
         if not (math.isfinite(px) and math.isfinite(py) and math.isfinite(pz)):
             # no usable position: keep the previous target (NaN = unset before the first), do not
             # advance; the position controller treats a NaN target as "hold velocity zero"
-            self._target_vel = _ZERO3
+            self._target_vel = self._target_acc = _ZERO3
             return self._target
         r2_line = self._radius * self._radius
         cruise = self._cruise
@@ -258,7 +311,7 @@ class LineTrajectory:
                         d = self._leg_dir
                         s_veh = (px - s0[0]) * d[0] + (py - s0[1]) * d[1] + (pz - s0[2]) * d[2]
                         step = self._leg_step
-                        due = (t_s - self._leg_t0) * cruise
+                        due, self._leg_v = self._profile(t_s - self._leg_t0)
                         limit = s_veh + self._lookahead
                         while i < n and i * step <= due and (i + 1) * step <= limit:
                             i += 1
@@ -275,14 +328,17 @@ class LineTrajectory:
                     self._leg_i = i
                     if i >= n:
                         self._target = end
-                        self._target_vel = _ZERO3
+                        self._target_vel = self._target_acc = _ZERO3
                     else:
                         self._target = self._point(i)
                         if cruise > 0.0:
                             d = self._leg_dir
-                            self._target_vel = (d[0] * cruise, d[1] * cruise, d[2] * cruise)
+                            v = self._leg_v
+                            self._target_vel = (d[0] * v, d[1] * v, d[2] * v)
+                            a = self._leg_a
+                            self._target_acc = (d[0] * a, d[1] * a, d[2] * a)
                         else:
-                            self._target_vel = _ZERO3
+                            self._target_vel = self._target_acc = _ZERO3
                     return self._target
                 # within the waypoint's acceptance radius: reached (whatever is left of the line)
                 self._leg_n = 0
@@ -293,7 +349,7 @@ class LineTrajectory:
             if self._holding:
                 if t_s < self._hold_until:
                     self._target = self._leg_end
-                    self._target_vel = _ZERO3
+                    self._target_vel = self._target_acc = _ZERO3
                     return self._target
                 self._holding = False
                 continue
@@ -308,5 +364,5 @@ class LineTrajectory:
                 if self._latched is None:
                     self._latched = (float(px), float(py), float(pz))
                 self._target = self._latched
-            self._target_vel = _ZERO3
+            self._target_vel = self._target_acc = _ZERO3
             return self._target

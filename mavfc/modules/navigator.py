@@ -125,6 +125,7 @@ class _Mission(_Mode):
                                    acceptance_radius_m=self.nav.p("NAV_ACC_RAD"),
                                    lookahead_m=self.nav.p("NAV_LOOKAHEAD"))
         self.traj.set_cruise_speed(self.nav.cruise_speed)
+        self.traj.set_acceleration(self.nav.p("MPC_ACC_HOR"))
         self.traj.set_waypoints(wps)
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
@@ -162,6 +163,7 @@ class _Mission(_Mode):
                 self.index = nxt + 1
                 self._load_run(pos)
             return target, NAN3
+        self.nav.acc_ff = self.traj.target_acceleration
         return target, self.traj.target_velocity
 
 
@@ -176,6 +178,8 @@ class NavigatorModule(Module):
         Param("MPC_LAND_SPEED", 0.7, 0.2, 3.0, unit="m/s", description="Landing descent speed"),
         Param("MPC_XY_CRUISE", 1.0, 0.1, 20.0, unit="m/s", description="Mission cruise speed"),
         Param("NAV_ACC_RAD", 0.3, 0.05, 10.0, unit="m", description="Default waypoint acceptance radius"),
+        Param("MPC_ACC_HOR", 1.0, 0.0, 10.0, unit="m/s^2", description="Mission: carrot acceleration and "
+              "braking along each leg (0 = constant speed)"),
         Param("NAV_LINE_STEP", 0.05, 0.01, 5.0, unit="m", description="Spacing of the line points on a leg"),
         Param("NAV_LOOKAHEAD", 0.5, 0.05, 20.0, unit="m", description="How far the carrot may lead the vehicle"),
     )
@@ -205,6 +209,7 @@ class NavigatorModule(Module):
         self._last_progress: tuple[int, int, int, bool] | None = None
         self._lpos = None
         self._requested: tuple[int, int] | None = None
+        self.acc_ff: Vec3 = NAN3
 
     def on_params(self) -> None:
         self.cruise_speed = self.p("MPC_XY_CRUISE")
@@ -290,11 +295,13 @@ class NavigatorModule(Module):
             mode.target = self._reposition  # type: ignore[attr-defined]
             self._reposition = None
         t_s = lpos.timestamp_sample_us * 1e-6
+        self.acc_ff = NAN3
         target, vel = mode.on_active(pos, t_s)
         if all(map(math.isfinite, target)):
             self.last_target = target
         now = self.clock.now_us()
-        self._traj_pub.publish(TrajectorySetpoint(now, lpos.timestamp_sample_us, target, vel))
+        self._traj_pub.publish(TrajectorySetpoint(now, lpos.timestamp_sample_us, target, vel,
+                                                  acceleration_ned_m_s2=self.acc_ff))
         self._publish_progress()
 
     def _publish_progress(self) -> None:

@@ -44,11 +44,11 @@ class PosControlModule(Module):
         Param("MPC_XY_VEL_I", 0.6, 0.0, 20.0, unit="1/s^2", description="Cascade: velocity I"),
         Param("MPC_XY_VEL_D", 0.15, 0.0, 5.0, unit="", description="Cascade: velocity D"),
         Param("MPC_XY_VEL_MAX", 2.0, 0.1, 20.0, unit="m/s", description="Maximum horizontal speed"),
-        Param("MPC_Z_P", 2.0, 0.0, 10.0, unit="1/s", description="Cascade: height P (climb rate per m)"),
-        Param("MPC_Z_VEL_P", 6.0, 0.0, 30.0, unit="1/s", description="Cascade: climb-rate P (accel per m/s)"),
-        Param("MPC_Z_VEL_I", 6.0, 0.0, 30.0, unit="1/s^2", description="Cascade: climb-rate I"),
+        Param("MPC_Z_P", 5.0, 0.0, 10.0, unit="1/s", description="Cascade: height P (climb rate per m)"),
+        Param("MPC_Z_VEL_P", 15.0, 0.0, 30.0, unit="1/s", description="Cascade: climb-rate P (accel per m/s)"),
+        Param("MPC_Z_VEL_I", 8.0, 0.0, 30.0, unit="1/s^2", description="Cascade: climb-rate I"),
         Param("MPC_Z_VEL_D", 0.0, 0.0, 5.0, unit="", description="Cascade: climb-rate D"),
-        Param("MPC_Z_VEL_MAX_UP", 2.0, 0.1, 10.0, unit="m/s", description="Maximum climb rate"),
+        Param("MPC_Z_VEL_MAX_UP", 3.0, 0.1, 10.0, unit="m/s", description="Maximum climb rate"),
         Param("MPC_Z_VEL_MAX_DN", 1.0, 0.1, 10.0, unit="m/s", description="Maximum descent rate"),
         Param("PAP_XY_P", 15.0, 0.0, 100.0, unit="deg/m", description="Paper law: x/y position P (tilt per m)"),
         Param("PAP_XY_I", 0.0, 0.0, 100.0, unit="deg/(m s)", description="Paper law: x/y position I"),
@@ -125,10 +125,13 @@ class PosControlModule(Module):
         dt = _DT_MIN if dt < _DT_MIN else (_DT_MAX if dt > _DT_MAX else dt)
         sp = self._sp_sub.latest()
         pos, vel = lpos.position_ned_m, lpos.velocity_ned_m_s
+        acc_sp = None
         if sp is None:  # nothing commanded yet: hold where we are
             pos_sp, vel_sp, yaw_sp, yaw_rate_sp = pos, (0.0, 0.0, 0.0), math.nan, 0.0
         else:
             pos_sp, vel_sp, yaw_sp, yaw_rate_sp = sp.position_ned_m, sp.velocity_ned_m_s, sp.yaw_rad, sp.yaw_rate_rad_s
+            if self._pos_kind == 1 and any(map(math.isfinite, sp.acceleration_ned_m_s2)):
+                acc_sp = sp.acceleration_ned_m_s2
         sat = self._sat_sub.latest()
         thr_sat = sat.thrust_saturation if sat is not None else 0
         now = self.clock.now_us()
@@ -139,7 +142,10 @@ class PosControlModule(Module):
         else:
             yaw, cos_tilt = 0.0, 1.0
         if mode.position_enabled:
-            roll_sp, pitch_sp, _ = self._pos.update(pos, vel, pos_sp, vel_sp, yaw, dt, thr_sat)
+            if acc_sp is None:
+                roll_sp, pitch_sp, _ = self._pos.update(pos, vel, pos_sp, vel_sp, yaw, dt, thr_sat)
+            else:
+                roll_sp, pitch_sp, _ = self._pos.update(pos, vel, pos_sp, vel_sp, yaw, dt, thr_sat, acc_sp=acc_sp)
             if not (math.isfinite(roll_sp) and math.isfinite(pitch_sp)):
                 roll_sp = pitch_sp = 0.0
             self._att_sp_pub.publish(VehicleAttitudeSetpoint(

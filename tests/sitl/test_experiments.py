@@ -10,7 +10,7 @@ import pytest
 from sim.experiments import RUNNERS, Run
 from sim.sil import SilConfig
 
-KNOWN_MISSES = {("truth", "trajectory", "cross_track_max")}  # see the issue note: corner overshoot
+KNOWN_MISSES: set[tuple[str, str, str]] = set()  # every target is met at seed 0
 
 
 def _fly(name: str, feedback: str, profile: str = "default") -> Run:
@@ -49,3 +49,19 @@ def test_paper_profile_flies_rate_and_angle_steps():
         run = _fly(name, "truth", "paper")
         m = next(x for x in run.metrics if x.metric == metric)
         assert math.isfinite(m.value) and m.value <= limit
+
+
+def test_default_no_worse_than_paper_profile_and_settles_faster():
+    from sim.experiments import compare_with_baseline
+
+    for name in RUNNERS:
+        run, base = _fly(name, "truth"), _fly(name, "truth", "paper")
+        for m in compare_with_baseline(run, base):
+            assert m.passed, f"{name}: {m.metric} {m.value:.4g} vs paper profile {m.target:.4g}"
+
+
+@pytest.mark.parametrize("rate", [100, 1000])
+def test_other_loop_rates_fly(rate):
+    run = RUNNERS["position-hold"](SilConfig(feedback="sensors", rate_hz=rate, physics_hz=1000))
+    m = next(x for x in run.metrics if x.metric == "position_error_max")
+    assert m.value <= 0.4
