@@ -22,9 +22,10 @@ T = TypeVar("T")
 
 
 class _Topic:
-    __slots__ = ("name", "type", "last", "generation", "queue", "callbacks")
+    __slots__ = ("name", "type", "last", "generation", "queue", "callbacks", "bus")
 
-    def __init__(self, name: str, type_: type, queue_len: int) -> None:
+    def __init__(self, name: str, type_: type, queue_len: int, bus: Bus) -> None:
+        self.bus = bus
         self.name = name
         self.type = type_
         self.last: Any = None
@@ -53,7 +54,10 @@ class Publication(Generic[T]):
         if t.queue is not None:
             t.queue.append((t.generation, msg))
         for cb in t.callbacks:
-            cb()
+            try:  # zero-cost when nothing raises; one frame less per module than a wrapper
+                cb()
+            except Exception as exc:  # noqa: BLE001 - a triggered module must not stop the others
+                t.bus.on_error(cb, exc)
 
 
 class Subscription(Generic[T]):
@@ -93,18 +97,24 @@ class Subscription(Generic[T]):
         return out
 
 
+def _reraise(callback: Callable[[], None], exc: Exception) -> None:
+    raise exc
+
+
 class Bus:
     """The topic registry. Unknown topic names are refused so a typo fails at wiring time."""
 
     def __init__(self) -> None:
         self._topics: dict[str, _Topic] = {}
+        # What to do when a trigger callback raises (the Autopilot counts and reports it).
+        self.on_error: Callable[[Callable[[], None], Exception], None] = _reraise
 
     def _get(self, name: str) -> _Topic:
         t = self._topics.get(name)
         if t is None:
             if name not in TOPICS:
                 raise KeyError(f"unknown topic {name!r}; declare it in mavfc.msgs.TOPICS")
-            t = _Topic(name, TOPICS[name], QUEUED_TOPICS.get(name, 0))
+            t = _Topic(name, TOPICS[name], QUEUED_TOPICS.get(name, 0), self)
             self._topics[name] = t
         return t
 

@@ -61,13 +61,16 @@ class Autopilot:
         self._scheduled: list[_Scheduled] = []
         self._param_pub = self.bus.publication("parameter_update")
         self._text_pub = self.bus.publication("statustext")
+        self._owner: dict[Callable[[], None], Module] = {}
+        self.bus.on_error = self._trigger_error
         for m in self.modules:
             m.on_params()
-            guarded = self._guard(m)
             if m.TRIGGER is not None:
-                self.bus.add_trigger(m.TRIGGER, guarded)
+                # The bus catches the exception itself (no wrapper frame on the inner loop).
+                self._owner[m.run] = m
+                self.bus.add_trigger(m.TRIGGER, m.run)
             else:
-                self._scheduled.append(_Scheduled(m, guarded))
+                self._scheduled.append(_Scheduled(m, self._guard(m)))
         self._update_periods()
         self.params.on_change(self._on_param_change)
 
@@ -85,12 +88,21 @@ class Autopilot:
             try:
                 run()
             except Exception as exc:  # noqa: BLE001 - a module must never take the vehicle down
-                m.errors += 1
-                if m.errors == 1 or m.errors % 1000 == 0:
-                    self.statustext(3, f"{m.NAME}: {type(exc).__name__}: {exc}"[:50])
-                    traceback.print_exc()
+                self._report(m, exc)
 
         return guarded
+
+    def _trigger_error(self, callback: Callable[[], None], exc: Exception) -> None:
+        m = self._owner.get(callback)
+        if m is None:
+            raise exc
+        self._report(m, exc)
+
+    def _report(self, m: Module, exc: Exception) -> None:
+        m.errors += 1
+        if m.errors == 1 or m.errors % 1000 == 0:
+            self.statustext(3, f"{m.NAME}: {type(exc).__name__}: {exc}"[:50])
+            traceback.print_exception(exc)
 
     def statustext(self, severity: int, text: str) -> None:
         now = self.clock.now_us()

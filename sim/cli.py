@@ -93,8 +93,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(json.dumps(res, indent=1))
     else:
         il = res["inner_loop"]
-        print(f"inner loop (IMU -> AHRS -> attitude -> rate -> mixer via the bus, {il['ticks']} ticks): "
-              f"median {il['median_us']:.1f} us, p99 {il['p99_us']:.1f} us")
+        print(f"inner loop (IMU -> AHRS -> attitude -> rate -> mixer via the bus, {il['ticks']} ticks):")
+        print(f"  back-to-back replay: median {il['replay_median_us']:.1f} us, p99 {il['replay_p99_us']:.1f} us")
+        print(f"  in SIL (cold caches after each physics step): median {il['median_us']:.1f} us, "
+              f"p99 {il['p99_us']:.1f} us")
         for r in res["rtf"]:
             print(f"SIL real-time factor, {r['rate_hz']} Hz control / {r['physics_hz']} Hz physics, "
                   f"{r['sim_s']:.0f} s hover, full stack: {r['rtf']:.1f}x ({r['wall_s']:.2f} s wall)")

@@ -1,9 +1,11 @@
 """``mavfc bench``: what the inner loop costs and how fast SIL runs.
 
 (a) Inner-loop cost: the IMU module's run, which drives IMU -> AHRS -> attitude -> rate -> mixer
-synchronously through the bus, timed one tick at a time (median and p99) while the vehicle hovers
-in SIL with sensor feedback. The simulator and the slow modules run between the timed calls but
-are not counted.
+synchronously through the bus, timed one tick at a time (median and p99), two ways:
+  * ``in_sil``: while the vehicle hovers in SIL with sensor feedback; the simulator and the slow
+    modules run between the timed calls (not counted), so every tick starts with cold caches;
+  * ``replay``: the same chain, same state, fed back-to-back with IMU samples recorded from that
+    hover (the tight-loop figure, comparable to perf-anchors A15's 11 us hand-written chain).
 
 (b) Real-time factor: simulated seconds per wall second for a hover with the whole stack (all
 modules, sensor feedback, physics at 1 kHz), at 250 Hz and 1 kHz control.
@@ -61,8 +63,45 @@ def inner_loop(ticks: int, rate_hz: int = 250) -> dict[str, float]:
             _keep_pilot(sil)
     imu.run = inner
     us = sorted(s / 1000.0 for s in samples)
-    return {"ticks": len(us), "median_us": statistics.median(us), "p99_us": us[int(0.99 * (len(us) - 1))],
-            "rate_hz": rate_hz}
+    out = {"ticks": len(us), "median_us": statistics.median(us), "p99_us": us[int(0.99 * (len(us) - 1))],
+           "rate_hz": rate_hz}
+    # replay: record samples, then push them through the chain back-to-back at the same sim time
+    recorded: list = []
+    src = imu.module._source
+
+    class Recorder:
+        def read(self):  # type: ignore[no-untyped-def]
+            smp = src.read()
+            if smp is not None:
+                recorded.append(smp)
+            return smp
+
+    imu.module._source = Recorder()
+    for _ in range(min(ticks, 2000)):
+        sil.step()
+    period = sil.period_us
+    t_base = sil.clock.now_us()
+
+    class Replay:
+        i = 0
+
+        def read(self):  # type: ignore[no-untyped-def]
+            smp = recorded[Replay.i % len(recorded)]
+            Replay.i += 1
+            return smp._replace(timestamp_sample_us=t_base + Replay.i * period)
+
+    imu.module._source = Replay()
+    rep = []
+    for _ in range(ticks):
+        sil.clock.advance_us(period)
+        t0 = pc()
+        inner()
+        rep.append(pc() - t0)
+    imu.module._source = src
+    r = sorted(x / 1000.0 for x in rep)
+    out["replay_median_us"] = statistics.median(r)
+    out["replay_p99_us"] = r[int(0.99 * (len(r) - 1))]
+    return out
 
 
 def rtf(seconds: float, rate_hz: int, physics_hz: int = 1000) -> dict[str, float]:

@@ -106,7 +106,12 @@ class _MotorSink:
         self._sim = sim
 
     def write(self, control: tuple[float, float, float, float], armed: bool) -> None:
-        self._sim.set_motors(control, armed)
+        # Hot path (every control tick): the mixer hands a 4-tuple of floats, so skip the
+        # validation that ``Simulator.set_motors`` does for other callers. The plant still treats
+        # non-finite commands as 0.
+        sim = self._sim
+        sim.armed = armed
+        sim._cmd = control if armed else _ZERO4
 
 
 def _period_us(name: str, rate_hz: float, physics_period_us: int) -> int:

@@ -65,8 +65,9 @@ class AhrsModule(Module):
             self._algo = algo
         self._filter.set_gains(self.p("ATT_BETA"), self.p("ATT_ZETA"))
         self._use_mag = bool(self.p("ATT_MAG_EN"))
-        half = math.radians(self.p("ATT_MAG_DECL")) * 0.5
-        self._decl_q = (math.cos(half), 0.0, 0.0, math.sin(half))  # rotation about world down
+        decl = math.radians(self.p("ATT_MAG_DECL"))
+        self._decl_q = (math.cos(0.5 * decl), 0.0, 0.0, math.sin(0.5 * decl))  # rotation about world down
+        self._decl_cs = (math.cos(decl), math.sin(decl))
         self._acc_comp = bool(self.p("ATT_ACC_COMP"))
 
     def run(self) -> None:
@@ -91,8 +92,12 @@ class AhrsModule(Module):
             lpos = self._lpos_sub.latest()
             if lpos is not None:
                 comp = lpos.acceleration_ned_m_s2
-        if self._mag is not None:
-            f.update_marg(imu.gyro_frd_rad_s, imu.accel_frd_m_s2, self._mag, dt, comp)
+        mag = self._mag
+        if mag is not None:
+            if comp[0] or comp[1]:  # true NED -> the filter's magnetic NED (rotate by -declination)
+                c, sn = self._decl_cs
+                comp = (c * comp[0] + sn * comp[1], c * comp[1] - sn * comp[0], comp[2])
+            f.update_marg(imu.gyro_frd_rad_s, imu.accel_frd_m_s2, mag, dt, comp)
             yaw_valid = True
         else:
             f.update_imu(imu.gyro_frd_rad_s, imu.accel_frd_m_s2, dt, comp)
@@ -100,9 +105,9 @@ class AhrsModule(Module):
         q = f.q
         if yaw_valid and self._decl_q[3]:  # the filter's world is magnetic NED; publish true NED
             q = q_mul(self._decl_q, q)
-        if not all(map(math.isfinite, q)):  # never publish NaN: restart from the accelerometer
+        if not math.isfinite(q[0] + q[1] + q[2] + q[3]):  # never publish NaN: restart from the accelerometer
             f.init_from_accel(imu.accel_frd_m_s2, self._mag)
             return
-        now = self.clock.now_us()
+        now = imu.timestamp_us  # same synchronous pass as the sample's publication
         self._att_pub.publish(VehicleAttitude(now, t, q, yaw_valid))
         self._rates_pub.publish(VehicleAngularVelocity(now, t, f.rates))

@@ -62,7 +62,7 @@ class AttControlModule(Module):
         if mode is None or not mode.attitude_enabled:
             return
         sp = self._sp_sub.latest()
-        now = self.clock.now_us()
+        now = att.timestamp_us
         if sp is None:
             rates = (0.0, 0.0, 0.0)
             thrust = math.nan

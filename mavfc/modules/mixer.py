@@ -28,6 +28,7 @@ class MixerModule(Module):
         self._status_pub = self.pub("control_allocator_status")
         self._mixer = Mixer()
         self._out = self.hal.motors
+        self._last_sat: tuple[object, object] | None = None
 
     def on_params(self) -> None:
         self._mixer = Mixer(idle_norm=self.p("MOT_IDLE"))
@@ -41,7 +42,9 @@ class MixerModule(Module):
         motors, sat, thr_sat = self._mixer.mix(c.torque_frd_norm, c.thrust_norm, armed)
         if self._out is not None:
             self._out.write(motors, armed)
-        now = self.clock.now_us()
+        now = c.timestamp_us
         t = c.timestamp_sample_us
         self._motors_pub.publish(ActuatorMotors(now, t, motors, armed))
-        self._status_pub.publish(ControlAllocatorStatus(now, t, sat, thr_sat))
+        if (sat, thr_sat) != self._last_sat:  # last-value topic: consumers read latest(), so
+            self._last_sat = (sat, thr_sat)  # publishing only changes saves a message per tick
+            self._status_pub.publish(ControlAllocatorStatus(now, t, sat, thr_sat))

@@ -63,7 +63,7 @@ class RateControlModule(Module):
         if rates_msg is None:
             return
         mode = self._mode_sub.latest()
-        now = self.clock.now_us()
+        now = rates_msg.timestamp_us  # same synchronous pass: no second clock read
         t = rates_msg.timestamp_sample_us
         if mode is None or not mode.armed or not mode.rates_enabled:
             self._ctrl.reset_integral()
