@@ -109,6 +109,8 @@ class _MotorSink:
         # Hot path (every control tick): the mixer hands a 4-tuple of floats, so skip the
         # validation that ``Simulator.set_motors`` does for other callers. The plant still treats
         # non-finite commands as 0.
+        if len(control) != 4:
+            raise ValueError(f"expected 4 motor commands, got {len(control)}")
         sim = self._sim
         sim.armed = armed
         sim._cmd = control if armed else _ZERO4
