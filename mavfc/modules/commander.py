@@ -298,6 +298,7 @@ class CommanderModule(Module):
         handlers = getattr(self, "_handler_table", None)
         if handlers is None:
             handlers = self._handler_table = self._handlers()
+        self._note_offboard()  # before commands: a setpoint sent just before "start offboard" counts
         for cmd in self._cmd_sub.drain():
             h = handlers.get(cmd.command)
             if h is None:
@@ -312,13 +313,16 @@ class CommanderModule(Module):
         self._auto_disarm()
         self._publish()
 
-    def _track_offboard(self) -> None:
+    def _note_offboard(self) -> None:
         ob = self._ob_sub.latest()
         gen = self.bus.generation("offboard_setpoint")
         if ob is not None and gen != self._ob_seen_gen:
             self._ob_seen_gen = gen
             self._ob_last_peer_us = self.peer_clock.now_us()
             self._offboard_level = ob.level
+
+    def _track_offboard(self) -> None:
+        self._note_offboard()
         if self.nav == NavState.OFFBOARD and not self._offboard_fresh():
             action = NavState.AUTO_LAND if self.p("COM_OBL_RC_ACT") else NavState.AUTO_LOITER
             what = "landing" if action == NavState.AUTO_LAND else "holding"
