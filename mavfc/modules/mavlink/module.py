@@ -275,11 +275,9 @@ class MavlinkModule(Module):
         for enc in self._changing:
             key = enc.change_key()
             if key is not None and key != self._change_keys.get(enc.MSG_ID):
-                first = enc.MSG_ID not in self._change_keys
-                self._change_keys[enc.MSG_ID] = key
-                if not first:
-                    for s in self.schedulers:
-                        s.force(enc.MSG_ID, wall)
+                self._change_keys[enc.MSG_ID] = key  # first data counts as a change (home appears)
+                for s in self.schedulers:
+                    s.force(enc.MSG_ID, wall)
         self._mission_item_reached()
         # 7. periodic streams
         for link, sched in zip(self.links, self.schedulers, strict=True):

@@ -1,0 +1,624 @@
+"""The MAVLink mission protocol, server side, for missions (type 0), geofences (1) and rally points (2).
+
+What a client sees (contract section 7; MAVSDK 4.1, ``mavsdk_server`` 4.0.5 and QGroundControl):
+
+* **Upload**: MISSION_COUNT -> we ask for each item with MISSION_REQUEST_INT (answered with
+  MISSION_ITEM_INT or the legacy MISSION_ITEM, both accepted) -> MISSION_ACK with a precise
+  MAV_MISSION_RESULT: ACCEPTED, UNSUPPORTED (unknown command), UNSUPPORTED_FRAME, INVALID_PARAMn
+  (NaN / out-of-range value; 5 = latitude/x, 6 = longitude/y, 7 = altitude), INVALID_SEQUENCE
+  (an item ahead of the one requested), NO_SPACE (above ``MAX_ITEMS`` or an unrolled mission
+  too long), DENIED (another client is uploading), OPERATION_CANCELLED (we gave up after
+  ``max_retries`` unanswered requests). Items are checked as they arrive and the upload stops
+  at the first bad one; the items go to a staging list and replace the stored ones only when the
+  whole list is accepted, so **a failed or cancelled upload loses nothing**.
+* **Retries**: an unanswered request is re-sent every ``retry_timeout_s`` (wall clock, checked in
+  :meth:`poll`), up to ``max_retries`` times. A repeated MISSION_COUNT restarts the upload; a
+  re-sent item already received is ignored; the last item re-sent after our final ACK (the ACK
+  was lost) gets the same ACK again. A client that answers MISSION_REQUEST_INT with ACK
+  UNSUPPORTED is asked again with the legacy MISSION_REQUEST (as PX4 does).
+* **Download**: MISSION_REQUEST_LIST -> MISSION_COUNT (to the requester) -> MISSION_REQUEST_INT
+  -> MISSION_ITEM_INT, or MISSION_REQUEST -> MISSION_ITEM (PX4 answers in the family it is asked
+  in) -> the client's ACK. Each requester downloads a snapshot taken at its REQUEST_LIST, so an
+  upload finishing meanwhile cannot mix two missions. Params come back as stored (NaN included);
+  the frame comes back as 5/6 in ITEM_INT and 0/3 in ITEM.
+* **MISSION_CLEAR_ALL** per type, 255 = all three. **MISSION_SET_CURRENT** publishes
+  ``VehicleCommand(224, param1=local index)`` on ``vehicle_command`` (the navigator indexes its
+  local list, which differs from MAVLink seqs once DO items fold in or DO_JUMP unrolls; see
+  :meth:`index_for_seq`) and answers MISSION_CURRENT with the requested seq, as MAVSDK waits for.
+* **Progress**: this object has a ``mission_current()`` hook, so the MAVLink module streams our
+  MISSION_CURRENT (1 Hz) and leaves MISSION_ITEM_REACHED to us; :meth:`poll` returns a
+  MISSION_CURRENT on every change and one ITEM_REACHED per newly reached item, with MAVLink seqs
+  (``total`` = the uploaded item count). A mission published on the bus by someone else (an
+  experiment, a test) is reported with index = seq.
+
+The accepted mission is converted to local NED by :mod:`mavfc.lib.mission_items` (validation,
+DO_JUMP unrolling, speed folding, frames) and published as ``Mission`` with a new ``mission_id``
+after every accepted upload or clear of type 0, and at start-up if one was stored. Until
+``vehicle_local_position`` carries a finite origin the mission is kept raw and published as soon
+as one arrives. Relative altitudes are measured from home, so when home (or the origin) moves
+by more than 5 cm the mission is converted again and republished, continuing from the current
+item (home is only set at arming, after most uploads). Fences and rally points are validated
+and stored, not enforced.
+
+**Persistence**: with ``storage_path`` all three lists (and the mission id) are written there as
+JSON after every change, atomically (temp file + fsync + ``os.replace``), and reloaded at
+construction; a missing, unreadable or invalid file (or list) is reported on STATUSTEXT and
+skipped, never fatal. Without it nothing touches the disk (tests). The runner passes it through
+the MAVLink module's factory hook::
+
+    MavlinkConfig(..., mission_factory=MissionProtocol.factory(storage_path=state_dir / "mission.json"))
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from mavfc.clock import Clock
+from mavfc.lib import mission_items as mi
+from mavfc.lib.mission_items import MISSION_TYPES, RawItem, Result
+from mavfc.mavlink_dialect import mavlink as M
+from mavfc.msgs import Mission, MissionItem, NavState, StatusText, VehicleCommand
+from mavfc.params import Param
+
+Reply = Callable[[Any], None]
+Partner = tuple[int, int]  # (sysid, compid) of the client
+
+NAN = math.nan
+STORE_FORMAT = "mavfc-mission"
+STORE_VERSION = 1
+_TYPE_KEYS = {mi.MISSION: "mission", mi.FENCE: "fence", mi.RALLY: "rally"}
+_TYPE_NAMES = {mi.MISSION: "Mission", mi.FENCE: "Geofence", mi.RALLY: "Rally point"}
+CMD_DO_SET_MISSION_CURRENT = 224
+REPUBLISH_TOLERANCE_M = 0.05  # re-convert after a home/origin change moves an item by more than this
+_SEV_CRITICAL, _SEV_WARNING, _SEV_INFO = 2, 4, 6
+
+
+@dataclass(slots=True)
+class _Upload:
+    """An upload in progress (only one at a time: PX4 and every client assume so)."""
+
+    partner: Partner
+    reply: Reply  # the link the client is on: requests and the final ACK go back there
+    mission_type: int
+    count: int
+    items: list[RawItem] = field(default_factory=list)
+    last_sent_us: int = 0
+    retries: int = 0
+    use_int: bool = True  # MISSION_REQUEST_INT, or the legacy MISSION_REQUEST after an UNSUPPORTED ack
+
+    @property
+    def next_seq(self) -> int:
+        return len(self.items)
+
+
+@dataclass(slots=True)
+class _Download:
+    items: tuple[RawItem, ...]
+    last_us: int
+
+
+def _nan_free(key: tuple[float, ...]) -> tuple[float | None, ...]:
+    """A comparable key: NaN != NaN would make every poll look like a change."""
+    return tuple(None if math.isnan(v) else v for v in key)
+
+
+def _moved(a: tuple[MissionItem, ...], b: tuple[MissionItem, ...], tol: float) -> bool:
+    if len(a) != len(b):
+        return True
+    for x, y in zip(a, b):
+        for u, v in zip(x.position_ned_m, y.position_ned_m):
+            if math.isnan(u) != math.isnan(v) or (not math.isnan(u) and abs(u - v) > tol):
+                return True
+    return False
+
+
+class MissionProtocol:
+    """See the module docstring. ``handle`` and ``poll`` are what the MAVLink module calls."""
+
+    SUBSCRIBES: tuple[str, ...] = ("vehicle_local_position", "home_position", "mission_progress",
+                                   "vehicle_status", "mission")
+    PUBLISHES: tuple[str, ...] = ("mission", "vehicle_command", "statustext")
+    PARAMS: tuple[Param, ...] = ()
+    capabilities = (M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+                    | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
+
+    def __init__(self, bus: Any, params: Any, sysid: int, compid: int, *, storage_path: str | os.PathLike[str] |
+                 None = None, clock: Clock | None = None, retry_timeout_s: float = 0.5, max_retries: int = 5,
+                 download_timeout_s: float = 30.0) -> None:
+        self.bus = bus
+        self.params = params
+        self.sysid = sysid
+        self.compid = compid
+        self.storage_path = Path(storage_path) if storage_path is not None else None
+        self._clock = clock
+        self._retry_us = int(retry_timeout_s * 1e6)
+        self._max_retries = max_retries
+        self._download_timeout_us = int(download_timeout_s * 1e6)
+        self._lpos = bus.subscription("vehicle_local_position")
+        self._home = bus.subscription("home_position")
+        self._progress = bus.subscription("mission_progress")
+        self._status = bus.subscription("vehicle_status")
+        self._mission_topic = bus.subscription("mission")
+        self._mission_pub = bus.publication("mission")
+        self._cmd_pub = bus.publication("vehicle_command")
+        self._text_pub = bus.publication("statustext")
+
+        self._lists: dict[int, tuple[RawItem, ...]] = {t: () for t in MISSION_TYPES}
+        self._seqs: tuple[int, ...] = ()  # MAVLink seq of each local item of the stored mission
+        self._local: tuple[MissionItem, ...] = ()  # what we last published
+        self._mission_id = 0
+        self._published_id: int | None = None
+        self._pending = False  # stored mission waiting for a local origin
+        self._pending_start = 0
+        self._conv_key: tuple[Any, ...] | None = None
+        self._upload: _Upload | None = None
+        self._downloads: dict[tuple[Partner, int], _Download] = {}
+        self._last_result: dict[tuple[Partner, int], tuple[int, int]] = {}  # -> (last seq, result)
+        self._override: tuple[int, Any] | None = None  # (seq set current, progress key at that time)
+        self._mc_last: tuple[int, int, int, int] | None = None
+        self._reached_key: tuple[int, int] | None = None
+        self._wall_us = 0
+        self.save_errors = 0
+        self._handlers: dict[str, Callable[[Any, Partner, Reply], None]] = {
+            "MISSION_COUNT": self._on_count,
+            "MISSION_ITEM_INT": lambda m, p, r: self._on_item(m, p, r, True),
+            "MISSION_ITEM": lambda m, p, r: self._on_item(m, p, r, False),
+            "MISSION_REQUEST_LIST": self._on_request_list,
+            "MISSION_REQUEST_INT": lambda m, p, r: self._on_request(m, p, r, True),
+            "MISSION_REQUEST": lambda m, p, r: self._on_request(m, p, r, False),
+            "MISSION_ACK": self._on_ack,
+            "MISSION_CLEAR_ALL": self._on_clear_all,
+            "MISSION_SET_CURRENT": self._on_set_current,
+            "MISSION_REQUEST_PARTIAL_LIST": self._on_partial,
+            "MISSION_WRITE_PARTIAL_LIST": self._on_partial,
+        }
+        self._load()
+
+    @classmethod
+    def factory(cls, **kwargs: Any) -> Callable[[Any, Any, int, int], MissionProtocol]:
+        """``MavlinkConfig(mission_factory=MissionProtocol.factory(storage_path=...))``."""
+
+        def make(bus: Any, params: Any, sysid: int, compid: int) -> MissionProtocol:
+            return cls(bus, params, sysid, compid, **kwargs)
+
+        return make
+
+    # ------------------------------------------------------------------ public interface
+    def handle(self, msg: Any, reply: Reply) -> bool:
+        """Consume one incoming mission message (True), or leave it (False: not a mission message
+        this server answers, or addressed to another system / component)."""
+        h = self._handlers.get(msg.get_type())
+        if h is None:
+            return False
+        if getattr(msg, "target_system", 0) not in (0, self.sysid):
+            return False
+        if getattr(msg, "target_component", 0) not in (0, self.compid, M.MAV_COMP_ID_MISSIONPLANNER):
+            return False
+        h(msg, (msg.get_srcSystem(), msg.get_srcComponent()), reply)
+        return True
+
+    def poll(self, now_us: int) -> list[Any] | None:
+        """Wall-clock housekeeping, every module run: upload retries and timeout, stale download
+        snapshots, the local origin / home watch, and the MISSION_CURRENT / MISSION_ITEM_REACHED
+        to broadcast."""
+        self._wall_us = now_us
+        up = self._upload
+        if up is not None and now_us - up.last_sent_us >= self._retry_us:
+            if up.retries >= self._max_retries:
+                self._upload = None
+                self._ack(up.reply, up.partner, Result.OPERATION_CANCELLED, up.mission_type)
+                self._text(_SEV_WARNING, f"{_TYPE_NAMES[up.mission_type]} upload timed out at item {up.next_seq}")
+            else:
+                up.retries += 1
+                self._request(up)
+        for k in [k for k, d in self._downloads.items() if now_us - d.last_us > self._download_timeout_us]:
+            del self._downloads[k]
+        self._track_reference()
+
+        out: list[Any] = []
+        fields = self._current_fields()
+        if self._mc_last is not None and fields != self._mc_last:
+            out.append(M.MAVLink_mission_current_message(*fields))
+        self._mc_last = fields
+        prog = self._progress.latest()
+        if prog is not None:
+            key = (prog.mission_id, prog.reached_index)
+            if key != self._reached_key:
+                self._reached_key = key
+                if prog.reached_index >= 0:
+                    seqs = self._seqs if prog.mission_id == self._published_id else None
+                    out.append(M.MAVLink_mission_item_reached_message(self._seq_of(seqs, prog.reached_index)))
+        return out or None
+
+    def mission_current(self) -> Any:
+        """MISSION_CURRENT now (the MAVLink module's stream hook)."""
+        return M.MAVLink_mission_current_message(*self._current_fields())
+
+    def seq_for_index(self, index: int) -> int:
+        """MAVLink seq of local item ``index`` of the mission we published."""
+        return self._seq_of(self._seqs, index)
+
+    def index_for_seq(self, seq: int) -> int:
+        """Local index the navigator should continue from when MAVLink item ``seq`` is made current
+        (for a DO_SET_MISSION_CURRENT command arriving as COMMAND_LONG too)."""
+        i = mi.index_for_seq(self._seqs, seq)
+        return i if i >= 0 else max(len(self._seqs) - 1, 0)
+
+    def items(self, mission_type: int = mi.MISSION) -> tuple[RawItem, ...]:
+        """The stored list of one type (for tests and tools)."""
+        return self._lists[mission_type]
+
+    # ------------------------------------------------------------------ upload
+    def _on_count(self, msg: Any, partner: Partner, reply: Reply) -> None:
+        mtype = msg.mission_type
+        if mtype not in MISSION_TYPES:
+            self._ack(reply, partner, Result.UNSUPPORTED, mtype)
+            return
+        up = self._upload
+        if up is not None and up.partner != partner:
+            self._ack(reply, partner, Result.DENIED, mtype)
+            self._text(_SEV_WARNING, f"{_TYPE_NAMES[mtype]} upload refused: another upload is in progress")
+            return
+        self._upload = None  # a repeated COUNT from the same client restarts its upload
+        if msg.count > mi.MAX_ITEMS[mtype]:
+            self._finish(partner, reply, mtype, -1, Result.NO_SPACE,
+                         f"{msg.count} items, at most {mi.MAX_ITEMS[mtype]}")
+            return
+        if msg.count == 0:  # an empty upload is a clear
+            self._commit(mtype, ())
+            self._finish(partner, reply, mtype, -1, Result.ACCEPTED)
+            return
+        self._upload = _Upload(partner, reply, mtype, msg.count)
+        self._request(self._upload)
+
+    def _request(self, up: _Upload) -> None:
+        up.last_sent_us = self._wall_us
+        cls = M.MAVLink_mission_request_int_message if up.use_int else M.MAVLink_mission_request_message
+        up.reply(cls(up.partner[0], up.partner[1], up.next_seq, up.mission_type))
+
+    def _on_item(self, msg: Any, partner: Partner, reply: Reply, is_int: bool) -> None:
+        mtype, seq = msg.mission_type, msg.seq
+        up = self._upload
+        if up is None or up.partner != partner:
+            last = self._last_result.get((partner, mtype))
+            if last is not None and last[0] == seq:
+                self._ack(reply, partner, last[1], mtype)  # our final ACK was lost: say it again
+            elif up is None:
+                self._ack(reply, partner, Result.ERROR, mtype)  # no upload in progress (as PX4)
+            else:
+                self._ack(reply, partner, Result.DENIED, mtype)
+            return
+        if mtype != up.mission_type:
+            return  # not this transfer's item (QGC drops those too); the retry timer asks again
+        if seq < up.next_seq:
+            return  # a duplicate of an item we already have (our request crossed the client's resend)
+        if seq > up.next_seq:
+            self._upload = None
+            self._finish(partner, reply, mtype, seq, Result.INVALID_SEQUENCE, f"got item {seq}, expected {up.next_seq}")
+            return
+        item = mi.item_from_fields(msg.command, msg.frame, (msg.param1, msg.param2, msg.param3, msg.param4,
+                                                            msg.x, msg.y, msg.z), msg.autocontinue, is_int)
+        r = mi.validate_item(item, mtype)
+        if r:
+            self._upload = None
+            self._finish(partner, reply, mtype, seq, r, mi.describe(r, item))
+            return
+        up.items.append(item)
+        up.retries = 0
+        if up.next_seq < up.count:
+            self._request(up)
+            return
+        self._upload = None
+        r, bad = mi.validate_list(up.items, mtype)
+        if r:
+            self._finish(partner, reply, mtype, seq, r,
+                         mi.describe(r, up.items[bad] if bad >= 0 else None) + (f" (item {bad})" if bad >= 0 else ""))
+            return
+        self._commit(mtype, tuple(up.items))
+        self._finish(partner, reply, mtype, seq, Result.ACCEPTED)
+
+    def _finish(self, partner: Partner, reply: Reply, mtype: int, seq: int, result: Result, why: str = "") -> None:
+        """End an upload: remember the answer (for a client that re-sends its last item), ACK it and,
+        for a refusal, say why on STATUSTEXT (QGC shows only the code)."""
+        self._last_result[(partner, mtype)] = (seq, int(result))
+        self._ack(reply, partner, result, mtype)
+        if result != Result.ACCEPTED:
+            where = f" at item {seq}" if seq >= 0 else ""
+            self._text(_SEV_WARNING, f"{_TYPE_NAMES[mtype]} upload rejected{where}: {why or result.name}")
+
+    def _on_ack(self, msg: Any, partner: Partner, reply: Reply) -> None:
+        mtype = msg.mission_type
+        up = self._upload
+        if up is not None and up.partner == partner and up.mission_type == mtype:
+            if msg.type == Result.UNSUPPORTED and up.retries < self._max_retries:
+                up.use_int = not up.use_int  # the client does not speak this request family
+                up.retries += 1
+                self._request(up)
+            elif msg.type != Result.ACCEPTED:  # OPERATION_CANCELLED, or the client gave up with an error
+                self._upload = None
+                self._text(_SEV_INFO, f"{_TYPE_NAMES[mtype]} upload cancelled by the client; old list kept")
+            return
+        self._downloads.pop((partner, mtype), None)  # the end of a download
+
+    # ------------------------------------------------------------------ download
+    def _on_request_list(self, msg: Any, partner: Partner, reply: Reply) -> None:
+        mtype = msg.mission_type
+        if mtype not in MISSION_TYPES:
+            self._ack(reply, partner, Result.UNSUPPORTED, mtype)
+            return
+        items = self._lists[mtype]
+        self._downloads[(partner, mtype)] = _Download(items, self._wall_us)
+        reply(M.MAVLink_mission_count_message(partner[0], partner[1], len(items), mtype))
+
+    def _on_request(self, msg: Any, partner: Partner, reply: Reply, is_int: bool) -> None:
+        mtype, seq = msg.mission_type, msg.seq
+        if mtype not in MISSION_TYPES:
+            self._ack(reply, partner, Result.UNSUPPORTED, mtype)
+            return
+        dl = self._downloads.get((partner, mtype))
+        if dl is not None:
+            dl.last_us = self._wall_us
+        items = dl.items if dl is not None else self._lists[mtype]
+        if not 0 <= seq < len(items):
+            self._ack(reply, partner, Result.INVALID_SEQUENCE, mtype)
+            return
+        it = items[seq]
+        current = 1 if mtype == mi.MISSION and seq == self._current_fields()[0] else 0
+        frame = mi.wire_frame(it.frame, is_int)
+        if is_int:
+            x, y = mi.encode_xy_int(it)
+            reply(M.MAVLink_mission_item_int_message(partner[0], partner[1], seq, frame, it.command, current,
+                                                     it.autocontinue, it.param1, it.param2, it.param3, it.param4,
+                                                     x, y, it.z, mtype))
+        else:
+            reply(M.MAVLink_mission_item_message(partner[0], partner[1], seq, frame, it.command, current,
+                                                 it.autocontinue, it.param1, it.param2, it.param3, it.param4,
+                                                 it.x, it.y, it.z, mtype))
+
+    # ------------------------------------------------------------------ clear, set current, partial
+    def _on_clear_all(self, msg: Any, partner: Partner, reply: Reply) -> None:
+        mtype = msg.mission_type
+        if mtype == mi.ALL:
+            types: tuple[int, ...] = MISSION_TYPES
+        elif mtype in MISSION_TYPES:
+            types = (mtype,)
+        else:
+            self._ack(reply, partner, Result.UNSUPPORTED, mtype)
+            return
+        up = self._upload
+        if up is not None and up.mission_type in types:
+            if up.partner != partner:
+                self._ack(reply, partner, Result.DENIED, mtype)
+                return
+            self._upload = None  # the uploader changed its mind
+        for t in types:
+            self._commit(t, (), save=False)
+        self._save()
+        self._ack(reply, partner, Result.ACCEPTED, mtype)
+
+    def _on_set_current(self, msg: Any, partner: Partner, reply: Reply) -> None:
+        seq = msg.seq
+        seqs, total = self._mapping(self._mission_topic.latest())
+        if not 0 <= seq < total:
+            self._text(_SEV_WARNING, f"Mission: cannot set current item {seq}: the mission has {total} items")
+            reply(self.mission_current())
+            return
+        if seqs is None:  # a mission someone else published: index = seq
+            index = seq
+        else:
+            index = mi.index_for_seq(seqs, seq)
+            index = index if index >= 0 else max(len(seqs) - 1, 0)
+        if self._pending:
+            self._pending_start = index
+        self._override = (seq, self._progress_key())
+        now = self._now()
+        self._cmd_pub.publish(VehicleCommand(now, now, CMD_DO_SET_MISSION_CURRENT, float(index),
+                                             source_system=partner[0], source_component=partner[1]))
+        reply(self.mission_current())
+
+    def _on_partial(self, msg: Any, partner: Partner, reply: Reply) -> None:
+        self._ack(reply, partner, Result.UNSUPPORTED, msg.mission_type)  # PX4 does not do partial lists either
+
+    # ------------------------------------------------------------------ store and publish
+    def _commit(self, mtype: int, items: tuple[RawItem, ...], save: bool = True) -> None:
+        self._lists[mtype] = items
+        if mtype == mi.MISSION:
+            self._seqs = tuple(e.seq for e in mi.expand(items))  # validated: cannot raise
+            self._override = None
+            self._publish_mission(0)
+        if save:
+            self._save()
+
+    def _reference(self) -> tuple[tuple[float, float, float], float]:
+        lp = self._lpos.latest()
+        ref = (lp.ref_lat_deg, lp.ref_lon_deg, lp.ref_alt_amsl_m) if lp is not None else (NAN, NAN, NAN)
+        home = self._home.latest()
+        home_alt = home.alt_amsl_m if home is not None and home.valid else NAN
+        return ref, home_alt
+
+    def _param(self, name: str, default: float) -> float:
+        p = self.params
+        try:
+            return float(p.get(name)) if p is not None and name in p else default
+        except (KeyError, TypeError, ValueError):
+            return default
+
+    def _convert(self) -> mi.Conversion:
+        (lat, lon, alt), home_alt = self._reference()
+        return mi.convert(self._lists[mi.MISSION], lat, lon, alt, home_alt,
+                          takeoff_alt_m=self._param("MIS_TAKEOFF_ALT", 2.5),
+                          default_speed_m_s=self._param("MPC_XY_CRUISE", NAN))
+
+    def _key(self) -> tuple[Any, ...]:
+        (lat, lon, alt), home_alt = self._reference()
+        return _nan_free((lat, lon, alt, home_alt, self._param("MIS_TAKEOFF_ALT", 2.5),
+                          self._param("MPC_XY_CRUISE", NAN)))
+
+    def _publish_mission(self, start_index: int) -> bool:
+        """Convert and publish the stored mission (True), or keep it pending until the origin is known."""
+        self._conv_key = self._key()
+        try:
+            conv = self._convert()
+        except mi.ReferenceUnknown:
+            self._pending, self._pending_start = True, start_index
+            return False
+        self._pending = False
+        self._mission_id += 1
+        self._published_id = self._mission_id
+        self._local, self._seqs = conv.items, conv.seqs
+        now = self._now()
+        self._mission_pub.publish(Mission(now, now, conv.items, self._mission_id, start_index))
+        return True
+
+    def _track_reference(self) -> None:
+        """Publish a pending mission once the origin is known; re-convert when home or the origin moves."""
+        key = self._key()
+        if key == self._conv_key:
+            return
+        if self._pending:
+            self._publish_mission(self._pending_start)
+            return
+        self._conv_key = key
+        m = self._mission_topic.latest()
+        if m is None or m.mission_id != self._published_id or not self._local:
+            return
+        try:
+            conv = self._convert()
+        except mi.ReferenceUnknown:
+            return
+        if not _moved(conv.items, self._local, REPUBLISH_TOLERANCE_M):
+            return
+        prog = self._progress.latest()
+        if prog is not None and prog.mission_id == m.mission_id:
+            if prog.finished:
+                return  # flown already: republishing would fly it again
+            start = prog.current_index
+        else:
+            start = m.start_index
+        self._publish_mission(start)
+
+    # ------------------------------------------------------------------ progress
+    def _mapping(self, m: Any) -> tuple[tuple[int, ...] | None, int]:
+        """(seq of each local item, or None for index = seq; MAVLink item count) of the mission the
+        navigator has: ours (stored, published or pending), or one published by someone else."""
+        if self._pending or m is None or m.mission_id == self._published_id:
+            return self._seqs, len(self._lists[mi.MISSION])
+        return None, len(m.items)
+
+    @staticmethod
+    def _seq_of(seqs: tuple[int, ...] | None, index: int) -> int:
+        if seqs is None:
+            return max(0, min(int(index), 0xFFFF))
+        if not seqs:
+            return 0
+        return seqs[min(max(int(index), 0), len(seqs) - 1)]
+
+    def _progress_key(self) -> Any:
+        p = self._progress.latest()
+        return None if p is None else (p.mission_id, p.current_index, p.reached_index, p.finished)
+
+    def _current_fields(self) -> tuple[int, int, int, int]:
+        """MISSION_CURRENT (seq, total, mission_state, mission_mode)."""
+        st = self._status.latest()
+        in_mission = st is not None and st.nav_state == NavState.AUTO_MISSION
+        mode = 1 if in_mission else 0
+        m = self._mission_topic.latest()
+        seqs, total = self._mapping(m)
+        if total == 0:
+            return 0, 0, M.MISSION_STATE_NO_MISSION, mode
+        prog = self._progress.latest()
+        if self._pending or m is None:  # stored, waiting for the local origin
+            seq, state = self._seq_of(seqs, self._pending_start), M.MISSION_STATE_NOT_STARTED
+        elif prog is None or prog.mission_id != m.mission_id:
+            seq, state = self._seq_of(seqs, m.start_index), M.MISSION_STATE_NOT_STARTED
+        else:
+            seq = self._seq_of(seqs, prog.current_index)
+            if prog.finished:
+                state = M.MISSION_STATE_COMPLETE
+            elif in_mission:
+                state = M.MISSION_STATE_ACTIVE
+            elif prog.reached_index >= 0 or prog.current_index > 0:
+                state = M.MISSION_STATE_PAUSED
+            else:
+                state = M.MISSION_STATE_NOT_STARTED
+        if self._override is not None:
+            if self._override[1] == self._progress_key():
+                seq = self._override[0]  # until the navigator reports the jump
+            else:
+                self._override = None
+        return seq, total, state, mode
+
+    # ------------------------------------------------------------------ helpers
+    def _ack(self, reply: Reply, partner: Partner, result: int, mtype: int) -> None:
+        reply(M.MAVLink_mission_ack_message(partner[0], partner[1], int(result), mtype))
+
+    def _now(self) -> int:
+        """The control clock for message timestamps; without one injected, the freshest stamp on the
+        bus (the factory signature has no clock), else 0."""
+        if self._clock is not None:
+            return self._clock.now_us()
+        stamps = [m.timestamp_us for m in (self._lpos.latest(), self._status.latest()) if m is not None]
+        return max(stamps) if stamps else 0
+
+    def _text(self, severity: int, text: str) -> None:
+        now = self._now()
+        self._text_pub.publish(StatusText(now, now, severity, text))
+
+    def _save(self) -> None:
+        path = self.storage_path
+        if path is None:
+            return
+        data = {"format": STORE_FORMAT, "version": STORE_VERSION, "mission_id": self._mission_id,
+                **{key: [mi.item_to_json(it) for it in self._lists[t]] for t, key in _TYPE_KEYS.items()}}
+        tmp = None
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+            with os.fdopen(fd, "w") as f:
+                json.dump(data, f, indent=1, allow_nan=False)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, path)
+            tmp = None
+        except (OSError, ValueError) as exc:
+            self.save_errors += 1
+            self._text(_SEV_CRITICAL, f"Mission storage: cannot write {path}: {exc}")
+        finally:
+            if tmp is not None and os.path.exists(tmp):
+                os.unlink(tmp)
+
+    def _load(self) -> None:
+        path = self.storage_path
+        if path is None or not path.exists():
+            return
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            self._text(_SEV_WARNING, f"Mission storage: cannot read {path}: {exc}; starting empty")
+            return
+        if not isinstance(data, dict) or data.get("format") != STORE_FORMAT:
+            self._text(_SEV_WARNING, f"Mission storage: {path} is not a mavfc mission file; starting empty")
+            return
+        for t, key in _TYPE_KEYS.items():
+            try:
+                items = tuple(mi.item_from_json(d) for d in data.get(key, []))
+            except (ValueError, TypeError) as exc:
+                self._text(_SEV_WARNING, f"Mission storage: bad {key} list skipped: {exc}")
+                continue
+            r, bad = mi.validate_list(items, t)
+            if r:
+                self._text(_SEV_WARNING, f"Mission storage: {key} list skipped: item {bad}: {mi.describe(r)}")
+                continue
+            self._lists[t] = items
+        mid = data.get("mission_id", 0)
+        self._mission_id = mid if isinstance(mid, int) and not isinstance(mid, bool) and mid >= 0 else 0
+        if self._lists[mi.MISSION]:
+            self._seqs = tuple(e.seq for e in mi.expand(self._lists[mi.MISSION]))
+            self._publish_mission(0)

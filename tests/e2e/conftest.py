@@ -1,0 +1,69 @@
+"""A running ``mavfc sil`` (SilServer in a thread, faster than real time) on free UDP ports."""
+
+from __future__ import annotations
+
+import socket
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from mavfc.modules.mavlink.module import UdpLinkSpec
+from sim.sil_server import SilServer
+
+SPEED = 4.0  # MAVSDK's timeouts are on the wall clock; the simulation runs 4x faster than that
+
+
+def free_udp_port() -> int:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+class Vehicle:
+    def __init__(self, state_dir: Path, client_port: int, speed: float = SPEED) -> None:
+        self.client_port = client_port
+        self.state_dir = state_dir
+        self.server = SilServer(instance=0, speed=speed, state_dir=state_dir, links=(
+            UdpLinkSpec(0, ("127.0.0.1", client_port), "127.0.0.1", profile="onboard"),))
+        self._stop = threading.Event()
+        self.errors: list[BaseException] = []
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        try:
+            self.server.run(None, self._stop.is_set)
+        except BaseException as exc:  # noqa: BLE001 - surfaced by the test
+            self.errors.append(exc)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(5)
+        self.server.close()
+
+    @property
+    def sim_state(self):  # type: ignore[no-untyped-def]
+        return self.server.sil.sim.state
+
+
+@pytest.fixture
+def vehicle(tmp_path: Path) -> Iterator[Vehicle]:
+    v = Vehicle(tmp_path / "state", free_udp_port())
+    yield v
+    v.stop()
+    assert not v.errors, v.errors
+
+
+def wait_for(pred, timeout: float, what: str, poll: float = 0.05):  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        v = pred()
+        if v:
+            return v
+        time.sleep(poll)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")

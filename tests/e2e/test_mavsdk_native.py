@@ -1,0 +1,83 @@
+"""MAVSDK 4.1 (native) flying mavfc in SIL exactly as it would fly PX4 SITL."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from tests.e2e.conftest import Vehicle, wait_for
+
+mavsdk = pytest.importorskip("mavsdk")
+from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: E402
+from mavsdk.plugins.action import Action  # noqa: E402
+from mavsdk.plugins.telemetry import Telemetry  # noqa: E402
+
+
+def _connect(v: Vehicle):  # type: ignore[no-untyped-def]
+    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    m.add_any_connection(f"udpin://127.0.0.1:{v.client_port}")
+    system = m.first_autopilot(10.0)
+    assert system is not None and system.is_connected()
+    tel = Telemetry(system)
+    wait_for(tel.health_all_ok, 10, "health all ok")
+    return m, system, tel
+
+
+def test_takeoff_goto_rtl_land_disarm(vehicle: Vehicle) -> None:
+    m, system, tel = _connect(vehicle)
+    act = Action(system)
+    alt = act.get_takeoff_altitude()
+    assert alt == pytest.approx(vehicle.server.sil.ap.params.get("MIS_TAKEOFF_ALT"))
+    act.arm()
+    wait_for(tel.armed, 3, "armed")
+    act.takeoff()
+    wait_for(lambda: abs(tel.position().relative_altitude_m - alt) < 0.2, 15, "takeoff altitude")
+    assert -vehicle.sim_state.position_ned[2] == pytest.approx(alt, abs=0.3)  # truth agrees
+    home = tel.home()
+    lat = home.latitude_deg + 10.0 / 111_195.0  # 10 m north
+    act.goto_location(lat, home.longitude_deg, home.absolute_altitude_m + 4.0, math.nan)
+    wait_for(lambda: abs(vehicle.sim_state.position_ned[0] - 10.0) < 0.5
+             and abs(-vehicle.sim_state.position_ned[2] - 4.0) < 0.3, 20, "goto target")
+    act.return_to_launch()
+    wait_for(lambda: not tel.armed(), 60, "landed and auto-disarmed after RTL")
+    x, y, z = vehicle.sim_state.position_ned
+    assert math.hypot(x, y) < 1.0 and abs(z) < 0.05
+    del m
+
+
+def test_offboard_position_then_velocity(vehicle: Vehicle) -> None:
+    from mavsdk.plugins.offboard import Offboard, PositionNedYaw, VelocityNedYaw
+
+    m, system, tel = _connect(vehicle)
+    act, off = Action(system), Offboard(system)
+    act.arm()
+    act.takeoff()
+    wait_for(lambda: tel.position().relative_altitude_m > 2.0, 15, "takeoff")
+    off.set_position_ned(PositionNedYaw(3.0, -2.0, -3.0, 0.0))
+    off.start()
+    wait_for(lambda: tel.flight_mode() == mavsdk.plugins.telemetry.FlightMode.OFFBOARD
+             if hasattr(mavsdk.plugins.telemetry, "FlightMode") else off.is_active(), 5, "offboard mode")
+
+    def near(target, tol=0.3):  # type: ignore[no-untyped-def]
+        p = vehicle.sim_state.position_ned
+        return all(abs(a - b) < tol for a, b in zip(p, target))
+
+    def keep_streaming(pred):  # type: ignore[no-untyped-def]
+        def f():  # type: ignore[no-untyped-def]
+            off.set_position_ned(PositionNedYaw(3.0, -2.0, -3.0, 0.0))
+            return pred()
+        return f
+
+    wait_for(keep_streaming(lambda: near((3.0, -2.0, -3.0))), 20, "offboard position")
+    for _ in range(40):  # 1 m/s east for a while
+        off.set_velocity_ned(VelocityNedYaw(0.0, 1.0, 0.0, 0.0))
+        import time
+
+        time.sleep(0.05)
+    v = vehicle.sim_state.velocity_ned
+    assert v[1] == pytest.approx(1.0, abs=0.3) and abs(v[0]) < 0.3
+    off.stop()
+    act.land()
+    wait_for(lambda: not tel.armed(), 40, "landed and disarmed")
+    del m

@@ -1,0 +1,286 @@
+"""Telemetry encoders, stream rates and budget, STATUSTEXT, PING/TIMESYNC, send_from (SIM_STATE)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from mavlink_harness import GCS_COMPID, GCS_SYSID, Gcs, Vehicle, of_type
+
+from mavfc import frames
+from mavfc.mavlink_dialect import mavlink as M
+from mavfc.modules.mavlink import UdpLinkSpec
+from mavfc.msgs import (
+    ActuatorMotors,
+    BatteryStatus,
+    HomePosition,
+    Mission,
+    MissionItem,
+    MissionProgress,
+    NavState,
+    SensorBaro,
+    SensorGps,
+    SensorImu,
+    SensorMag,
+    StatusText,
+    TrajectorySetpoint,
+    VehicleAngularVelocity,
+    VehicleAttitude,
+    VehicleAttitudeSetpoint,
+    VehicleLandDetected,
+    VehicleLocalPosition,
+)
+
+REF = (47.397742, 8.545594, 488.0)
+
+
+def _all(v: Vehicle, yaw: float = 0.5, armed: bool = True) -> None:
+    t = v.now()
+    v.status(armed, NavState.POSCTL)
+    v.publish("sensor_imu", SensorImu(t, t, (0.01, 0.02, 0.03), (0.1, 0.2, -9.8), 40.0))
+    v.publish("sensor_mag", SensorMag(t, t, (0.2, 0.0, 0.4)))
+    v.publish("sensor_baro", SensorBaro(t, t, 95000.0, 25.0, 498.5))
+    v.publish("sensor_gps", SensorGps(t, t, REF[0], REF[1], 498.0, (1.0, 1.0, 0.0), 3, 10, 0.9, 1.5))
+    v.publish("vehicle_attitude", VehicleAttitude(t, t, frames.q_from_euler(0.1, -0.05, yaw)))
+    v.publish("vehicle_angular_velocity", VehicleAngularVelocity(t, t, (0.1, 0.2, 0.3)))
+    v.publish("vehicle_local_position", VehicleLocalPosition(
+        t, t, (100.0, 50.0, -10.0), (1.0, 2.0, -0.5), heading_rad=yaw, ref_lat_deg=REF[0], ref_lon_deg=REF[1],
+        ref_alt_amsl_m=REF[2]))
+    v.publish("home_position", HomePosition(t, t, *REF))
+    v.publish("battery_status", BatteryStatus(t, t, 15.6, 12.3, 0.55, 800.0))
+    v.publish("vehicle_land_detected", VehicleLandDetected(t, t, False))
+    v.publish("actuator_motors", ActuatorMotors(t, t, (0.5, 0.6, 0.7, 0.8), armed))
+    v.publish("vehicle_attitude_setpoint", VehicleAttitudeSetpoint(t, t, 0.1, 0.0, 0.5, 0.0, 0.6))
+    v.publish("trajectory_setpoint", TrajectorySetpoint(t, t, (100.0, 50.0, -10.0), yaw_rad=0.5))
+
+
+def _last(msgs, t):
+    got = of_type(msgs, t)
+    assert got, t
+    return got[-1]
+
+
+def test_telemetry_content(vehicle: Vehicle, gcs: Gcs) -> None:
+    _all(vehicle)
+    msgs = gcs.collect(vehicle, 250)
+    att = _last(msgs, "ATTITUDE")
+    assert (att.roll, att.pitch, att.yaw) == pytest.approx((0.1, -0.05, 0.5), abs=1e-6)
+    assert (att.rollspeed, att.yawspeed) == pytest.approx((0.1, 0.3))
+    aq = _last(msgs, "ATTITUDE_QUATERNION")
+    assert (aq.q1, aq.q2, aq.q3, aq.q4) == pytest.approx(frames.q_from_euler(0.1, -0.05, 0.5), abs=1e-6)
+    gp = _last(msgs, "GLOBAL_POSITION_INT")
+    lat, lon, alt = frames.local_ned_to_global((100.0, 50.0, -10.0), *REF)
+    assert gp.lat == round(lat * 1e7) and gp.lon == round(lon * 1e7)
+    assert gp.alt == 498000 and gp.relative_alt == 10000
+    assert (gp.vx, gp.vy, gp.vz) == (100, 200, -50) and gp.hdg == round(math.degrees(0.5) * 100)
+    lp = _last(msgs, "LOCAL_POSITION_NED")
+    assert (lp.x, lp.y, lp.z, lp.vz) == pytest.approx((100.0, 50.0, -10.0, -0.5))
+    gps = _last(msgs, "GPS_RAW_INT")
+    assert gps.fix_type == 3 and gps.satellites_visible == 10 and gps.eph == 90 and gps.vel == 141
+    assert gps.cog == 4500
+    hp = _last(msgs, "HOME_POSITION")
+    assert hp.altitude == 488000 and list(hp.q) == [1.0, 0.0, 0.0, 0.0]
+    es = _last(msgs, "EXTENDED_SYS_STATE")
+    assert es.landed_state == M.MAV_LANDED_STATE_IN_AIR and es.vtol_state == 0
+    hud = _last(msgs, "VFR_HUD")
+    assert hud.groundspeed == pytest.approx(math.hypot(1, 2)) and hud.climb == pytest.approx(0.5)
+    assert hud.heading == 29 and hud.throttle == 65 and hud.alt == pytest.approx(498.0)
+    bat = _last(msgs, "BATTERY_STATUS")
+    assert bat.voltages[0] == 15600 and bat.voltages[1] == 65535 and bat.current_battery == 1230
+    assert bat.battery_remaining == 55 and bat.current_consumed == 800
+    alt_m = _last(msgs, "ALTITUDE")
+    assert alt_m.altitude_monotonic == pytest.approx(498.5) and alt_m.altitude_relative == pytest.approx(10.0)
+    imu = _last(msgs, "HIGHRES_IMU")
+    assert (imu.zacc, imu.abs_pressure, imu.xmag) == pytest.approx((-9.8, 950.0, 0.2), rel=1e-6)
+    so = _last(msgs, "SERVO_OUTPUT_RAW")
+    assert (so.servo1_raw, so.servo4_raw, so.servo5_raw) == (1500, 1800, 0)
+    at = _last(msgs, "ATTITUDE_TARGET")
+    assert at.thrust == pytest.approx(0.6) and at.type_mask & 0x07  # no rate setpoint published
+    pt = _last(msgs, "POSITION_TARGET_LOCAL_NED")
+    assert pt.x == 100.0 and pt.type_mask & 0x38 == 0x38 and not pt.type_mask & 0x400
+    st = _last(msgs, "SYS_STATUS")
+    need = (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL | M.MAV_SYS_STATUS_SENSOR_3D_MAG
+            | M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE | M.MAV_SYS_STATUS_SENSOR_GPS | M.MAV_SYS_STATUS_AHRS
+            | M.MAV_SYS_STATUS_PREARM_CHECK)
+    assert st.onboard_control_sensors_present & need == need
+    assert st.onboard_control_sensors_enabled & need == need
+    assert st.voltage_battery == 15600 and st.battery_remaining == 55
+    assert _last(msgs, "SYSTEM_TIME").time_boot_ms > 0
+
+
+def test_health_follows_data_age_and_prearm(vehicle: Vehicle, gcs: Gcs) -> None:
+    _all(vehicle)
+    vehicle.status(False, NavState.POSCTL, prearm_ok=False)
+    st = _last(gcs.collect(vehicle, 110), "SYS_STATUS")
+    assert not st.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
+    assert not st.onboard_control_sensors_health & M.MAV_SYS_STATUS_SENSOR_3D_GYRO  # IMU stale after 1 s
+    assert st.onboard_control_sensors_present & M.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    _all(vehicle, armed=False)
+    st = _last(gcs.collect(vehicle, 110), "SYS_STATUS")
+    assert st.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK
+
+
+def test_landed_state_changes_go_out_at_once(vehicle: Vehicle, gcs: Gcs) -> None:
+    _all(vehicle)
+    gcs.wait(vehicle, "EXTENDED_SYS_STATE", lambda m: m.landed_state == M.MAV_LANDED_STATE_IN_AIR)
+    gcs.collect(vehicle, 2)
+    vehicle.status(True, NavState.AUTO_LAND)
+    assert _last(gcs.collect(vehicle, 1), "EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_LANDING
+    t = vehicle.now()
+    vehicle.publish("vehicle_land_detected", VehicleLandDetected(t, t, True))
+    assert _last(gcs.collect(vehicle, 1), "EXTENDED_SYS_STATE").landed_state == M.MAV_LANDED_STATE_ON_GROUND
+
+
+def test_nan_estimates_do_not_break_streams(vehicle: Vehicle, gcs: Gcs) -> None:
+    nan = float("nan")
+    t = vehicle.now()
+    vehicle.publish("vehicle_local_position", VehicleLocalPosition(
+        t, t, (nan, 1e30, -1e30), (nan, nan, nan), ref_lat_deg=REF[0], ref_lon_deg=REF[1], ref_alt_amsl_m=REF[2]))
+    vehicle.publish("sensor_gps", SensorGps(t, t, nan, 1e9, nan, (nan, nan, nan), 99, -4, nan, -1.0))
+    vehicle.publish("battery_status", BatteryStatus(t, t, nan, 1e9, nan, -5.0))
+    vehicle.publish("actuator_motors", ActuatorMotors(t, t, (nan, 5.0, -1.0, 0.5), True))
+    msgs = gcs.collect(vehicle, 200)
+    assert vehicle.mod.encode_errors == 0 and vehicle.mod.links[0].stats.tx_errors == 0
+    assert of_type(msgs, "GPS_RAW_INT")[-1].eph == 65535
+    assert of_type(msgs, "SERVO_OUTPUT_RAW")[-1].servo2_raw == 2000
+    assert "GLOBAL_POSITION_INT" not in {m.get_type() for m in msgs}  # no valid position, no message
+
+
+@pytest.fixture(params=["default", "fallback"])
+def mission_vehicle(request) -> Vehicle:
+    """The module with the mission protocol it finds (mission_proto.py when present) and with the
+    tiny built-in fallback, which must give the same MISSION_CURRENT / ITEM_REACHED behaviour."""
+    from mavfc.modules.mavlink.mission_fallback import EmptyMissionProtocol
+
+    kw = {"mission_factory": EmptyMissionProtocol} if request.param == "fallback" else {}
+    v = Vehicle(**kw)
+    yield v
+    v.close()
+
+
+def test_mission_current_from_progress(mission_vehicle: Vehicle) -> None:
+    vehicle = mission_vehicle
+    gcs = Gcs(vehicle.port)
+    gcs.heartbeat()
+    vehicle.step()
+    mc = gcs.wait(vehicle, "MISSION_CURRENT")
+    assert (mc.total, mc.mission_state) == (0, M.MISSION_STATE_NO_MISSION)
+    t = vehicle.now()
+    items = tuple(MissionItem((float(i), 0.0, -5.0)) for i in range(5))
+    vehicle.publish("mission", Mission(t, t, items, mission_id=7))
+    vehicle.status(True, NavState.AUTO_MISSION)
+    vehicle.publish("mission_progress", MissionProgress(t, t, 7, 2, 1, False))
+    msgs = gcs.collect(vehicle, 1)
+    mc = _last(msgs, "MISSION_CURRENT")  # sent on change, not after a second
+    assert (mc.seq, mc.total, mc.mission_state, mc.mission_mode) == (2, 5, M.MISSION_STATE_ACTIVE, 1)
+    assert [m.seq for m in of_type(msgs, "MISSION_ITEM_REACHED")] == [1]
+    vehicle.publish("mission_progress", MissionProgress(t, t, 7, 4, 4, True))
+    msgs = gcs.collect(vehicle, 1)
+    mc = _last(msgs, "MISSION_CURRENT")
+    assert (mc.seq, mc.mission_state) == (4, M.MISSION_STATE_COMPLETE)
+    assert [m.seq for m in of_type(msgs, "MISSION_ITEM_REACHED")] == [4]
+    vehicle.publish("mission_progress", MissionProgress(t, t, 7, 4, 4, True))  # republished: no repeat
+    assert not of_type(gcs.collect(vehicle, 150), "MISSION_ITEM_REACHED")
+    gcs.close()
+
+
+def test_statustext_drain_and_chunks(vehicle: Vehicle, gcs: Gcs) -> None:
+    t = vehicle.now()
+    vehicle.publish("statustext", StatusText(t, t, 3, "Preflight Fail: no GPS"))
+    long = "x" * 60 + "END"
+    vehicle.publish("statustext", StatusText(t, t, 6, long))
+    msgs = of_type(gcs.collect(vehicle, 1), "STATUSTEXT")
+    assert msgs[0].severity == 3 and msgs[0].text == "Preflight Fail: no GPS" and msgs[0].id == 0
+    assert [m.chunk_seq for m in msgs[1:]] == [0, 1] and msgs[1].id == msgs[2].id != 0
+    assert msgs[1].text + msgs[2].text == long
+    assert not of_type(gcs.collect(vehicle, 5), "STATUSTEXT")  # drained once
+
+
+def test_ping_and_timesync(vehicle: Vehicle, gcs: Gcs) -> None:
+    gcs.send(M.MAVLink_ping_message(123456789, 42, 0, 0))
+    gcs.send(M.MAVLink_ping_message(1, 1, 1, 1))  # a reply to a ping of ours: ignored
+    gcs.send(M.MAVLink_timesync_message(0, 5555))
+    gcs.send(M.MAVLink_timesync_message(7, 5555))  # someone's answer: ignored
+    msgs = gcs.collect(vehicle, 1)
+    pings = of_type(msgs, "PING")
+    assert len(pings) == 1
+    p = pings[0]
+    assert (p.time_usec, p.seq, p.target_system, p.target_component) == (123456789, 42, GCS_SYSID, GCS_COMPID)
+    ts = of_type(msgs, "TIMESYNC")
+    assert len(ts) == 1 and ts[0].ts1 == 5555 and ts[0].tc1 == vehicle.now() * 1000
+
+
+def test_send_from_simulator_component(vehicle: Vehicle, gcs: Gcs) -> None:
+    sim = M.MAVLink_sim_state_message(1, 0, 0, 0, 0, 0, 0, 0, 0, -9.8, 0, 0, 0, 47.39, 8.54, 488, 0, 0, 0, 0, 0,
+                                      473977420, 85455940)
+    assert vehicle.mod.send_from(M.MAV_COMP_ID_USER1 + 100, sim) == 1
+    got = of_type(gcs.poll(), "SIM_STATE")
+    assert got and got[0].get_srcComponent() == 125 and got[0].get_srcSystem() == 1
+    assert got[0].lat_int == 473977420
+
+
+def test_onboard_profile_rates() -> None:
+    v = Vehicle(links=[UdpLinkSpec(0, None, "127.0.0.1", profile="onboard")])
+    g = Gcs(v.port)
+    try:
+        g.heartbeat()
+        _all(v)
+        msgs = g.collect(v, 100, dt_us=5_000)  # 0.5 s at a 200 Hz module rate
+        n = {t: len(of_type(msgs, t)) for t in ("ATTITUDE", "GLOBAL_POSITION_INT", "HIGHRES_IMU", "HEARTBEAT")}
+        assert 45 <= n["ATTITUDE"] <= 52 and 22 <= n["GLOBAL_POSITION_INT"] <= 27 and 22 <= n["HIGHRES_IMU"] <= 27
+        assert n["HEARTBEAT"] == 1
+    finally:
+        g.close()
+        v.close()
+
+
+def test_budget_skips_low_priority_never_heartbeat() -> None:
+    budget = 400.0  # bytes/s: enough for the heartbeat and a little more
+    v = Vehicle(links=[UdpLinkSpec(0, None, "127.0.0.1", profile="onboard", budget_bytes_s=budget)])
+    g = Gcs(v.port)
+    try:
+        g.heartbeat()
+        v.step()
+        _all(v)
+        v.mod.links[0].stats.tx_bytes = 0
+        g.rx_bytes = 0
+        secs = 10
+        msgs = g.collect(v, secs * 100)
+        assert len(of_type(msgs, "HEARTBEAT")) >= secs - 1
+        # bucket content at the start + earned tokens + at most one frame of debt (heartbeats may overdraw)
+        assert g.rx_bytes <= budget * secs + v.mod.links[0].burst_bytes + 280
+        assert g.rx_bytes >= 0.8 * budget * secs  # and the budget is actually used
+        assert v.mod.links[0].stats.tx_skipped > 0
+        kinds = {m.get_type() for m in msgs}
+        assert "SYS_STATUS" in kinds  # high priority gets through ...
+        assert "HIGHRES_IMU" not in kinds  # ... the lowest does not
+    finally:
+        g.close()
+        v.close()
+
+
+def test_link_budget_param(vehicle: Vehicle) -> None:
+    link = vehicle.mod.links[0]
+    default = link.budget_bytes_s
+    assert vehicle.ap.params.set("MAV_0_RATE", 1200).ok
+    assert link.budget_bytes_s == 1200
+    assert vehicle.ap.params.set("MAV_0_RATE", 0).ok
+    assert link.budget_bytes_s == default
+
+
+def test_sitl_ports() -> None:
+    from mavfc.modules.mavlink import sitl_links
+
+    gcs, api = sitl_links(0)
+    assert (gcs.bind_port, gcs.remote, gcs.profile) == (18570, ("127.0.0.1", 14550), "normal")
+    assert (api.bind_port, api.remote, api.profile) == (14580, ("127.0.0.1", 14540), "onboard")
+    gcs, api = sitl_links(3)
+    assert (gcs.bind_port, gcs.remote[1], api.bind_port, api.remote[1]) == (18573, 14550, 14583, 14543)
+    assert sitl_links(12)[1].remote[1] == 14549
+
+
+def test_gcs_heartbeat_tracking(vehicle: Vehicle, gcs: Gcs) -> None:
+    m = vehicle.mod
+    assert m.gcs_sysid == 255 and m.gcs_heartbeat_age_s() < 0.1
+    vehicle.step(350)
+    assert 3.4 < m.gcs_heartbeat_age_s() < 3.6
