@@ -11,7 +11,7 @@ from tests.e2e.conftest import Vehicle, free_udp_port, wait_for
 
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: E402
-from mavsdk.plugins.param import Param  # noqa: E402
+from mavsdk.plugins.param import Param, ParamError  # noqa: E402
 
 
 def _param_client(v: Vehicle):  # type: ignore[no-untyped-def]
@@ -30,7 +30,7 @@ def test_params_survive_restart(tmp_path) -> None:  # type: ignore[no-untyped-de
         m, param = _param_client(v)
         param.set_param_float("MPC_XY_VEL_P", 3.25)
         param.set_param_int("COM_ACRO_ALTH", 1)
-        with pytest.raises(Exception):  # out of range: refused, old value kept
+        with pytest.raises(ParamError):  # out of range: refused, old value kept
             param.set_param_float("MPC_TILTMAX_AIR", 500.0)
         del m
     finally:
