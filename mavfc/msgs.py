@@ -387,6 +387,15 @@ class HomePosition(NamedTuple):
     valid: bool = True
 
 
+class TelemetryStatus(NamedTuple):
+    """Ground-station link health, published by the MAVLink module (ages on the wall clock)."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    gcs_seen: bool  # a GCS heartbeat was ever received
+    gcs_heartbeat_age_s: float  # inf if never
+
+
 class StatusText(NamedTuple):
     timestamp_us: int
     timestamp_sample_us: int
@@ -429,6 +438,7 @@ TOPICS: dict[str, type] = {
     "battery_status": BatteryStatus,
     "home_position": HomePosition,
     "statustext": StatusText,
+    "telemetry_status": TelemetryStatus,
 }
 
 # Topics whose every message matters (commands, acks, text): the bus keeps a queue for them.

@@ -14,7 +14,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 def test_declared_topics_exist_and_inputs_have_publishers():
     mods = flight_modules("sensors")
     published = {t for m in mods for t in m.PUBLISHES}
-    external = {"pilot_setpoint", "manual_control_setpoint", "offboard_setpoint", "mission", "vehicle_command"}
+    # published by the MAVLink module or a ground-side client, which are not in the flight stack list
+    external = {"pilot_setpoint", "manual_control_setpoint", "offboard_setpoint", "mission", "vehicle_command",
+                "telemetry_status"}
     for m in mods:
         for t in (m.TRIGGER, *m.SUBSCRIBES, *m.PUBLISHES):
             assert t is None or t in TOPICS, f"{m.NAME}: unknown topic {t}"

@@ -164,7 +164,7 @@ class MissionProtocol:
         self._override: tuple[int, Any] | None = None  # (seq set current, progress key at that time)
         self._mc_last: tuple[int, int, int, int] | None = None
         self._reached_key: tuple[int, int] | None = None
-        self._wall_us = 0
+        self._wall_us = -1  # wall time of the last poll; -1 until the first (stamps taken then)
         self.save_errors = 0
         self._handlers: dict[str, Callable[[Any, Partner, Reply], None]] = {
             "MISSION_COUNT": self._on_count,
@@ -210,6 +210,8 @@ class MissionProtocol:
         to broadcast."""
         self._wall_us = now_us
         up = self._upload
+        if up is not None and up.last_sent_us < 0:
+            up.last_sent_us = now_us  # sent before the first poll: start its timer now
         if up is not None and now_us - up.last_sent_us >= self._retry_us:
             if up.retries >= self._max_retries:
                 self._upload = None
@@ -218,8 +220,11 @@ class MissionProtocol:
             else:
                 up.retries += 1
                 self._request(up)
-        for k in [k for k, d in self._downloads.items() if now_us - d.last_us > self._download_timeout_us]:
-            del self._downloads[k]
+        for k, d in list(self._downloads.items()):
+            if d.last_us < 0:
+                d.last_us = now_us
+            elif now_us - d.last_us > self._download_timeout_us:
+                del self._downloads[k]
         self._track_reference()
 
         out: list[Any] = []

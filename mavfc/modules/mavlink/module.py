@@ -37,7 +37,7 @@ from mavfc.modules.mavlink.handlers import Incoming
 from mavfc.modules.mavlink.links import Link, Priority, SerialLink, UdpLink
 from mavfc.modules.mavlink.mission_fallback import EmptyMissionProtocol
 from mavfc.modules.mavlink.params_proto import ParamProtocol
-from mavfc.msgs import StatusText
+from mavfc.msgs import StatusText, TelemetryStatus
 from mavfc.params import Param
 
 try:  # the real mission protocol, when the mission work has landed
@@ -163,7 +163,7 @@ class MavlinkModule(Module):
                                                              "vehicle_local_position", "home_position",
                                                              "vehicle_attitude"} | set(_MISSION_SUBS)))
     PUBLISHES = tuple(dict.fromkeys(("vehicle_command", "manual_control_setpoint", "offboard_setpoint",
-                                     "statustext") + _MISSION_PUBS))
+                                     "statustext", "telemetry_status") + _MISSION_PUBS))
     PARAMS = PARAMS + _MISSION_PARAMS
     CONFIG: ClassVar[MavlinkConfig] = MavlinkConfig()
 
@@ -186,6 +186,7 @@ class MavlinkModule(Module):
         self.handler_errors = 0
         self.encode_errors = 0
         self.gcs_last_heartbeat_us: int | None = None  # wall time of the last GCS heartbeat, any link
+        self._next_tstatus_us = 0
         self.gcs_sysid: int | None = None
         self._reject_t: dict[str, int] = {}
         self._text_id = 0
@@ -244,6 +245,11 @@ class MavlinkModule(Module):
     def run(self) -> None:
         wall = self.wall.now_us()
         self._built.clear()
+        if wall >= self._next_tstatus_us:  # link health for the commander's link-loss failsafe, 10 Hz
+            self._next_tstatus_us = wall + 100_000
+            now = self.clock.now_us()
+            self._pubs["telemetry_status"].publish(TelemetryStatus(
+                now, now, self.gcs_last_heartbeat_us is not None, self.gcs_heartbeat_age_s()))
         for link in self.links:
             link.refill(wall)
         # 1. receive and dispatch
