@@ -117,10 +117,9 @@ class _Mission(_Mode):
                 p = (pos[0], pos[1], p[2])  # climb straight up over the launch point
             acc = it.acceptance_radius_m if it.acceptance_radius_m > 0 else self.nav.p("NAV_ACC_RAD")
             wps.append((p, acc, it.hold_time_s))
-            if math.isfinite(it.speed_m_s) and it.speed_m_s > 0:
-                self.nav.cruise_speed = it.speed_m_s
             i += 1
         self.run_end = i
+        self._speed_leg = -1
         self.traj = LineTrajectory(sample_spacing_m=self.nav.p("NAV_LINE_STEP"),
                                    acceptance_radius_m=self.nav.p("NAV_ACC_RAD"),
                                    lookahead_m=self.nav.p("NAV_LOOKAHEAD"))
@@ -136,6 +135,13 @@ class _Mission(_Mode):
             return pos, NAN3
         if self.land_xy is not None:
             return (self.land_xy[0], self.land_xy[1], math.nan), (math.nan, math.nan, nav.p("MPC_LAND_SPEED"))
+        leg = self.traj.current_index
+        if leg != self._speed_leg and self.run_start + leg < len(self.items):
+            # DO_CHANGE_SPEED folded into this item: it applies from the start of the leg to it
+            self._speed_leg = leg
+            v = self.items[self.run_start + leg].speed_m_s
+            if math.isfinite(v) and v > 0:
+                nav.cruise_speed = v
         self.traj.set_cruise_speed(nav.cruise_speed)
         target = self.traj.update(pos, t_s)
         self.index = self.run_start + min(self.traj.current_index, self.run_end - self.run_start - 1) \
@@ -156,8 +162,10 @@ class _Mission(_Mode):
                 p = self.items[nxt].position_ned_m
                 self.land_xy = (p[0], p[1]) if math.isfinite(p[0]) and math.isfinite(p[1]) else (pos[0], pos[1])
                 self.reached = nxt
+                self.finished = True  # landing is the last item: auto-disarm follows touchdown
             elif kind == NAV_RTL:
                 self.reached = nxt
+                self.finished = True  # the mission's last act: the RTL mode takes over
                 nav.request_mode(4, 5)
             else:  # unknown kind: skip it
                 self.index = nxt + 1

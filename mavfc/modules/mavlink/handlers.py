@@ -135,6 +135,10 @@ class Incoming:
             if result is not None:
                 self.h.send_ack(link.link_id, cmd.command, result, cmd.source_system, cmd.source_component)
             return
+        if cmd.command == 224 and cmd.param1 == cmd.param1:  # DO_SET_MISSION_CURRENT: seq -> local index
+            to_index = getattr(self.h.mission, "index_for_seq", None)  # (speed items fold, jumps unroll)
+            if to_index is not None:
+                cmd = cmd._replace(param1=float(to_index(int(cmd.param1))))
         self.h.tracker.submit(cmd, self.h.wall_us())
 
     def on_command_long(self, link: Link, msg: Any) -> None:

@@ -1,0 +1,97 @@
+"""A 5-waypoint mission uploaded and flown with MAVSDK (both packages), with progress reported."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import socket
+
+import pytest
+
+from tests.e2e.conftest import Vehicle, wait_for
+
+M_PER_DEG_LAT = 111_195.0
+
+
+def _square(home_lat: float, home_lon: float) -> list[tuple[float, float]]:
+    m_lon = M_PER_DEG_LAT * math.cos(math.radians(home_lat))
+    pts = [(4, 0), (4, 4), (0, 4), (-2, 2), (0, 0)]  # metres north, east
+    return [(home_lat + n / M_PER_DEG_LAT, home_lon + e / m_lon) for n, e in pts]
+
+
+def test_native_mission_upload_fly_progress_rtl(vehicle: Vehicle) -> None:
+    mavsdk = pytest.importorskip("mavsdk")
+    from mavsdk import ComponentType, Configuration, Mavsdk
+    from mavsdk.plugins.action import Action
+    from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
+    from mavsdk.plugins.telemetry import Telemetry
+
+    assert mavsdk
+    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    m.add_any_connection(f"udpin://127.0.0.1:{vehicle.client_port}")
+    system = m.first_autopilot(10.0)
+    tel, act, mis = Telemetry(system), Action(system), Mission(system)
+    wait_for(tel.health_all_ok, 10, "health")
+    home = tel.home()
+    items = [MissionItem(latitude_deg=lat, longitude_deg=lon, relative_altitude_m=3.0, speed_m_s=2.0,
+                         is_fly_through=False, gimbal_pitch_deg=math.nan, gimbal_yaw_deg=math.nan,
+                         camera_action=MissionItem.CameraAction.NONE, loiter_time_s=math.nan,
+                         camera_photo_interval_s=math.nan, acceptance_radius_m=0.5, yaw_deg=math.nan,
+                         camera_photo_distance_m=math.nan, vehicle_action=MissionItem.VehicleAction.NONE)
+             for lat, lon in _square(home.latitude_deg, home.longitude_deg)]
+    mis.set_return_to_launch_after_mission(True)
+    mis.upload_mission(MissionPlan(items))
+    downloaded = mis.download_mission()
+    assert len(downloaded.mission_items) == 5
+    assert downloaded.mission_items[1].latitude_deg == pytest.approx(items[1].latitude_deg, abs=1e-7)
+    act.arm()
+    mis.start_mission()
+    seen: list[int] = []
+
+    def progressed() -> bool:
+        p = mis.mission_progress()
+        if not seen or p.current != seen[-1]:
+            seen.append(p.current)
+        return mis.is_mission_finished()
+
+    wait_for(progressed, 60, "mission finished", poll=0.1)
+    assert seen == sorted(seen) and max(seen) >= 4  # progress went forward through the items
+    wait_for(lambda: not tel.armed(), 60, "return, land and disarm after the mission")
+    x, y, _ = vehicle.sim_state.position_ned
+    assert math.hypot(x, y) < 1.0
+    del m
+
+
+def test_grpc_mission_upload_and_start(vehicle: Vehicle) -> None:
+    mavsdk_grpc = pytest.importorskip("mavsdk_grpc")
+    from mavsdk_grpc.mission import MissionItem, MissionPlan
+
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+
+    async def main() -> None:
+        drone = mavsdk_grpc.System(port=port)
+        try:
+            await drone.connect(system_address=f"udpin://127.0.0.1:{vehicle.client_port}")
+            async for ok in drone.telemetry.health_all_ok():
+                if ok:
+                    break
+            async for h in drone.telemetry.home():
+                home = h
+                break
+            items = [MissionItem(lat, lon, 3.0, 2.0, False, math.nan, math.nan, MissionItem.CameraAction.NONE,
+                                 math.nan, math.nan, 0.5, math.nan, math.nan, MissionItem.VehicleAction.NONE)
+                     for lat, lon in _square(home.latitude_deg, home.longitude_deg)]
+            await drone.mission.upload_mission(MissionPlan(items))
+            await drone.action.arm()
+            await drone.mission.start_mission()
+            async for p in drone.mission.mission_progress():
+                if p.current == p.total and p.total == 5:
+                    break
+            assert await drone.mission.is_mission_finished()
+        finally:
+            drone._stop_mavsdk_server()
+
+    asyncio.run(asyncio.wait_for(main(), 90))
