@@ -1,0 +1,124 @@
+"""pymavlink standing in for QGroundControl against the whole vehicle (mavfc sil): the connect
+sequence, SET_MODE, the virtual joystick (MANUAL_CONTROL), and bad input while flying."""
+
+from __future__ import annotations
+
+import math
+import os
+import random
+import socket
+import time
+
+from pymavlink import mavutil
+
+from mavfc.mavlink_dialect import mavlink as M
+from tests.e2e.conftest import Vehicle, wait_for
+
+POSCTL = 3 << 16
+
+
+def _gcs(v: Vehicle) -> mavutil.mavfile:
+    conn = mavutil.mavlink_connection(f"udpin:127.0.0.1:{v.client_port}", source_system=255, source_component=190)
+    # QGC knows PROTOCOL_VERSION; pymavlink's stock common does not, so decode with our dialect
+    conn.mav = M.MAVLink(conn, srcSystem=255, srcComponent=190)
+    conn.mav.robust_parsing = True
+    conn.first_byte = False  # else mavutil swaps its stock dialect back in on the first byte
+    assert conn.wait_heartbeat(timeout=10) is not None
+    return conn
+
+
+def _recv(conn, type_, timeout=5.0, cond=lambda m: True):  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        m = conn.recv_match(type=type_, blocking=True, timeout=0.2)
+        if m is not None and cond(m):
+            return m
+        conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+    raise AssertionError(f"no {type_}")
+
+
+def test_qgc_connect_sequence_and_set_mode(vehicle: Vehicle) -> None:
+    conn = _gcs(vehicle)
+    hb = _recv(conn, "HEARTBEAT", cond=lambda m: m.get_srcComponent() == 1)
+    assert hb.autopilot == M.MAV_AUTOPILOT_PX4 and hb.type == M.MAV_TYPE_QUADROTOR
+    conn.mav.command_long_send(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, 148, 0, 0, 0, 0, 0, 0)
+    ver = _recv(conn, "AUTOPILOT_VERSION")
+    assert ver.capabilities & M.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    conn.mav.command_long_send(1, 1, M.MAV_CMD_REQUEST_MESSAGE, 0, 300, 0, 0, 0, 0, 0, 0)
+    _recv(conn, "PROTOCOL_VERSION")
+    # full parameter download: every index once, a stable count
+    conn.mav.param_request_list_send(1, 1)
+    seen: dict[int, str] = {}
+    count = None
+    deadline = time.monotonic() + 20
+    while (count is None or len(seen) < count) and time.monotonic() < deadline:
+        m = conn.recv_match(type="PARAM_VALUE", blocking=True, timeout=0.5)
+        if m is not None:
+            count = m.param_count if count is None else count
+            assert m.param_count == count
+            seen[m.param_index] = m.param_id
+    assert count is not None and len(seen) == count and count > 100
+    assert "MIS_TAKEOFF_ALT" in seen.values() and "MC_ROLLRATE_P" in seen.values()
+    for mtype in (0, 1, 2):  # mission, fence, rally downloads complete
+        conn.mav.mission_request_list_send(1, 1, mtype)
+        c = _recv(conn, "MISSION_COUNT", cond=lambda m, t=mtype: m.mission_type == t)
+        assert c.count == 0
+    # QGC changes mode with the SET_MODE message, echoing our base_mode
+    conn.mav.set_mode_send(1, hb.base_mode | 1, 5 << 16)  # ACRO
+    _recv(conn, "HEARTBEAT", cond=lambda m: m.get_srcComponent() == 1 and m.custom_mode == 5 << 16)
+
+
+def test_virtual_joystick_flies_posctl(vehicle: Vehicle) -> None:
+    conn = _gcs(vehicle)
+    conn.mav.command_long_send(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+    _recv(conn, "COMMAND_ACK", cond=lambda m: m.command == 400 and m.result == 0)
+
+    def sticks(x: int, y: int, z: int, r: int, seconds: float) -> None:
+        t_end = time.monotonic() + seconds
+        while time.monotonic() < t_end:
+            conn.mav.manual_control_send(1, x, y, z, r, 0)
+            conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+            time.sleep(0.05)
+
+    sticks(0, 0, 1000, 0, 1.5)  # full throttle: climb in POSCTL
+    assert -vehicle.sim_state.position_ned[2] > 1.0
+    sticks(0, 0, 500, 0, 1.0)  # centred: hold
+    z_hold = vehicle.sim_state.position_ned[2]
+    sticks(600, 0, 500, 0, 1.5)  # pitch forward: fly north
+    assert vehicle.sim_state.velocity_ned[0] > 1.0 or vehicle.sim_state.position_ned[0] > 1.0
+    assert abs(vehicle.sim_state.position_ned[2] - z_hold) < 0.5
+
+
+def test_garbage_nan_and_out_of_range_while_flying(vehicle: Vehicle) -> None:
+    conn = _gcs(vehicle)
+    conn.mav.command_long_send(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+    _recv(conn, "COMMAND_ACK", cond=lambda m: m.command == 400)
+    conn.mav.command_long_send(1, 1, 22, 0, *[math.nan] * 7)
+    wait_for(lambda: -vehicle.sim_state.position_ned[2] > 2.0, 20, "takeoff")
+    time.sleep(1.0)
+    before = vehicle.sim_state.position_ned
+    raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rng = random.Random(7)
+    dest = vehicle.server.mav.links[0].local_address  # the vehicle's UDP socket
+    for _ in range(200):  # random datagrams and corrupted frames at the vehicle's port
+        raw.sendto(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 280))), dest)
+    frame = bytearray(conn.mav.command_long_encode(1, 1, 400, 0, 0, 0, 0, 0, 0, 0, 0).pack(conn.mav))
+    frame[-1] ^= 0xFF  # bad CRC: a disarm that must be ignored
+    raw.sendto(bytes(frame), dest)
+    raw.sendto(os.urandom(3), dest)
+    # NaN and out-of-range commands and parameters: precise refusals
+    conn.mav.command_long_send(1, 1, 400, 0, math.nan, 0, 0, 0, 0, 0, 0)
+    ack = _recv(conn, "COMMAND_ACK", cond=lambda m: m.command == 400)
+    assert ack.result == M.MAV_RESULT_DENIED
+    conn.mav.command_long_send(1, 1, 31999, 0, 0, 0, 0, 0, 0, 0, 0)
+    assert _recv(conn, "COMMAND_ACK", cond=lambda m: m.command == 31999).result == M.MAV_RESULT_UNSUPPORTED
+    conn.mav.param_set_send(1, 1, b"MPC_TILTMAX_AIR", math.nan, M.MAV_PARAM_TYPE_REAL32)
+    pv = _recv(conn, "PARAM_VALUE", cond=lambda m: m.param_id == "MPC_TILTMAX_AIR")
+    assert pv.param_value == 30.0
+    conn.mav.set_position_target_local_ned_send(0, 1, 1, M.MAV_FRAME_LOCAL_NED, 0b0000_1111_1111_1000,
+                                                math.nan, 0, -3, 0, 0, 0, 0, 0, 0, 0, 0)
+    time.sleep(1.0)
+    after = vehicle.sim_state.position_ned
+    st = vehicle.server.sil.bus.latest("vehicle_status")
+    assert st.armed and st.nav_state != 10  # still flying, not in offboard
+    assert math.dist(before, after) < 0.3  # and still holding where it was
