@@ -79,7 +79,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         for m in metrics:
             paper = f"{m.paper:g}" if m.paper is not None else "-"
             target = f"{m.target:.4g}" if m.target is not None and math.isfinite(m.target) else "-"
-            mark = "" if m.target is None else ("yes" if m.passed else "NO")
+            mark = "" if m.target is None or m.better == "info" else ("yes" if m.passed else "NO")
             print(f"{m.experiment:14s} {m.metric:34s} {m.value:10.4f} {m.unit:6s} {paper:>7s} {target:>8s}  {mark}")
         print("ALL TARGETS MET" if ok else "SOME TARGETS MISSED")
     return 0 if ok else 1

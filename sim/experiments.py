@@ -404,18 +404,20 @@ def write_plot(run: Run, out_dir: Path, baseline: Run | None = None) -> Path | N
 
 
 def compare_with_baseline(run: Run, base: Run) -> list[Metric]:
-    """`default` must be no worse than `paper` on every accuracy metric of the same experiment,
-    and settle faster."""
+    """With truth feedback, `default` must be no worse than `paper` on every accuracy metric of the
+    same experiment, and settle faster (the issue's target). With sensor feedback the comparison is
+    reported for information: there the target is the paper's published figures."""
     out = []
     by_name = {m.metric: m for m in base.metrics}
+    kind = "lower" if run.cfg.feedback == "truth" else "info"
     for m in run.metrics:
         b = by_name.get(m.metric)
         if b is None:
             continue
         if m.metric.endswith("_error_max") or m.metric == "cross_track_max":
             out.append(Metric(run.name, f"{m.metric}_vs_paper_profile", m.value, m.unit, None,
-                              b.value if math.isfinite(b.value) else math.inf))
+                              b.value if math.isfinite(b.value) else math.inf, kind))
         elif m.metric == "settling_time":
             out.append(Metric(run.name, "settling_vs_paper_profile", m.value, "s", None,
-                              b.value if math.isfinite(b.value) else math.inf))
+                              b.value if math.isfinite(b.value) else math.inf, kind))
     return out
