@@ -88,6 +88,21 @@ def _finish(now_us: int, pos: Vec3, pos_used: bool, vel: Vec3, vel_used: bool, a
     return OffboardSetpoint(now_us, now_us, level, pos, vel, acc, yaw, yaw_rate), ""
 
 
+VEC3_UNSET: Vec3 = (NAN, NAN, NAN)
+
+
+def _vel_acc_yaw(msg: Any, mask: int) -> tuple[tuple[Vec3, bool, Vec3, bool, float, float], str]:
+    """The velocity, acceleration and yaw fields both SET_POSITION_TARGET messages share."""
+    vel, vel_used, err = _pick((msg.vx, msg.vy, msg.vz), mask, 3, "velocity")
+    if not err:
+        acc, acc_used, err = _pick((msg.afx, msg.afy, msg.afz), mask, 6, "acceleration")
+    if not err:
+        yaw, yaw_rate, err = _yaws(msg, mask)
+    if err:
+        return ((VEC3_UNSET, False, VEC3_UNSET, False, NAN, NAN), err)
+    return (vel, vel_used, acc, acc_used, yaw, yaw_rate), ""
+
+
 def decode_local_ned(msg: Any, now_us: int, position_ned_m: Vec3 | None, heading_rad: float) -> Result:
     """SET_POSITION_TARGET_LOCAL_NED. ``position_ned_m`` / ``heading_rad`` are the current estimate
     (None / NaN when unknown), needed only by the offset and body frames."""
@@ -98,15 +113,10 @@ def decode_local_ned(msg: Any, now_us: int, position_ned_m: Vec3 | None, heading
     pos, pos_used, err = _pick((msg.x, msg.y, msg.z), mask, 0, "position")
     if err:
         return None, err
-    vel, vel_used, err = _pick((msg.vx, msg.vy, msg.vz), mask, 3, "velocity")
+    rest, err = _vel_acc_yaw(msg, mask)
     if err:
         return None, err
-    acc, acc_used, err = _pick((msg.afx, msg.afy, msg.afz), mask, 6, "acceleration")
-    if err:
-        return None, err
-    yaw, yaw_rate, err = _yaws(msg, mask)
-    if err:
-        return None, err
+    vel, vel_used, acc, acc_used, yaw, yaw_rate = rest
     if frame in (FRAME_BODY_NED, FRAME_BODY_OFFSET_NED):
         if not math.isfinite(heading_rad):
             return None, "offboard: body frame needs a heading"
@@ -130,15 +140,10 @@ def decode_global_int(msg: Any, now_us: int, ref: tuple[float, float, float] | N
     alt_used = not mask & 0x4
     if lat_used != lon_used:
         return None, "offboard: lat and lon must be used together"
-    vel, vel_used, err = _pick((msg.vx, msg.vy, msg.vz), mask, 3, "velocity")
+    rest, err = _vel_acc_yaw(msg, mask)
     if err:
         return None, err
-    acc, acc_used, err = _pick((msg.afx, msg.afy, msg.afz), mask, 6, "acceleration")
-    if err:
-        return None, err
-    yaw, yaw_rate, err = _yaws(msg, mask)
-    if err:
-        return None, err
+    vel, vel_used, acc, acc_used, yaw, yaw_rate = rest
     pos: Vec3 = (NAN, NAN, NAN)
     if lat_used or alt_used:
         if ref is None or not all(math.isfinite(v) for v in ref):
