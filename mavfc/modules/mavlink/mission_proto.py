@@ -64,6 +64,7 @@ from mavfc.clock import Clock
 from mavfc.lib import mission_items as mi
 from mavfc.lib.mission_items import MISSION_TYPES, RawItem, Result
 from mavfc.mavlink_dialect import mavlink as M
+from mavfc.modules.mavlink.streams import mission_state
 from mavfc.msgs import Mission, MissionItem, NavState, StatusText, VehicleCommand
 from mavfc.params import Param
 
@@ -545,14 +546,7 @@ class MissionProtocol:
             seq, state = self._seq_of(seqs, m.start_index), M.MISSION_STATE_NOT_STARTED
         else:
             seq = self._seq_of(seqs, prog.current_index)
-            if prog.finished:
-                state = M.MISSION_STATE_COMPLETE
-            elif in_mission:
-                state = M.MISSION_STATE_ACTIVE
-            elif prog.reached_index >= 0 or prog.current_index > 0:
-                state = M.MISSION_STATE_PAUSED
-            else:
-                state = M.MISSION_STATE_NOT_STARTED
+            state = mission_state(prog, in_mission)
         if self._override is not None:
             if self._override[1] == self._progress_key():
                 seq = self._override[0]  # until the navigator reports the jump

@@ -521,6 +521,18 @@ class ServoOutputRaw(Encoder):
         return M.MAVLink_servo_output_raw_message(am.timestamp_us & 0xFFFFFFFF, 0, *pwm)
 
 
+def mission_state(prog: Any, in_mission: bool) -> int:
+    """MISSION_CURRENT.mission_state for the navigator's progress of the current mission (MAVSDK's
+    ``is_mission_finished`` needs COMPLETE)."""
+    if prog.finished:
+        return M.MISSION_STATE_COMPLETE
+    if in_mission:
+        return M.MISSION_STATE_ACTIVE
+    if prog.reached_index >= 0 or prog.current_index > 0:
+        return M.MISSION_STATE_PAUSED
+    return M.MISSION_STATE_NOT_STARTED
+
+
 def mission_seq(ctx: StreamContext, index: int) -> int:
     """MAVLink sequence number of ``mission.items[index]``. The mission protocol knows the mapping
     (items like DO_CHANGE_SPEED fold into the next waypoint) and may expose ``seq_for_index``."""
@@ -555,15 +567,7 @@ class MissionCurrent(Encoder):
         if prog is None or prog.mission_id != mission.mission_id:
             return mission_seq(self.ctx, mission.start_index), total, M.MISSION_STATE_NOT_STARTED, mode
         seq = mission_seq(self.ctx, prog.current_index)
-        if prog.finished:
-            state = M.MISSION_STATE_COMPLETE
-        elif in_mission:
-            state = M.MISSION_STATE_ACTIVE
-        elif prog.reached_index >= 0 or prog.current_index > 0:
-            state = M.MISSION_STATE_PAUSED
-        else:
-            state = M.MISSION_STATE_NOT_STARTED
-        return seq, total, state, mode
+        return seq, total, mission_state(prog, in_mission), mode
 
     def change_key(self) -> Any:
         if getattr(self.ctx.mission, "mission_current", None) is not None:
