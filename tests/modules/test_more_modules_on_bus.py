@@ -1,0 +1,171 @@
+"""The remaining modules alone on a bare bus: position control, flight-mode manager, navigator,
+land detector, slow sensors and the truth estimator."""
+
+import math
+
+from mavfc.clock import LockstepClock
+from mavfc.hal.base import BaroSample, BatterySample, Hal, TruthState
+from mavfc.loop import Autopilot
+from mavfc.modules.flight_mode_manager import FlightModeManagerModule
+from mavfc.modules.land_detector import LandDetectorModule
+from mavfc.modules.navigator import NavigatorModule
+from mavfc.modules.pos_control import PosControlModule
+from mavfc.modules.sensors import SensorsModule
+from mavfc.modules.truth_estimator import TruthEstimatorModule
+from mavfc.msgs import (
+    ActuatorControls,
+    Mission,
+    MissionItem,
+    NavState,
+    PilotSetpoint,
+    TrajectorySetpoint,
+    VehicleAttitude,
+    VehicleControlMode,
+    VehicleLocalPosition,
+    VehicleStatus,
+)
+
+HOVER = 0.6126
+
+
+def _ap(mods, hal=None, params=None):  # type: ignore[no-untyped-def]
+    return Autopilot(hal or Hal(), LockstepClock(), mods, param_overrides=params or {})
+
+
+def _lpos(bus, t, pos=(0.0, 0.0, -2.0), vel=(0.0, 0.0, 0.0)):  # type: ignore[no-untyped-def]
+    bus.publication("vehicle_local_position").publish(VehicleLocalPosition(
+        t, t, pos, vel, ref_lat_deg=47.0, ref_lon_deg=8.0, ref_alt_amsl_m=400.0))
+
+
+def test_pos_control_hover_at_setpoint_and_tilts_toward_target():
+    ap = _ap([PosControlModule])
+    bus = ap.bus
+    bus.publication("vehicle_control_mode").publish(VehicleControlMode(0, 0, True, True, True, True, True))
+    bus.publication("vehicle_attitude").publish(VehicleAttitude(0, 0, (1.0, 0.0, 0.0, 0.0)))
+    sp = bus.publication("trajectory_setpoint")
+    sp.publish(TrajectorySetpoint(0, 0, (0.0, 0.0, -2.0), (math.nan,) * 3))
+    _lpos(bus, 10_000)
+    assert abs(bus.latest("vehicle_thrust_setpoint").thrust_norm - HOVER) < 1e-6  # zero error: hover
+    a = bus.latest("vehicle_attitude_setpoint")
+    assert abs(a.roll_rad) < 1e-9 and abs(a.pitch_rad) < 1e-9
+    # GIVEN a target 2 m east WHEN run THEN roll right (positive), no pitch
+    sp.publish(TrajectorySetpoint(0, 0, (0.0, 2.0, -2.0), (math.nan,) * 3))
+    _lpos(bus, 20_000)
+    a = bus.latest("vehicle_attitude_setpoint")
+    assert a.roll_rad > 0.05 and abs(a.pitch_rad) < 1e-6
+    # and north: nose down (negative pitch)
+    sp.publish(TrajectorySetpoint(0, 0, (2.0, 0.0, -2.0), (math.nan,) * 3))
+    _lpos(bus, 30_000)
+    assert bus.latest("vehicle_attitude_setpoint").pitch_rad < -0.05
+
+
+def test_pos_control_stands_aside_when_disarmed():
+    ap = _ap([PosControlModule])
+    bus = ap.bus
+    bus.publication("vehicle_control_mode").publish(VehicleControlMode(0, 0, False, True, True, True, True))
+    _lpos(ap.bus, 10_000)
+    assert bus.latest("vehicle_thrust_setpoint") is None and bus.latest("vehicle_attitude_setpoint") is None
+
+
+def _status(bus, nav, armed=True, alt_hold=False):  # type: ignore[no-untyped-def]
+    bus.publication("vehicle_status").publish(VehicleStatus(0, 0, armed, nav, alt_hold))
+
+
+def test_flight_mode_manager_routes_pilot_input_by_mode():
+    ap = _ap([FlightModeManagerModule])
+    bus = ap.bus
+    pilot = bus.publication("pilot_setpoint")
+    pilot.publish(PilotSetpoint(0, 0, rates_frd_rad_s=(0.1, 0.0, 0.0), thrust_norm=0.5, roll_rad=0.2,
+                                altitude_m=3.0, position_ned_m=(1.0, 2.0, -3.0)))
+    _status(bus, NavState.ACRO)
+    _lpos(bus, 1000)
+    r = bus.latest("vehicle_rates_setpoint")
+    assert r.rates_frd_rad_s == (0.1, 0.0, 0.0) and r.thrust_norm == 0.5
+    _status(bus, NavState.ALTCTL)
+    _lpos(bus, 2000)
+    a = bus.latest("vehicle_attitude_setpoint")
+    assert a.roll_rad == 0.2 and math.isnan(a.thrust_norm)  # thrust comes from the altitude loop
+    assert bus.latest("trajectory_setpoint").position_ned_m[2] == -3.0
+    _status(bus, NavState.POSCTL)
+    _lpos(bus, 3000)
+    assert bus.latest("trajectory_setpoint").position_ned_m == (1.0, 2.0, -3.0)
+
+
+def test_flight_mode_manager_holds_when_pilot_input_is_stale():
+    ap = _ap([FlightModeManagerModule], params={"FMM_PILOT_TOUT": 0.1})
+    bus = ap.bus
+    bus.publication("pilot_setpoint").publish(PilotSetpoint(0, 0, position_ned_m=(5.0, 5.0, -5.0)))
+    _status(bus, NavState.POSCTL)
+    ap.clock.set_us(1_000_000)  # 1 s later: the command is stale
+    _lpos(bus, 1_000_000, pos=(0.5, 0.0, -2.0))
+    assert bus.latest("trajectory_setpoint").position_ned_m == (0.5, 0.0, -2.0)  # holds where it is
+
+
+def test_navigator_flies_mission_points_in_order_and_reports_progress():
+    ap = _ap([NavigatorModule])
+    bus = ap.bus
+    items = (MissionItem((2.0, 0.0, -2.0), 0.2), MissionItem((2.0, 2.0, -2.0), 0.2))
+    bus.publication("mission").publish(Mission(0, 0, items, mission_id=7))
+    _status(bus, NavState.AUTO_MISSION)
+    pos = (0.0, 0.0, -2.0)
+    t = 0
+    for _ in range(2000):  # an ideal vehicle that sits on the carrot
+        t += 10_000
+        ap.clock.set_us(t)
+        _lpos(bus, t, pos)
+        pos = bus.latest("trajectory_setpoint").position_ned_m
+    prog = bus.latest("mission_progress")
+    assert prog.mission_id == 7 and prog.reached_index == 1 and prog.finished
+    assert pos == (2.0, 2.0, -2.0)
+
+
+def test_navigator_takeoff_climbs_to_mis_takeoff_alt_then_asks_for_hold():
+    ap = _ap([NavigatorModule], params={"MIS_TAKEOFF_ALT": 3.0})
+    bus = ap.bus
+    cmds = bus.subscription("vehicle_command")
+    _status(bus, NavState.AUTO_TAKEOFF)
+    _lpos(bus, 1000, pos=(1.0, 1.0, 0.0))
+    assert bus.latest("trajectory_setpoint").position_ned_m == (1.0, 1.0, -3.0)
+    _lpos(bus, 2000, pos=(1.0, 1.0, -2.95))
+    c = cmds.drain()
+    assert c and c[-1].command == 176 and (c[-1].param2, c[-1].param3) == (4.0, 3.0)
+
+
+def test_land_detector_landed_after_low_thrust_and_no_motion():
+    ap = _ap([LandDetectorModule])
+    bus = ap.bus
+    _status(bus, NavState.POSCTL)
+    ctl = bus.publication("actuator_controls")
+    ctl.publish(ActuatorControls(0, 0, (0.0, 0.0, 0.0), 0.7))  # climbing thrust: airborne
+    _lpos(bus, 0, vel=(0.0, 0.0, -0.5))
+    ap.tick()
+    assert not bus.latest("vehicle_land_detected").landed
+    ctl.publish(ActuatorControls(0, 0, (0.0, 0.0, 0.0), 0.1))
+    _lpos(bus, 0)
+    for k in range(1, 80):  # 1.6 s at 50 Hz
+        ap.clock.set_us(k * 20_000)
+        ap.tick()
+    assert bus.latest("vehicle_land_detected").landed
+
+
+def test_sensors_and_truth_estimator_publish_from_the_hal():
+    class One:
+        def __init__(self, s):  # type: ignore[no-untyped-def]
+            self.s = s
+
+        def read(self):  # type: ignore[no-untyped-def]
+            s, self.s = self.s, None
+            return s
+
+    truth = TruthState(0, (1.0, 2.0, -3.0), (0.1, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0),
+                       (0.0, 0.0, 0.1), 47.0, 8.0, 400.0)
+    hal = Hal(baro=One(BaroSample(0, 95000.0, 20.0)), battery=One(BatterySample(0, 16.0, 10.0, 2500.0)),
+              truth=One(truth))
+    ap = _ap([SensorsModule, TruthEstimatorModule], hal)
+    ap.tick()
+    bus = ap.bus
+    assert abs(bus.latest("sensor_baro").altitude_amsl_m - 540.0) < 5.0  # ISA: 95 kPa ~ 540 m
+    assert bus.latest("battery_status").remaining_frac == 0.5  # 2500 of 5000 mAh
+    lp = bus.latest("vehicle_local_position")
+    assert lp.position_ned_m == (1.0, 2.0, -3.0) and lp.ref_lat_deg == 47.0
+    assert bus.latest("vehicle_angular_velocity").rates_frd_rad_s == (0.0, 0.0, 0.1)
