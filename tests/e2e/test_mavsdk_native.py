@@ -81,3 +81,38 @@ def test_offboard_position_then_velocity(vehicle: Vehicle) -> None:
     act.land()
     wait_for(lambda: not tel.armed(), 40, "landed and disarmed")
     del m
+
+
+def test_offboard_attitude_and_body_rates_the_papers_angle_and_rate_commands(vehicle: Vehicle) -> None:
+    import time
+
+    from mavsdk.plugins.offboard import Attitude, AttitudeRate, Offboard
+
+    from mavfc.frames import euler_from_q
+
+    m, system, tel = _connect(vehicle)
+    act, off = Action(system), Offboard(system)
+    act.arm()
+    act.takeoff()
+    wait_for(lambda: tel.position().relative_altitude_m > 2.3, 15, "takeoff")
+    hover = vehicle.server.sil.ap.params.get("MPC_THR_HOVER")
+
+    def stream(send, seconds):  # type: ignore[no-untyped-def]
+        t_end = time.monotonic() + seconds
+        while time.monotonic() < t_end:
+            send()
+            time.sleep(0.05)
+
+    # the paper's ANGLE command: roll 5 deg, level pitch, thrust (normalised)
+    off.set_attitude(Attitude(5.0, 0.0, 0.0, hover * 1.004))
+    off.start()
+    stream(lambda: off.set_attitude(Attitude(5.0, 0.0, 0.0, hover * 1.004)), 1.5)
+    roll = math.degrees(euler_from_q(vehicle.sim_state.q_wxyz)[0])
+    assert roll == pytest.approx(5.0, abs=0.5)
+    # the paper's RATE command: a yaw rate of 30 deg/s with hover thrust
+    stream(lambda: off.set_attitude_rate(AttitudeRate(0.0, 0.0, 30.0, hover)), 1.5)
+    assert math.degrees(vehicle.sim_state.rates_frd[2]) == pytest.approx(30.0, abs=5.0)
+    off.stop()  # back to Hold
+    act.land()
+    wait_for(lambda: not tel.armed(), 40, "landed and disarmed")
+    del m
