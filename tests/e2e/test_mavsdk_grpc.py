@@ -56,3 +56,67 @@ def test_grpc_takeoff_hold_land_and_params(vehicle: Vehicle) -> None:
     asyncio.run(asyncio.wait_for(main(), 90))
     assert vehicle.server.sil.ap.params.get("MPC_XY_CRUISE") == pytest.approx(1.5)
     assert abs(vehicle.sim_state.position_ned[2]) < 0.05
+
+
+def test_grpc_goto_offboard_position_velocity_then_rtl(vehicle: Vehicle) -> None:
+    from mavsdk_grpc.offboard import PositionNedYaw, VelocityNedYaw
+
+    async def main() -> None:
+        drone = mavsdk_grpc.System(port=_tcp_port())
+        try:
+            await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{vehicle.client_port}"), 10)
+            await _first(drone.telemetry.health_all_ok(), bool, 15)
+            await drone.action.arm()
+            await drone.action.takeoff()
+            await _first(drone.telemetry.position(), lambda p: p.relative_altitude_m > 2.2, 20)
+            home = await _first(drone.telemetry.home(), lambda h: True, 5)
+            await drone.action.goto_location(home.latitude_deg + 5.0 / 111_195.0, home.longitude_deg,
+                                             home.absolute_altitude_m + 3.0, 0.0)
+            await _first(drone.telemetry.position_velocity_ned(),
+                         lambda pv: abs(pv.position.north_m - 5.0) < 0.4, 20)
+            await drone.offboard.set_position_ned(PositionNedYaw(0.0, 3.0, -3.0, 0.0))
+            await drone.offboard.start()
+            for _ in range(60):
+                await drone.offboard.set_position_ned(PositionNedYaw(0.0, 3.0, -3.0, 0.0))
+                await asyncio.sleep(0.05)
+            p = vehicle.sim_state.position_ned
+            assert abs(p[0]) < 0.4 and abs(p[1] - 3.0) < 0.4
+            for _ in range(30):
+                await drone.offboard.set_velocity_ned(VelocityNedYaw(1.0, 0.0, 0.0, 0.0))
+                await asyncio.sleep(0.05)
+            assert abs(vehicle.sim_state.velocity_ned[0] - 1.0) < 0.3
+            await drone.offboard.stop()
+            await drone.action.return_to_launch()
+            await _first(drone.telemetry.armed(), lambda a: not a, 60)
+        finally:
+            drone._stop_mavsdk_server()
+
+    asyncio.run(asyncio.wait_for(main(), 120))
+    x, y, z = vehicle.sim_state.position_ned
+    assert (x * x + y * y) ** 0.5 < 1.0 and abs(z) < 0.05
+
+
+def test_grpc_params_survive_restart(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from tests.e2e.conftest import free_udp_port
+
+    state, port = tmp_path / "state", free_udp_port()
+
+    async def set_and_get(v: Vehicle, write: bool) -> tuple[float, int]:
+        drone = mavsdk_grpc.System(port=_tcp_port())
+        try:
+            await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{v.client_port}"), 10)
+            await _first(drone.core.connection_state(), lambda s: s.is_connected, 10)
+            if write:
+                await drone.param.set_param_float("MC_ROLL_P", 7.25)
+                await drone.param.set_param_int("NAV_DLL_ACT", 2)
+            return await drone.param.get_param_float("MC_ROLL_P"), await drone.param.get_param_int("NAV_DLL_ACT")
+        finally:
+            drone._stop_mavsdk_server()
+
+    for write in (True, False):  # set, restart, read back
+        v = Vehicle(state, port)
+        try:
+            f, i = asyncio.run(asyncio.wait_for(set_and_get(v, write), 40))
+        finally:
+            v.stop()
+        assert f == pytest.approx(7.25) and i == 2

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import pytest
@@ -63,3 +64,47 @@ def test_reboot_command_restarts_autopilot_with_saved_params(vehicle: Vehicle) -
     time.sleep(0.3)
     assert vehicle.server.sil.ap.params.get("MPC_XY_CRUISE") == 2.5
     assert conn.recv_match(type="HEARTBEAT", blocking=True, timeout=5) is not None  # talking again
+
+
+def test_mission_survives_restart(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from mavfc.mavlink_dialect import mavlink as M
+
+    state, port = tmp_path / "state", free_udp_port()
+
+    def gcs() -> mavutil.mavfile:
+        c = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=255, source_component=190)
+        c.mav = M.MAVLink(c, srcSystem=255, srcComponent=190)
+        c.first_byte = False
+        assert c.wait_heartbeat(timeout=10) is not None
+        return c
+
+    lat0, lon0 = 47.397742, 8.545594
+    v = Vehicle(state, port)
+    try:
+        c = gcs()
+        c.mav.mission_count_send(1, 1, 3, 0)
+        for _ in range(3):
+            req = c.recv_match(type=["MISSION_REQUEST_INT", "MISSION_REQUEST"], blocking=True, timeout=5)
+            assert req is not None
+            s = req.seq
+            c.mav.mission_item_int_send(1, 1, s, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, 16, 0, 1, 0, 0.5, 0, math.nan,
+                                        int((lat0 + 1e-4 * s) * 1e7), int(lon0 * 1e7), 5.0 + s, 0)
+        ack = c.recv_match(type="MISSION_ACK", blocking=True, timeout=5)
+        assert ack is not None and ack.type == M.MAV_MISSION_ACCEPTED
+        c.close()
+    finally:
+        v.stop()
+    v2 = Vehicle(state, port)
+    try:
+        wait_for(lambda: v2.server.sil.bus.latest("mission") is not None, 5, "stored mission published")
+        assert len(v2.server.sil.bus.latest("mission").items) == 3
+        c = gcs()
+        c.mav.mission_request_list_send(1, 1, 0)
+        cnt = c.recv_match(type="MISSION_COUNT", blocking=True, timeout=5)
+        assert cnt is not None and cnt.count == 3
+        c.mav.mission_request_int_send(1, 1, 2, 0)
+        item = c.recv_match(type="MISSION_ITEM_INT", blocking=True, timeout=5)
+        assert item is not None and item.x == int((lat0 + 2e-4) * 1e7) and item.z == 7.0
+        c.close()
+    finally:
+        v2.stop()

@@ -169,3 +169,21 @@ def test_sensors_and_truth_estimator_publish_from_the_hal():
     lp = bus.latest("vehicle_local_position")
     assert lp.position_ned_m == (1.0, 2.0, -3.0) and lp.ref_lat_deg == 47.0
     assert bus.latest("vehicle_angular_velocity").rates_frd_rad_s == (0.0, 0.0, 0.1)
+
+
+def test_sticks_fly_acro_and_stabilized_with_the_stick_limits():
+    from mavfc.msgs import ManualControlSetpoint
+
+    ap = _ap([FlightModeManagerModule])
+    bus = ap.bus
+    bus.publication("manual_control_setpoint").publish(ManualControlSetpoint(0, 0, 0.5, -1.0, 0.0, 0.6))
+    _status(bus, NavState.ACRO)
+    _lpos(bus, 1000)
+    r = bus.latest("vehicle_rates_setpoint")
+    assert r.rates_frd_rad_s[0] == math.radians(180.0) * 0.5  # MC_ACRO_R_MAX
+    assert r.rates_frd_rad_s[1] == -math.radians(180.0) and r.thrust_norm == 0.6
+    _status(bus, NavState.STABILIZED)
+    _lpos(bus, 2000)
+    a = bus.latest("vehicle_attitude_setpoint")
+    assert a.roll_rad == math.radians(35.0) * 0.5 and a.pitch_rad == -math.radians(35.0)  # MPC_MAN_TILT_MAX
+    assert a.thrust_norm == 0.6
