@@ -233,7 +233,9 @@ class PilotSetpoint(NamedTuple):
 
 
 class ManualControlSetpoint(NamedTuple):
-    """Sticks, normalised: roll/pitch/yaw in [-1, 1], throttle in [0, 1] (MANUAL_CONTROL)."""
+    """Sticks, normalised: roll/pitch/yaw in [-1, 1], throttle in [0, 1] (MANUAL_CONTROL). Pitch > 0 is
+    the stick pushed forward (nose down, fly forward), roll > 0 right, yaw > 0 nose right; NaN = axis
+    not present."""
 
     timestamp_us: int
     timestamp_sample_us: int

@@ -40,7 +40,8 @@ def _fin(x: float, default: float) -> float:
 
 
 def _dz(x: float) -> float:
-    return 0.0 if abs(x) < _STICK_DEADZONE else x
+    """Dead zone; an unused axis (NaN, MANUAL_CONTROL's INT16_MAX) counts as centred."""
+    return 0.0 if not abs(x) >= _STICK_DEADZONE else x
 
 
 class FlightModeManagerModule(Module):
@@ -76,6 +77,12 @@ class FlightModeManagerModule(Module):
         self._hold_pos = (0.0, 0.0, 0.0)
         self._hold_yaw = math.nan
         self._last_us = -1
+
+    def _stick_thrust(self, throttle: float) -> float:
+        """Throttle stick -> collective thrust; no throttle axis (NaN) -> hover thrust, not a fall."""
+        if throttle == throttle:
+            return throttle
+        return self.p("MPC_THR_HOVER") if "MPC_THR_HOVER" in self.params else 0.5
 
     def _fresh(self, msg, now: int) -> bool:  # type: ignore[no-untyped-def]
         return msg is not None and now - msg.timestamp_us <= self.p("FMM_PILOT_TOUT") * 1e6
@@ -122,10 +129,11 @@ class FlightModeManagerModule(Module):
             rates = (_fin(r[0], 0.0), _fin(r[1], 0.0), _fin(r[2], 0.0))
             thrust = pilot.thrust_norm
         elif sticks is not None:
+            # stick forward (pitch > 0) = nose down = negative pitch rate in FRD
             rates = (math.radians(self.p("MC_ACRO_R_MAX")) * _dz(sticks.roll),
-                     math.radians(self.p("MC_ACRO_P_MAX")) * _dz(sticks.pitch),
+                     -math.radians(self.p("MC_ACRO_P_MAX")) * _dz(sticks.pitch),
                      math.radians(self.p("MC_ACRO_Y_MAX")) * _dz(sticks.yaw))
-            thrust = sticks.throttle
+            thrust = self._stick_thrust(sticks.throttle)
         else:
             rates, thrust = (0.0, 0.0, 0.0), math.nan
         self._rates_pub.publish(VehicleRatesSetpoint(now, t, rates, thrust))
@@ -136,8 +144,9 @@ class FlightModeManagerModule(Module):
             yaw_rate, thrust = _fin(pilot.yaw_rate_rad_s, 0.0), pilot.thrust_norm
         elif sticks is not None:
             tilt = math.radians(self.p("MPC_MAN_TILT_MAX"))
-            roll, pitch = tilt * _dz(sticks.roll), tilt * _dz(sticks.pitch)
-            yaw_rate, thrust = math.radians(self.p("MPC_MAN_Y_MAX")) * _dz(sticks.yaw), sticks.throttle
+            roll, pitch = tilt * _dz(sticks.roll), -tilt * _dz(sticks.pitch)  # stick forward = nose down
+            yaw_rate = math.radians(self.p("MPC_MAN_Y_MAX")) * _dz(sticks.yaw)
+            thrust = self._stick_thrust(sticks.throttle)
         else:
             roll = pitch = yaw_rate = 0.0
             thrust = math.nan

@@ -181,9 +181,15 @@ def test_sticks_fly_acro_and_stabilized_with_the_stick_limits():
     _lpos(bus, 1000)
     r = bus.latest("vehicle_rates_setpoint")
     assert r.rates_frd_rad_s[0] == math.radians(180.0) * 0.5  # MC_ACRO_R_MAX
-    assert r.rates_frd_rad_s[1] == -math.radians(180.0) and r.thrust_norm == 0.6
+    assert r.rates_frd_rad_s[1] == math.radians(180.0) and r.thrust_norm == 0.6  # stick back = nose up
     _status(bus, NavState.STABILIZED)
     _lpos(bus, 2000)
     a = bus.latest("vehicle_attitude_setpoint")
-    assert a.roll_rad == math.radians(35.0) * 0.5 and a.pitch_rad == -math.radians(35.0)  # MPC_MAN_TILT_MAX
+    assert a.roll_rad == math.radians(35.0) * 0.5 and a.pitch_rad == math.radians(35.0)  # MPC_MAN_TILT_MAX
     assert a.thrust_norm == 0.6
+    # an unused axis (NaN) is centred, and a missing throttle holds hover thrust rather than idling
+    bus.publication("manual_control_setpoint").publish(
+        ManualControlSetpoint(0, 0, math.nan, 0.0, math.nan, math.nan))
+    _lpos(bus, 3000)
+    a = bus.latest("vehicle_attitude_setpoint")
+    assert a.roll_rad == 0.0 and a.yaw_rate_rad_s == 0.0 and math.isfinite(a.thrust_norm)
