@@ -264,10 +264,13 @@ class NavigatorModule(Module):
                     tgt = self._global_to_local(cmd.param5, cmd.param6, cmd.param7, pos)
                     if tgt is not None:
                         self._reposition = tgt
-                elif math.isfinite(cmd.param7) and self.last_target is not None:
-                    tgt = self._global_to_local(math.nan, math.nan, cmd.param7, pos)
-                if math.isfinite(cmd.param4) and cmd.param4 > 0:
-                    self.cruise_speed = cmd.param4
+                elif math.isfinite(cmd.param7):  # altitude only (QGC "change altitude"): keep x, y
+                    lp = self._lpos
+                    if lp is not None and math.isfinite(lp.ref_alt_amsl_m):
+                        x, y, _ = self.last_target if self.last_target is not None else pos
+                        self._reposition = (x, y, -(cmd.param7 - lp.ref_alt_amsl_m))
+                if math.isfinite(cmd.param1) and cmd.param1 > 0:  # param1 = ground speed (-1 = default)
+                    self.cruise_speed = cmd.param1
             elif c == 224 and math.isfinite(cmd.param1):  # DO_SET_MISSION_CURRENT
                 self.start_index = int(cmd.param1)
                 m = self._modes[NavState.AUTO_MISSION]

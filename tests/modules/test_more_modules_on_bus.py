@@ -193,3 +193,23 @@ def test_sticks_fly_acro_and_stabilized_with_the_stick_limits():
     _lpos(bus, 3000)
     a = bus.latest("vehicle_attitude_setpoint")
     assert a.roll_rad == 0.0 and a.yaw_rate_rad_s == 0.0 and math.isfinite(a.thrust_norm)
+
+
+def test_navigator_reposition_goto_and_altitude_only():
+    from mavfc.frames import local_ned_to_global
+    from mavfc.msgs import VehicleCommand
+
+    ap = _ap([NavigatorModule])
+    bus = ap.bus
+    _status(bus, NavState.AUTO_LOITER)
+    _lpos(bus, 1000)
+    lat, lon, alt = local_ned_to_global((10.0, -5.0, -4.0), 47.0, 8.0, 400.0)
+    cmd = bus.publication("vehicle_command")
+    cmd.publish(VehicleCommand(0, 0, 192, -1.0, 1.0, 0.0, math.nan, lat, lon, alt))
+    _lpos(bus, 2000)
+    tgt = bus.latest("trajectory_setpoint").position_ned_m
+    assert all(abs(a - b) < 0.01 for a, b in zip(tgt, (10.0, -5.0, -4.0)))
+    cmd.publish(VehicleCommand(0, 0, 192, -1.0, 1.0, 0.0, math.nan, math.nan, math.nan, 410.0))
+    _lpos(bus, 3000)
+    tgt = bus.latest("trajectory_setpoint").position_ned_m
+    assert all(abs(a - b) < 0.01 for a, b in zip(tgt, (10.0, -5.0, -10.0)))
