@@ -35,7 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
     try:
         from .sil_server import register_sil
-    except ImportError:
+    except ImportError as exc:  # the MAVLink stack failed to import: say so rather than hide `sil`
+        print(f"mavfc: 'sil' unavailable: {exc}", file=sys.stderr)
         return
     register_sil(sub)
 

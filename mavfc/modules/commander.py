@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 
-from mavfc.frames import local_ned_to_global
+from mavfc.frames import global_to_local_ned, local_ned_to_global
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.msgs import (
     CommandResult,
@@ -175,8 +175,6 @@ class CommanderModule(Module):
             return
         now = self.clock.now_us()
         if math.isfinite(lat) and math.isfinite(lon):
-            from mavfc.frames import global_to_local_ned
-
             a = alt if math.isfinite(alt) else lpos.ref_alt_amsl_m
             ned = global_to_local_ned(lat, lon, a, lpos.ref_lat_deg, lpos.ref_lon_deg, lpos.ref_alt_amsl_m)
         else:
