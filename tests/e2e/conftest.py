@@ -16,12 +16,21 @@ from sim.sil_server import SilServer
 SPEED = 4.0  # MAVSDK's timeouts are on the wall clock; the simulation runs 4x faster than that
 
 
-def free_udp_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+def _free_port(kind: int) -> int:
+    s = socket.socket(socket.AF_INET, kind)
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     s.close()
     return port
+
+
+def free_udp_port() -> int:
+    return _free_port(socket.SOCK_DGRAM)
+
+
+def free_tcp_port() -> int:
+    """For mavsdk_grpc's mavsdk_server gRPC port."""
+    return _free_port(socket.SOCK_STREAM)
 
 
 class Vehicle:

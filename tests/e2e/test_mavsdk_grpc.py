@@ -4,21 +4,12 @@ scripts written for PX4 SITL use."""
 from __future__ import annotations
 
 import asyncio
-import socket
 
 import pytest
 
-from tests.e2e.conftest import Vehicle
+from tests.e2e.conftest import Vehicle, free_tcp_port
 
 mavsdk_grpc = pytest.importorskip("mavsdk_grpc")
-
-
-def _tcp_port() -> int:
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    p = s.getsockname()[1]
-    s.close()
-    return p
 
 
 async def _first(gen, pred, timeout: float):  # type: ignore[no-untyped-def]
@@ -31,7 +22,7 @@ async def _first(gen, pred, timeout: float):  # type: ignore[no-untyped-def]
 
 def test_grpc_takeoff_hold_land_and_params(vehicle: Vehicle) -> None:
     async def main() -> None:
-        drone = mavsdk_grpc.System(port=_tcp_port())
+        drone = mavsdk_grpc.System(port=free_tcp_port())
         try:
             await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{vehicle.client_port}"), 10)
             await _first(drone.core.connection_state(), lambda s: s.is_connected, 10)
@@ -62,7 +53,7 @@ def test_grpc_goto_offboard_position_velocity_then_rtl(vehicle: Vehicle) -> None
     from mavsdk_grpc.offboard import PositionNedYaw, VelocityNedYaw
 
     async def main() -> None:
-        drone = mavsdk_grpc.System(port=_tcp_port())
+        drone = mavsdk_grpc.System(port=free_tcp_port())
         try:
             await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{vehicle.client_port}"), 10)
             await _first(drone.telemetry.health_all_ok(), bool, 15)
@@ -102,7 +93,7 @@ def test_grpc_params_survive_restart(tmp_path) -> None:  # type: ignore[no-untyp
     state, port = tmp_path / "state", free_udp_port()
 
     async def set_and_get(v: Vehicle, write: bool) -> tuple[float, int]:
-        drone = mavsdk_grpc.System(port=_tcp_port())
+        drone = mavsdk_grpc.System(port=free_tcp_port())
         try:
             await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{v.client_port}"), 10)
             await _first(drone.core.connection_state(), lambda s: s.is_connected, 10)

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import asyncio
 import math
-import socket
 
 import pytest
 
-from tests.e2e.conftest import Vehicle, wait_for
+from tests.e2e.conftest import Vehicle, free_tcp_port, wait_for
 
 M_PER_DEG_LAT = 111_195.0
 
@@ -66,10 +65,7 @@ def test_grpc_mission_upload_and_start(vehicle: Vehicle) -> None:
     mavsdk_grpc = pytest.importorskip("mavsdk_grpc")
     from mavsdk_grpc.mission import MissionItem, MissionPlan
 
-    s = socket.socket()
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
+    port = free_tcp_port()
 
     async def main() -> None:
         drone = mavsdk_grpc.System(port=port)
