@@ -94,8 +94,9 @@ def test_garbage_nan_and_out_of_range_while_flying(vehicle: Vehicle) -> None:
     conn.mav.command_long_send(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
     _recv(conn, "COMMAND_ACK", cond=lambda m: m.command == 400)
     conn.mav.command_long_send(1, 1, 22, 0, *[math.nan] * 7)
-    wait_for(lambda: -vehicle.sim_state.position_ned[2] > 2.0, 20, "takeoff")
-    time.sleep(1.0)
+    alt = vehicle.server.sil.ap.params.get("MIS_TAKEOFF_ALT")
+    wait_for(lambda: abs(-vehicle.sim_state.position_ned[2] - alt) < 0.05
+             and max(map(abs, vehicle.sim_state.velocity_ned)) < 0.05, 30, "settled hover after takeoff")
     before = vehicle.sim_state.position_ned
     raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     rng = random.Random(7)
