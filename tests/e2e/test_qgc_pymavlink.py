@@ -73,20 +73,24 @@ def test_virtual_joystick_flies_posctl(vehicle: Vehicle) -> None:
     conn.mav.command_long_send(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
     _recv(conn, "COMMAND_ACK", cond=lambda m: m.command == 400 and m.result == 0)
 
-    def sticks(x: int, y: int, z: int, r: int, seconds: float) -> None:
-        t_end = time.monotonic() + seconds
-        while time.monotonic() < t_end:
+    def sticks(x: int, y: int, z: int, r: int, until, timeout: float = 20.0) -> None:  # type: ignore[no-untyped-def]
+        """Stream the sticks (as QGC's virtual joystick does) until ``until()`` holds."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
             conn.mav.manual_control_send(1, x, y, z, r, 0)
             conn.mav.heartbeat_send(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0)
             time.sleep(0.05)
+            if until():
+                return
+        raise AssertionError("stick manoeuvre did not complete")
 
-    sticks(0, 0, 1000, 0, 1.5)  # full throttle: climb in POSCTL
-    assert -vehicle.sim_state.position_ned[2] > 1.0
-    sticks(0, 0, 500, 0, 1.0)  # centred: hold
-    z_hold = vehicle.sim_state.position_ned[2]
-    sticks(600, 0, 500, 0, 1.5)  # pitch forward: fly north
-    assert vehicle.sim_state.velocity_ned[0] > 1.0 or vehicle.sim_state.position_ned[0] > 1.0
-    assert abs(vehicle.sim_state.position_ned[2] - z_hold) < 0.5
+    s = vehicle.server.sil.sim
+    sticks(0, 0, 1000, 0, lambda: -s.state.position_ned[2] > 2.0)  # full throttle: climb in POSCTL
+    sticks(0, 0, 500, 0, lambda: abs(s.state.velocity_ned[2]) < 0.05)  # centred: hold height
+    z_hold = s.state.position_ned[2]
+    sticks(600, 0, 500, 0, lambda: s.state.position_ned[0] > 2.0)  # pitch forward: fly north
+    assert s.state.velocity_ned[0] > 0.5 and abs(s.state.position_ned[1]) < 0.5
+    assert abs(s.state.position_ned[2] - z_hold) < 0.5
 
 
 def test_garbage_nan_and_out_of_range_while_flying(vehicle: Vehicle) -> None:
