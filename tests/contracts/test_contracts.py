@@ -51,3 +51,11 @@ def test_layering_lib_is_pure_and_mavfc_never_imports_sim():
                 if "lib" in path.parts:
                     assert not n.startswith(("mavfc.bus", "mavfc.modules", "mavfc.hal", "mavfc.clock",
                                              "mavfc.params", "time")), f"{path} imports {n}"
+
+
+def test_parameter_reference_is_current(capsys):  # type: ignore[no-untyped-def]
+    from mavfc.cli import main
+
+    main(["params", "--markdown"])
+    current = capsys.readouterr().out
+    assert (ROOT / "docs" / "PARAMETERS.md").read_text() == current, "run: mavfc params --markdown > docs/PARAMETERS.md"
