@@ -35,7 +35,7 @@ def all_params() -> ParamRegistry:
     from mavfc.stack import flight_modules
 
     reg = ParamRegistry()
-    for m in [*flight_modules("sensors"), *flight_modules("truth"), MavlinkModule]:
+    for m in [*flight_modules("estimator"), *flight_modules("truth"), MavlinkModule]:
         reg.declare(m.PARAMS)
     return reg
 

@@ -19,26 +19,31 @@ from mavfc.modules.land_detector import LandDetectorModule
 from mavfc.modules.mixer import MixerModule
 from mavfc.modules.navigator import NavigatorModule
 from mavfc.modules.pos_control import PosControlModule
+from mavfc.modules.position_estimator import PositionEstimatorModule
 from mavfc.modules.rate_control import RateControlModule
 from mavfc.modules.sensors import SensorsModule
 from mavfc.modules.truth_estimator import TruthEstimatorModule
 
-FEEDBACKS = ("truth", "sensors")
+FEEDBACKS = ("truth", "sensors", "estimator")
 
 
 def flight_modules(feedback: str = "sensors") -> list[type[Module]]:
     """``truth``: attitude, rates and position from the truth source (the paper's SIL setup).
-    ``sensors``: the IMU -> AHRS chain supplies attitude and rates; position still comes from the
-    truth source until a position estimator exists."""
+    ``sensors``: the IMU -> AHRS chain supplies attitude and rates; position from the truth source
+    (the issue's definition of the experiments' sensor feedback).
+    ``estimator``: no truth in the loop: the AHRS and the position estimator (IMU + GPS + baro), as
+    on the vehicle."""
     if feedback not in FEEDBACKS:
         raise ValueError(f"feedback must be one of {FEEDBACKS}, got {feedback!r}")
     mods: list[type[Module]] = [CommanderModule, LandDetectorModule, SensorsModule, TruthEstimatorModule]
-    if feedback == "sensors":
+    if feedback in ("sensors", "estimator"):
         mods += [ImuModule, AhrsModule]
+    if feedback == "estimator":
+        mods += [PositionEstimatorModule]  # after the AHRS: same sensor_imu pass, this sample's attitude
     mods += [FlightModeManagerModule, NavigatorModule, PosControlModule, AttControlModule, RateControlModule,
              MixerModule]
     return mods
 
 
 def feedback_overrides(feedback: str) -> dict[str, float]:
-    return {"EST_TRUTH_ATT": 1 if feedback == "truth" else 0}
+    return {"EST_TRUTH_ATT": 1 if feedback == "truth" else 0, "EST_TRUTH_POS": 0 if feedback == "estimator" else 1}

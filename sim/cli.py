@@ -9,6 +9,8 @@ import math
 import sys
 from pathlib import Path
 
+from mavfc.stack import FEEDBACKS
+
 from .sil import SilConfig
 
 
@@ -20,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     ex.add_argument("--out", default="experiments_out", help="directory for CSV and PNG files")
     ex.add_argument("--rate", type=int, default=250, help="inner-loop rate in Hz (100 = the paper)")
     ex.add_argument("--profile", choices=["default", "paper"], default="default")
-    ex.add_argument("--feedback", choices=["truth", "sensors"], default="truth")
+    ex.add_argument("--feedback", choices=list(FEEDBACKS), default="truth")
     ex.add_argument("--json", action="store_true", help="print the metrics as a JSON list")
     ex.add_argument("--no-baseline", action="store_true",
                     help="with --profile default, skip flying the paper profile for comparison")

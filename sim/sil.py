@@ -25,7 +25,7 @@ class SilConfig:
     rate_hz: int = 250  # inner-loop (IMU / control) rate
     physics_hz: int = 1000
     seed: int = 0
-    feedback: str = "sensors"  # "truth" or "sensors"
+    feedback: str = "sensors"  # "truth", "sensors" or "estimator" (mavfc.stack.FEEDBACKS)
     profile: str = "default"
     integrator: str = "semi_implicit"
     params: dict[str, float] = field(default_factory=dict)
@@ -44,7 +44,7 @@ class Sil:
         lat, lon, alt = cfg.home
         self.sim = Simulator(SimulatorConfig(
             physics_hz=cfg.physics_hz, imu_hz=cfg.rate_hz, seed=cfg.seed, integrator=cfg.integrator,
-            sensor_noise=cfg.feedback == "sensors", home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+            sensor_noise=cfg.feedback != "truth", home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
             wind_ned_m_s=cfg.wind_ned_m_s, wind_gust_sigma_m_s=cfg.wind_gust_sigma_m_s))
         self.clock = LockstepClock()
         self._modules = [*flight_modules(cfg.feedback), *extra_modules]

@@ -29,7 +29,7 @@ from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.module import MavlinkConfig, SerialLinkSpec, make_mavlink_module, sitl_links
 from mavfc.msgs import CommandResult
 from mavfc.params import ParamRegistry
-from mavfc.stack import flight_modules
+from mavfc.stack import FEEDBACKS, flight_modules
 
 from .sil import Sil, SilConfig
 
@@ -49,7 +49,9 @@ def register_sil(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--param-file", default=None, help="parameter file (default STATE_DIR/params.txt)")
     p.add_argument("--state-dir", default=None, help="where parameters and missions persist")
     p.add_argument("--rate", type=int, default=250, help="inner-loop rate in Hz")
-    p.add_argument("--feedback", choices=["sensors", "truth"], default="sensors")
+    p.add_argument("--feedback", choices=list(FEEDBACKS), default="estimator",
+                   help="estimator (default: no truth in the loop, as on the vehicle), sensors (AHRS + truth "
+                   "position) or truth")
     p.add_argument("--duration", type=float, default=None, help="stop after this many simulated seconds")
     p.add_argument("--host", default="127.0.0.1", help="where the default remotes (QGC, MAVSDK) are")
     p.set_defaults(func=cmd_sil)
@@ -99,7 +101,7 @@ class SilServer:
     def __init__(self, instance: int = 0, speed: float = 1.0, home: tuple[float, float, float] | None = None,
                  seed: int | None = None, serial: list[SerialLinkSpec] | None = None,
                  state_dir: Path | None = None, param_file: Path | None = None, rate_hz: int = 250,
-                 feedback: str = "sensors", host: str = "127.0.0.1", links: tuple[Any, ...] | None = None) -> None:
+                 feedback: str = "estimator", host: str = "127.0.0.1", links: tuple[Any, ...] | None = None) -> None:
         self.instance = instance
         self.speed = speed
         self.state_dir = Path(state_dir) if state_dir is not None else Path(".mavfc") / f"instance{instance}"

@@ -3,8 +3,9 @@ system on hardware) through the HAL.
 
 ``EST_TRUTH_ATT = 1`` reproduces the paper's SIL setup, where the simulator supplied orientation
 and position. With ``0`` it publishes only the local position and the IMU -> AHRS chain supplies the
-attitude (``--feedback sensors``). It runs at the inner-loop rate; the position is decimated to
-``EST_POS_RATE_HZ``, the rate at which the position controller then runs.
+attitude (``--feedback sensors``). ``EST_TRUTH_POS = 0`` leaves the local position to the position
+estimator (``--feedback estimator``: no truth in the loop). It runs at the inner-loop rate; the
+position is decimated to ``EST_POS_RATE_HZ``, the rate at which the position controller then runs.
 """
 
 from __future__ import annotations
@@ -14,6 +15,9 @@ from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.imu import IMU_RATE
 from mavfc.msgs import VehicleAngularVelocity, VehicleAttitude, VehicleLocalPosition
 from mavfc.params import Param
+
+# Shared with the position estimator (both publish vehicle_local_position at this rate).
+EST_POS_RATE = Param("EST_POS_RATE_HZ", 100, 10, 1000, "int", "Hz", "Local position publication rate")
 
 
 class TruthEstimatorModule(Module):
@@ -25,7 +29,9 @@ class TruthEstimatorModule(Module):
         IMU_RATE,
         Param("EST_TRUTH_ATT", 1, 0, 1, "int", "", "Publish attitude and rates from the truth source (1) "
               "or leave them to the AHRS (0)"),
-        Param("EST_POS_RATE_HZ", 100, 10, 1000, "int", "Hz", "Local position publication rate"),
+        Param("EST_TRUTH_POS", 1, 0, 1, "int", "", "Publish the local position from the truth source (1) "
+              "or leave it to the position estimator (0)"),
+        EST_POS_RATE,
     )
 
     def __init__(self, ctx: ModuleContext) -> None:
@@ -37,6 +43,7 @@ class TruthEstimatorModule(Module):
 
     def on_params(self) -> None:
         self._att = bool(self.p("EST_TRUTH_ATT"))
+        self._pos = bool(self.p("EST_TRUTH_POS"))
         self._pos_period_us = int(1e6 / self.p("EST_POS_RATE_HZ"))
 
     def run(self) -> None:
@@ -48,7 +55,7 @@ class TruthEstimatorModule(Module):
             return
         now = self.clock.now_us()
         t = s.timestamp_sample_us
-        if now >= self._next_pos_us:
+        if self._pos and now >= self._next_pos_us:
             self._next_pos_us = max(self._next_pos_us + self._pos_period_us, now)
             yaw = euler_from_q(s.q_wxyz)[2]
             self._lpos_pub.publish(VehicleLocalPosition(

@@ -76,3 +76,13 @@ def wait_for(pred, timeout: float, what: str, poll: float = 0.05):  # type: igno
             return v
         time.sleep(poll)
     raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+def wait_ready_to_arm(conn, timeout: float = 10.0) -> None:  # type: ignore[no-untyped-def]
+    """What a GCS user waits for ("Ready to fly"): SYS_STATUS reporting the pre-arm checks healthy.
+    With the position estimator that is after the first good GPS fix (~0.25 s after boot)."""
+    from mavfc.mavlink_dialect import mavlink as M
+
+    bit = M.MAV_SYS_STATUS_PREARM_CHECK
+    wait_for(lambda: (m := conn.recv_match(type="SYS_STATUS", blocking=True, timeout=0.2)) is not None
+             and m.onboard_control_sensors_health & bit, timeout, "pre-arm checks healthy", poll=0.0)

@@ -12,7 +12,7 @@ import time
 from pymavlink import mavutil
 
 from mavfc.mavlink_dialect import mavlink as M
-from tests.e2e.conftest import Vehicle, wait_for
+from tests.e2e.conftest import Vehicle, wait_for, wait_ready_to_arm
 
 POSCTL = 3 << 16
 
@@ -24,6 +24,7 @@ def _gcs(v: Vehicle) -> mavutil.mavfile:
     conn.mav.robust_parsing = True
     conn.first_byte = False  # else mavutil swaps its stock dialect back in on the first byte
     assert conn.wait_heartbeat(timeout=10) is not None
+    wait_ready_to_arm(conn)
     return conn
 
 

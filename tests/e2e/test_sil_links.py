@@ -15,6 +15,7 @@ from pymavlink import mavutil
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.module import SerialLinkSpec
 from sim.sil_server import SilServer, parse_home, parse_serial, parse_speed
+from tests.e2e.conftest import wait_ready_to_arm
 
 
 def _run(server: SilServer, seconds: float) -> threading.Thread:
@@ -59,6 +60,7 @@ def test_serial_telemetry_link_at_57600(tmp_path: Path) -> None:
         try:
             hb = radio.wait_heartbeat(timeout=3)
             assert hb is not None and hb.autopilot == M.MAV_AUTOPILOT_PX4
+            wait_ready_to_arm(radio)
             radio.write(os.urandom(64))  # line noise first: the parser resynchronises
             ack = None
             # A noise byte that looks like a frame start with a long length holds the next frames in

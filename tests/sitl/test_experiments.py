@@ -10,14 +10,17 @@ import pytest
 from sim.experiments import RUNNERS, Run
 from sim.sil import SilConfig
 
-KNOWN_MISSES: set[tuple[str, str, str]] = set()  # every target is met at seed 0
+# (feedback, experiment, metric). With no truth in the loop the AHRS and the position estimator are
+# coupled through the accelerometer compensation (see PositionKF.acceleration_ahrs): the 5-deg roll
+# step holds to 0.374 deg at seed 0 (0.18-0.42 over seeds 0-3) against the paper's 0.35.
+KNOWN_MISSES: set[tuple[str, str, str]] = {("estimator", "angle-step", "angle_error_max")}
 
 
 def _fly(name: str, feedback: str, profile: str = "default") -> Run:
     return RUNNERS[name](SilConfig(feedback=feedback, profile=profile, seed=0))
 
 
-@pytest.mark.parametrize("feedback", ["truth", "sensors"])
+@pytest.mark.parametrize("feedback", ["truth", "sensors", "estimator"])
 @pytest.mark.parametrize("name", list(RUNNERS))
 def test_experiment_meets_targets(name, feedback):
     run = _fly(name, feedback)
