@@ -8,7 +8,8 @@ synchronously through the bus, timed one tick at a time (median and p99), two wa
     hover (the tight-loop figure, comparable to perf-anchors A15's 11 us hand-written chain).
 
 (b) Real-time factor: simulated seconds per wall second for a hover with the whole stack (all
-modules, sensor feedback, physics at 1 kHz), at 250 Hz and 1 kHz control.
+modules, ``estimator`` feedback: AHRS + position estimator, no truth in the loop; physics at 1 kHz),
+at 250 Hz and 1 kHz control.
 """
 
 from __future__ import annotations
@@ -105,8 +106,8 @@ def inner_loop(ticks: int, rate_hz: int = 250) -> dict[str, float]:
 
 
 def rtf(seconds: float, rate_hz: int, physics_hz: int = 1000) -> dict[str, float]:
-    sil = Sil(SilConfig(rate_hz=rate_hz, physics_hz=physics_hz, feedback="sensors"))
-    sil.step()
+    sil = Sil(SilConfig(rate_hz=rate_hz, physics_hz=physics_hz, feedback="estimator"))
+    sil.run_for(0.5)  # first GPS fix before arming
     _hover(sil)
     t0 = time.perf_counter()
     left = seconds
