@@ -37,6 +37,7 @@ from mavfc.modules.mavlink.handlers import Incoming
 from mavfc.modules.mavlink.links import Link, Priority, SerialLink, UdpLink
 from mavfc.modules.mavlink.mission_fallback import EmptyMissionProtocol
 from mavfc.modules.mavlink.params_proto import ParamProtocol
+from mavfc.modules.mavlink.scheduler import PROFILES, StreamScheduler
 from mavfc.msgs import StatusText, TelemetryStatus
 from mavfc.params import Param
 
@@ -214,7 +215,7 @@ class MavlinkModule(Module):
         self.encoders: dict[int, streams.Encoder] = {e.MSG_ID: e(self.sctx) for e in streams.ENCODERS}
         now = self.wall.now_us()
         streamable = set(self.encoders)
-        self.schedulers = [streams.StreamScheduler(streams.PROFILES.get(link.profile, streams.PROFILES["normal"]),
+        self.schedulers = [StreamScheduler(PROFILES.get(link.profile, PROFILES["normal"]),
                                                    now, streamable) for link in self.links]
         self._change_keys: dict[int, Any] = {}
         self._changing = [e for e in self.encoders.values()

@@ -1,0 +1,106 @@
+"""Per-link stream scheduling: the default rate profiles and the scheduler that decides which
+encoder's message is due on a link (SET_MESSAGE_INTERVAL changes it). Rates are on the wall clock,
+because they are for the peer. The encoders themselves are in :mod:`streams`."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+from mavfc.modules.mavlink.streams import ENCODERS
+
+# --------------------------------------------------------------------------- default rates (Hz)
+
+_ID = {e.__name__: e.MSG_ID for e in ENCODERS}
+
+PROFILES: dict[str, dict[int, float]] = {
+    # GCS link (PX4 "Normal"): what QGroundControl needs, since it never asks.
+    "normal": {
+        _ID["Heartbeat"]: 1, _ID["SysStatus"]: 1, _ID["ExtendedSysState"]: 1, _ID["Attitude"]: 15,
+        _ID["AttitudeQuaternion"]: 10, _ID["GlobalPositionInt"]: 5, _ID["LocalPositionNed"]: 1,
+        _ID["GpsRawInt"]: 1, _ID["VfrHud"]: 4, _ID["HomePosition"]: 0.5, _ID["BatteryStatus"]: 0.5,
+        _ID["Altitude"]: 1, _ID["MissionCurrent"]: 1, _ID["SystemTime"]: 1, _ID["HighresImu"]: 1,
+        _ID["AttitudeTarget"]: 2, _ID["PositionTargetLocalNed"]: 1.5, _ID["ServoOutputRaw"]: 1,
+    },
+    # API / offboard link (PX4 "Onboard"): high rates for MAVSDK scripts.
+    "onboard": {
+        _ID["Heartbeat"]: 1, _ID["SysStatus"]: 5, _ID["ExtendedSysState"]: 5, _ID["Attitude"]: 100,
+        _ID["AttitudeQuaternion"]: 50, _ID["GlobalPositionInt"]: 50, _ID["LocalPositionNed"]: 30,
+        _ID["GpsRawInt"]: 5, _ID["VfrHud"]: 10, _ID["HomePosition"]: 0.5, _ID["BatteryStatus"]: 0.5,
+        _ID["Altitude"]: 10, _ID["MissionCurrent"]: 1, _ID["SystemTime"]: 1, _ID["HighresImu"]: 50,
+        _ID["AttitudeTarget"]: 10, _ID["PositionTargetLocalNed"]: 10, _ID["ServoOutputRaw"]: 10,
+    },
+    # Telemetry radio: the essentials at low rates (about 600 B/s of a 4.6 kB/s budget at 57600).
+    "serial": {
+        _ID["Heartbeat"]: 1, _ID["SysStatus"]: 1, _ID["ExtendedSysState"]: 1, _ID["Attitude"]: 4,
+        _ID["GlobalPositionInt"]: 2, _ID["LocalPositionNed"]: 0.5, _ID["GpsRawInt"]: 1, _ID["VfrHud"]: 2,
+        _ID["HomePosition"]: 0.5, _ID["BatteryStatus"]: 0.5, _ID["Altitude"]: 0.5, _ID["MissionCurrent"]: 1,
+        _ID["SystemTime"]: 0.2, _ID["ServoOutputRaw"]: 0.5,
+    },
+}
+PRIORITY: dict[int, int] = {e.MSG_ID: i for i, e in enumerate(ENCODERS)}
+
+
+class StreamEntry:
+    __slots__ = ("msg_id", "interval_us", "default_us", "next_us")
+
+    def __init__(self, msg_id: int, interval_us: int, default_us: int, next_us: int) -> None:
+        self.msg_id = msg_id
+        self.interval_us = interval_us  # <= 0: stopped
+        self.default_us = default_us  # 0: not in the profile (off by default)
+        self.next_us = next_us
+
+
+class StreamScheduler:
+    """Per-link message intervals, in priority order (wall time: rates are for the peer)."""
+
+    def __init__(self, rates_hz: dict[int, float], now_us: int, streamable: set[int]) -> None:
+        self.streamable = streamable
+        self._entries: dict[int, StreamEntry] = {}
+        for i, (mid, hz) in enumerate(sorted(rates_hz.items(), key=lambda kv: PRIORITY.get(kv[0], 99))):
+            iv = int(1e6 / hz) if hz > 0 else 0
+            # Stagger the first sends by 1 ms each so the streams do not all fall on one run.
+            self._entries[mid] = StreamEntry(mid, iv, iv, now_us + 1000 * i)
+        self._order: list[StreamEntry] = []
+        self._sort()
+
+    def _sort(self) -> None:
+        self._order = sorted(self._entries.values(), key=lambda e: PRIORITY.get(e.msg_id, 99))
+
+    def interval_us(self, msg_id: int) -> int:
+        """Current interval; -1 when the message is not streamed (MESSAGE_INTERVAL semantics)."""
+        e = self._entries.get(msg_id)
+        return e.interval_us if e is not None and e.interval_us > 0 else -1
+
+    def set_interval(self, msg_id: int, interval_us: int, now_us: int) -> bool:
+        """SET_MESSAGE_INTERVAL: -1 stops, 0 restores the default, > 0 sets. False if unknown id."""
+        if msg_id not in self.streamable:
+            return False
+        e = self._entries.get(msg_id)
+        if e is None:
+            e = self._entries[msg_id] = StreamEntry(msg_id, 0, 0, now_us)
+            self._sort()
+        if interval_us == 0:
+            e.interval_us = e.default_us
+        elif interval_us < 0:
+            e.interval_us = 0
+        else:
+            e.interval_us = int(interval_us)
+        e.next_us = now_us
+        return True
+
+    def force(self, msg_id: int, now_us: int) -> None:
+        """Send this message on the next run (state changed), whatever its interval."""
+        e = self._entries.get(msg_id)
+        if e is not None and e.interval_us > 0:
+            e.next_us = min(e.next_us, now_us)
+
+    def due(self, now_us: int) -> Iterator[StreamEntry]:
+        for e in self._order:
+            if e.interval_us > 0 and now_us >= e.next_us:
+                yield e
+
+    @staticmethod
+    def mark_sent(e: StreamEntry, now_us: int) -> None:
+        e.next_us += e.interval_us
+        if e.next_us <= now_us:  # fell behind (budget, pause): no burst to catch up
+            e.next_us = now_us + e.interval_us
