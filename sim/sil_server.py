@@ -15,7 +15,6 @@ MAVLink on PX4 SITL's ports so QGroundControl and MAVSDK connect as they would t
 from __future__ import annotations
 
 import argparse
-import inspect
 import math
 import signal
 import sys
@@ -26,6 +25,7 @@ from typing import Any
 from mavfc.clock import WallClock
 from mavfc.frames import euler_from_q, local_ned_to_global, q_rotate_inv
 from mavfc.mavlink_dialect import mavlink as M
+from mavfc.modules.mavlink.mission_proto import MissionProtocol
 from mavfc.modules.mavlink.module import MavlinkConfig, SerialLinkSpec, make_mavlink_module, sitl_links
 from mavfc.msgs import CommandResult
 from mavfc.params import ParamRegistry
@@ -109,7 +109,7 @@ class SilServer:
         self.param_file = Path(param_file) if param_file is not None else self.state_dir / "params.txt"
         self.wall = WallClock()
         specs = links if links is not None else (*sitl_links(instance, host), *(serial or []))
-        mission_factory = self._mission_factory()
+        mission_factory = MissionProtocol.factory(storage_path=self.state_dir / "mission.json")
         self.mav_type = make_mavlink_module(MavlinkConfig(links=tuple(specs), wall_clock=self.wall,
                                                           mission_factory=mission_factory))
         cfg = SilConfig(rate_hz=rate_hz, seed=instance if seed is None else seed, feedback=feedback,
@@ -121,20 +121,6 @@ class SilServer:
         self.reboots = 0
 
     # ------------------------------------------------------------------ boot / reboot
-    def _mission_factory(self) -> Any:
-        try:
-            from mavfc.modules.mavlink.mission_proto import MissionProtocol
-        except ImportError:
-            return None
-        if "storage_path" not in inspect.signature(MissionProtocol).parameters:
-            return None
-        path = self.state_dir / "mission.json"
-
-        def factory(bus: Any, params: Any, sysid: int, compid: int) -> Any:
-            return MissionProtocol(bus, params, sysid, compid, storage_path=path)
-
-        return factory
-
     def _load_params(self) -> ParamRegistry:
         reg = ParamRegistry()
         for m in [*flight_modules(self.cfg.feedback), self.mav_type]:

@@ -125,6 +125,7 @@ class CommanderModule(Module):
         self._ob_seen_gen = -1
         self._ob_last_peer_us = -(10**12)
         self._home: HomePosition | None = None
+        self._handler_table = self._handlers()
 
     # ------------------------------------------------------------------ helpers
     def _text(self, severity: int, text: str) -> None:
@@ -305,9 +306,7 @@ class CommanderModule(Module):
 
     # ------------------------------------------------------------------ run
     def run(self) -> None:
-        handlers = getattr(self, "_handler_table", None)
-        if handlers is None:
-            handlers = self._handler_table = self._handlers()
+        handlers = self._handler_table
         self._note_offboard()  # before commands: a setpoint sent just before "start offboard" counts
         for cmd in self._cmd_sub.drain():
             h = handlers.get(cmd.command)

@@ -1,4 +1,5 @@
-"""Stand-in for the mission protocol while ``mission_proto.py`` does not exist.
+"""A minimal mission protocol for a vehicle with no mission storage (inject it with
+``MavlinkConfig(mission_factory=EmptyMissionProtocol)``; the default is ``mission_proto``).
 
 It answers just enough for QGroundControl's connect sequence and MAVSDK to finish instead of
 timing out: every download is empty (MISSION_COUNT 0 with the requested mission_type), a clear

@@ -35,19 +35,11 @@ from mavfc.modules.mavlink import streams
 from mavfc.modules.mavlink.commands import CommandTracker
 from mavfc.modules.mavlink.handlers import Incoming
 from mavfc.modules.mavlink.links import Link, Priority, SerialLink, UdpLink
-from mavfc.modules.mavlink.mission_fallback import EmptyMissionProtocol
+from mavfc.modules.mavlink.mission_proto import MissionProtocol as _DefaultMission
 from mavfc.modules.mavlink.params_proto import ParamProtocol
 from mavfc.modules.mavlink.scheduler import PROFILES, StreamScheduler
 from mavfc.msgs import StatusText, TelemetryStatus
 from mavfc.params import Param
-
-try:  # the real mission protocol, when the mission work has landed
-    from mavfc.modules.mavlink.mission_proto import MissionProtocol as _DefaultMission  # type: ignore
-except ModuleNotFoundError as _exc:  # pragma: no cover - depends on the tree
-    if _exc.name != "mavfc.modules.mavlink.mission_proto":
-        raise
-    _DefaultMission = EmptyMissionProtocol  # type: ignore[misc,assignment]
-
 
 # --------------------------------------------------------------------------- configuration
 
