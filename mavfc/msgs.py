@@ -65,6 +65,31 @@ class OffboardLevel(IntEnum):
     RATES = 4
 
 
+class CommandId(IntEnum):
+    """What a vehicle command asks for, as the bus carries it. Our own numbers: MAV_CMD ids are
+    wire numbers and are mapped to these only in the MAVLink module. The arguments of each command
+    (``param1..param7`` of :class:`VehicleCommandAccepted`) keep the positions MAVLink gives them,
+    already validated by the commander."""
+
+    ARM_DISARM = 1
+    SET_MODE = 2
+    TAKEOFF = 3
+    LAND = 4
+    RETURN = 5
+    REPOSITION = 6
+    CHANGE_SPEED = 7
+    SET_HOME = 8
+    MISSION_START = 9
+    SET_MISSION_CURRENT = 10
+    REBOOT_SHUTDOWN = 11
+    MOTOR_TEST = 12
+    ACTUATOR_TEST = 13
+    PREFLIGHT_CALIBRATION = 14
+    INJECT_FAILURE = 15
+    ORBIT = 16
+    WAYPOINT = 17
+
+
 class CommandResult(IntEnum):
     """Mirrors MAV_RESULT so the MAVLink module can forward it unchanged."""
 
@@ -208,6 +233,45 @@ class VehicleCommandAck(NamedTuple):
     target_component: int = 0
     link_id: int = -1
     reason: str = ""
+
+
+class VehicleCommandAccepted(NamedTuple):
+    """A command the commander accepted (and answered ACCEPTED or IN_PROGRESS). The commander is the
+    only module that decides commands; every other module acts on these records only, so a refused
+    command changes nothing."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    command: CommandId
+    param1: float = NAN
+    param2: float = NAN
+    param3: float = NAN
+    param4: float = NAN
+    param5: float = NAN
+    param6: float = NAN
+    param7: float = NAN
+    source_system: int = 0
+    source_component: int = 0
+
+
+class DeviceHealth(NamedTuple):
+    """One sensor or actuator as the HAL sees it (SYS_STATUS present / enabled / healthy)."""
+
+    name: str  # "imu", "baro", "mag", "gps", "motors" (a second one: "imu1", ...)
+    chip: str  # "mpu6050", "bmp280", "qmc5883l", "hmc5883l", "ublox", "nmea", "pca9685", "sim", ...
+    present: bool
+    enabled: bool
+    healthy: bool
+    errors: int = 0  # bus errors counted since boot
+    reason: str = ""  # why it is unhealthy, for the pre-arm STATUSTEXT ("no data for 0.5 s")
+
+
+class SensorHealth(NamedTuple):
+    """Every device's health at once (last value), published by the app's health monitor."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    devices: tuple[DeviceHealth, ...]
 
 
 # --------------------------------------------------------------------------- setpoints
@@ -423,6 +487,8 @@ TOPICS: dict[str, type] = {
     "vehicle_control_mode": VehicleControlMode,
     "vehicle_command": VehicleCommand,
     "vehicle_command_ack": VehicleCommandAck,
+    "vehicle_command_accepted": VehicleCommandAccepted,
+    "sensor_health": SensorHealth,
     "pilot_setpoint": PilotSetpoint,
     "manual_control_setpoint": ManualControlSetpoint,
     "offboard_setpoint": OffboardSetpoint,
@@ -447,5 +513,6 @@ TOPICS: dict[str, type] = {
 QUEUED_TOPICS: dict[str, int] = {
     "vehicle_command": 16,
     "vehicle_command_ack": 16,
+    "vehicle_command_accepted": 16,
     "statustext": 16,
 }

@@ -7,8 +7,11 @@ Every source is *polled* by its module: ``read()`` returns the newest sample not
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol, runtime_checkable
+
+from mavfc.msgs import DeviceHealth
 
 Vec3 = tuple[float, float, float]
 
@@ -113,3 +116,6 @@ class Hal:
     truth: TruthSource | None = None
     battery: BatterySource | None = None
     motors: MotorOutput | None = None
+    # Every device's health (drivers count bus errors, declare a stuck or failed sensor); the
+    # app's health monitor publishes it as ``sensor_health`` for pre-arm checks and SYS_STATUS.
+    health: Callable[[], tuple[DeviceHealth, ...]] | None = None
