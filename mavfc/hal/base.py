@@ -119,3 +119,6 @@ class Hal:
     # Every device's health (drivers count bus errors, declare a stuck or failed sensor); the
     # app's health monitor publishes it as ``sensor_health`` for pre-arm checks and SYS_STATUS.
     health: Callable[[], tuple[DeviceHealth, ...]] | None = None
+    # Put every output in its safe state (motors to the disarmed pulse) and release the buses.
+    # The app calls it on exit, on SIGINT/SIGTERM and after an unhandled error.
+    shutdown: Callable[[], None] | None = None
