@@ -1,11 +1,20 @@
-"""The generated dialect: deterministic, complete, and found again without regenerating."""
+"""The generated dialect: complete, deterministic, generated from the pinned XML, and regenerated in
+a source checkout only when it is missing or stale (an installed mavfc never generates: see
+tests/packaging/test_fresh_install.py)."""
 
 from __future__ import annotations
 
+import hashlib
+import importlib.util
+import os
 from pathlib import Path
 
 import mavfc.mavlink_dialect as dialect
-from mavfc.mavlink_dialect import mavlink
+from mavfc.mavlink_dialect import build, mavlink
+
+
+def _root_xml() -> Path:
+    return dialect.dialect_dir() / "mavfc.xml"
 
 
 def test_module_has_the_messages_we_need() -> None:
@@ -16,6 +25,7 @@ def test_module_has_the_messages_we_need() -> None:
     assert mavlink.DIALECT == "mavfc"
     pv = mavlink.mavlink_map[mavlink.MAVLINK_MSG_ID_PROTOCOL_VERSION]
     assert pv.id == 300 and pv.crc_extra == 217  # upstream's CRC_EXTRA: same wire format as PX4/QGC
+    assert build.MODULE_NAME == dialect.MODULE_NAME
 
 
 def test_protocol_version_round_trip() -> None:
@@ -27,17 +37,41 @@ def test_protocol_version_round_trip() -> None:
     assert list(m.spec_version_hash) == [1] * 8
 
 
-def test_generation_is_deterministic(tmp_path: Path) -> None:
-    a = dialect.generate(tmp_path / "a")
-    b = dialect.generate(tmp_path / "b")
+def test_generation_is_deterministic_and_is_what_the_import_uses(tmp_path: Path) -> None:
+    a = build.generate(tmp_path / "a", _root_xml(), compile_bytecode=False)
+    b = build.generate(tmp_path / "b", _root_xml(), compile_bytecode=False)
     assert a.read_bytes() == b.read_bytes()
-    # ... and equal to what the import uses (named after the XML hash)
     assert dialect.module_path().read_bytes() == a.read_bytes()
-    assert dialect.source_hash() in dialect.module_path().name
+    assert build.recorded_hash(a) == build.source_hash(_root_xml())
+    assert not list((tmp_path / "a").glob(".mavgen-*"))  # the temp folder is cleaned up
+
+
+def test_generate_writes_bytecode_for_this_interpreter(tmp_path: Path) -> None:
+    path = build.generate(tmp_path, _root_xml())
+    assert Path(importlib.util.cache_from_source(str(path))).is_file()
+
+
+def test_checkout_regenerates_only_when_missing_or_stale(tmp_path: Path) -> None:
+    out = tmp_path / "_generated"
+    first = build.ensure_current(out, _root_xml())  # missing: generated
+    stamp = first.stat().st_mtime_ns
+    os.utime(first, ns=(stamp - 10**9, stamp - 10**9))
+    stamp = first.stat().st_mtime_ns
+    assert build.ensure_current(out, _root_xml()).stat().st_mtime_ns == stamp  # current: untouched
+    text = first.read_text()
+    first.write_text(text.replace(build.source_hash(_root_xml()), "0" * 16, 1))  # stale digest
+    assert build.recorded_hash(first) == "0" * 16
+    build.ensure_current(out, _root_xml())
+    assert build.recorded_hash(first) == build.source_hash(_root_xml())
+    cfile = Path(importlib.util.cache_from_source(str(first)))
+    cfile.unlink()  # bytecode lost (git clean, another Python): only the bytecode is rewritten
+    stamp = first.stat().st_mtime_ns
+    build.ensure_current(out, _root_xml())
+    assert cfile.is_file() and first.stat().st_mtime_ns == stamp
 
 
 def test_hash_covers_included_files() -> None:
-    files = {p.name for p in dialect.xml_files(dialect.dialect_dir() / "mavfc.xml")}
+    files = {p.name for p in build.xml_files(_root_xml())}
     assert files == {"mavfc.xml", "common.xml", "standard.xml", "minimal.xml"}
 
 
@@ -45,24 +79,13 @@ def test_changed_xml_changes_the_hash(tmp_path: Path) -> None:
     src = dialect.dialect_dir()
     for f in ("mavfc.xml", "common.xml", "standard.xml", "minimal.xml"):
         (tmp_path / f).write_bytes((src / f).read_bytes())
-    h1 = dialect.source_hash(tmp_path / "mavfc.xml")
-    assert h1 == dialect.source_hash()
+    h1 = build.source_hash(tmp_path / "mavfc.xml")
+    assert h1 == build.source_hash(_root_xml())
     (tmp_path / "minimal.xml").write_text((src / "minimal.xml").read_text() + "\n<!-- changed -->\n")
-    assert dialect.source_hash(tmp_path / "mavfc.xml") != h1
-
-
-def test_read_only_package_dir_falls_back_to_cache(tmp_path: Path, monkeypatch) -> None:
-    pkg, cache = tmp_path / "pkg", tmp_path / "cache"
-    monkeypatch.setattr(dialect, "_cache_dirs", lambda: [pkg, cache])
-    monkeypatch.setattr(dialect, "_writable", lambda d: d != pkg)
-    p = dialect.module_path()
-    assert p.parent == cache and p.is_file()
-    assert dialect.module_path() == p  # found again, not regenerated
+    assert build.source_hash(tmp_path / "mavfc.xml") != h1
 
 
 def test_readme_pins_the_upstream_files() -> None:
-    import hashlib
-
     d = dialect.dialect_dir()
     readme = (d / "README.md").read_text()
     for f in ("common.xml", "standard.xml", "minimal.xml"):
