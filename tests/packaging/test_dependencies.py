@@ -100,7 +100,11 @@ def test_package_list_is_complete(folder: str) -> None:
     found = {".".join([own, *p.parent.relative_to(root).parts]) for p in root.rglob("__init__.py")
              if not {"build", "_generated"}.intersection(p.relative_to(root).parts)
              and not any(x.endswith(".egg-info") for x in p.relative_to(root).parts)}
-    assert set(tool["packages"]) == found
+    data = {p for p in tool["packages"] if p not in found}  # data-only folders listed as packages
+    assert found <= set(tool["packages"]), f"missing from packages: {sorted(found - set(tool['packages']))}"
+    for pkg in data:
+        d = root.joinpath(*pkg.split(".")[1:])
+        assert d.is_dir() and not list(d.glob("*.py")), f"{pkg}: listed but not a data folder"
 
 
 def test_entry_points_sit_with_the_simulator() -> None:
