@@ -114,6 +114,9 @@ def generate(out_dir: str | os.PathLike[str], root_xml: str | os.PathLike[str],
         staged.write_text(f"{HEADER_PREFIX}{digest}\n{body}", encoding="utf-8")
         target = out / f"{MODULE_NAME}.py"
         os.replace(staged, target)
+        for legacy in out.glob(f"{MODULE_NAME}_*.py"):  # hash-named outputs of the first-import scheme
+            with contextlib.suppress(OSError):
+                legacy.unlink()
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     if compile_bytecode:
