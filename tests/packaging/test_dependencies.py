@@ -20,10 +20,10 @@ DISTS = {  # source folder -> (pyproject, its own top-level package)
     "sim": (REPO / "sim" / "pyproject.toml", "sim"),
     "gcs_tools": (REPO / "gcs_tools" / "pyproject.toml", "gcs_tools"),
 }
-# Declared for code that is on its way; each entry must still be unused (the test below fails once
-# the code lands, so the entry cannot outlive its reason).
+# Declared ahead of the code that imports it: excused from "unused" only while that code's folder
+# is absent, so the excuse ends by itself when the code lands (and fails if it still does not use it).
 PENDING_USE = {
-    "mavfc": {"smbus2": "the Pi I2C drivers (mavfc/drivers/, branch drivers) import it"},
+    "mavfc": {"smbus2": ("mavfc/drivers", "the Pi I2C drivers (branch drivers) open the bus with it")},
 }
 # Test requirements used as commands, not imports.
 TEST_TOOLS = {"ruff": ".ci/run runs `ruff check`"}
@@ -58,14 +58,11 @@ def test_every_import_is_declared(folder: str) -> None:
 def test_every_declared_dependency_is_imported(folder: str) -> None:
     path, own = DISTS[folder]
     used = {dist_of(i.name) for i in third_party_imports(REPO / folder, local={own})}
-    pending = {normalize(k): v for k, v in PENDING_USE.get(folder, {}).items()}
+    excused = {normalize(k) for k, (where, _why) in PENDING_USE.get(folder, {}).items() if not (REPO / where).exists()}
     unused = [f"{req} is declared in {path.relative_to(REPO)} but nothing in {folder}/ imports it"
               for name, req in _declared(pyproject(path), include_extras=True).items()
-              if name not in used and name not in pending]
+              if name not in used and name not in excused]
     assert not unused, "\n".join(unused)
-    landed = [f"{n}: {why} -- it is imported now, remove it from PENDING_USE"
-              for n, why in pending.items() if n in used]
-    assert not landed, "\n".join(landed)
 
 
 def test_the_test_extra_covers_the_tests() -> None:
