@@ -41,6 +41,7 @@ from sim.chips.pca9685 import Pca9685Chip
 from sim.sitl import Simulator, SimulatorConfig
 from sim.vehicle import load_vehicle
 
+PX4_HOME = (47.397742, 8.545594, 488.0)  # PX4 SITL's default home (Zurich)
 MAG_ADDRESS = {"qmc5883l": 0x0D, "hmc5883l": 0x1E}
 _MAG_CLASS = {"qmc5883l": ("sim.chips.qmc5883l", "Qmc5883lChip"), "hmc5883l": ("sim.chips.hmc5883l", "Hmc5883lChip")}
 
@@ -68,7 +69,7 @@ class _Truth:
 
 
 class Emulation:
-    def __init__(self, hw: HardwareConfig, *, seed: int = 0, home: tuple[float, float, float] = (47.397742, 8.545594, 488.0),
+    def __init__(self, hw: HardwareConfig, *, seed: int = 0, home: tuple[float, float, float] = PX4_HOME,
                  rate_hz: int = 250, physics_hz: int = 1000, sensor_noise: bool = True) -> None:
         if physics_hz % rate_hz:
             raise ValueError(f"control rate {rate_hz} Hz must divide the physics rate {physics_hz} Hz")
@@ -202,7 +203,7 @@ class Emulation:
         return self.sim.truth()
 
 
-def make_emulation(hw: HardwareConfig, *, seed: int = 0, home: tuple[float, float, float] = (47.397742, 8.545594, 488.0),
+def make_emulation(hw: HardwareConfig, *, seed: int = 0, home: tuple[float, float, float] = PX4_HOME,
                    rate_hz: int = 250) -> Emulation:
     """The ``mavfc.emulators`` entry point ``chips``: what ``mavfc run --config FILE --emulate`` flies."""
     return Emulation(hw, seed=seed, home=home, rate_hz=rate_hz)
