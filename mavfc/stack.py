@@ -20,6 +20,7 @@ from mavfc.modules.mixer import MixerModule
 from mavfc.modules.navigator import NavigatorModule
 from mavfc.modules.pos_control import PosControlModule
 from mavfc.modules.position_estimator import PositionEstimatorModule
+from mavfc.modules.pwm_out import PwmOutModule
 from mavfc.modules.rate_control import RateControlModule
 from mavfc.modules.sensors import SensorsModule
 from mavfc.modules.truth_estimator import TruthEstimatorModule
@@ -41,7 +42,7 @@ def flight_modules(feedback: str = "sensors") -> list[type[Module]]:
     if feedback == "estimator":
         mods += [PositionEstimatorModule]  # after the AHRS: same sensor_imu pass, this sample's attitude
     mods += [FlightModeManagerModule, NavigatorModule, PosControlModule, AttControlModule, RateControlModule,
-             MixerModule]
+             MixerModule, PwmOutModule]  # the output last: it writes this tick's actuator_motors
     return mods
 
 

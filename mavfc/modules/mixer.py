@@ -1,8 +1,12 @@
-"""Mixer shell: ``actuator_controls`` -> per-motor commands on the HAL motor output.
+"""Mixer shell: ``actuator_controls`` -> per-motor normalised commands (``actuator_motors``).
 
-Publishes what it sent (``actuator_motors``) and what it could not deliver
+Publishes the per-motor commands (``actuator_motors``) and what it could not deliver
 (``control_allocator_status``), which the rate and altitude integrators use for anti-windup.
 Disarmed it commands zero; armed it never goes below ``MOT_IDLE`` so the props keep spinning.
+
+It does not touch the HAL motor output: :mod:`mavfc.modules.pwm_out` is its one owner (pulse
+limits, disarmed pulse, motor test; see there for why the two are split). The mixer stays pure
+control allocation in normalised units.
 """
 
 from __future__ import annotations
@@ -27,7 +31,6 @@ class MixerModule(Module):
         self._motors_pub = self.pub("actuator_motors")
         self._status_pub = self.pub("control_allocator_status")
         self._mixer = Mixer()
-        self._out = self.hal.motors
         self._last_sat: tuple[object, object] | None = None
 
     def on_params(self) -> None:
@@ -40,8 +43,6 @@ class MixerModule(Module):
         mode = self._mode_sub.latest()
         armed = mode is not None and mode.armed
         motors, sat, thr_sat = self._mixer.mix(c.torque_frd_norm, c.thrust_norm, armed)
-        if self._out is not None:
-            self._out.write(motors, armed)
         now = c.timestamp_us
         t = c.timestamp_sample_us
         self._motors_pub.publish(ActuatorMotors(now, t, motors, armed))

@@ -84,21 +84,18 @@ def test_att_control_level_setpoint_from_roll_gives_negative_roll_rate():
 
 
 def test_mixer_idle_when_armed_zero_when_disarmed():
-    writes = []
-
-    class Motors:
-        def write(self, control, armed):
-            writes.append((control, armed))
-
-    m, bus, _ = _make(MixerModule, Hal(motors=Motors()))
+    # the mixer publishes normalised commands; pwm_out (tests/drivers/test_pwm_out.py) owns the output
+    m, bus, _ = _make(MixerModule)
     _armed_mode(bus)
     bus.publication("actuator_controls").publish(ActuatorControls(0, 0, (0.0, 0.0, 0.0), 0.0))
     m.run()
-    assert all(abs(u - 0.05) < 1e-9 for u in writes[-1][0]) and writes[-1][1]
+    out = bus.latest("actuator_motors")
+    assert all(abs(u - 0.05) < 1e-9 for u in out.control) and out.armed
     bus.publication("vehicle_control_mode").publish(VehicleControlMode(0, 0, False, True, True, False, False))
     bus.publication("actuator_controls").publish(ActuatorControls(1, 1, (0.1, 0.0, 0.0), 0.5))
     m.run()
-    assert writes[-1] == ((0.0, 0.0, 0.0, 0.0), False)
+    out = bus.latest("actuator_motors")
+    assert (out.control, out.armed) == ((0.0, 0.0, 0.0, 0.0), False)
 
 
 def test_imu_and_ahrs_chain_publish_attitude():

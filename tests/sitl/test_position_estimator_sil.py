@@ -28,6 +28,7 @@ from mavfc.modules.mixer import MixerModule
 from mavfc.modules.navigator import NavigatorModule
 from mavfc.modules.pos_control import PosControlModule
 from mavfc.modules.position_estimator import PositionEstimatorModule
+from mavfc.modules.pwm_out import PwmOutModule
 from mavfc.modules.rate_control import RateControlModule
 from mavfc.modules.sensors import SensorsModule
 from mavfc.modules.truth_estimator import TruthEstimatorModule
@@ -63,7 +64,7 @@ class TruthAttitudeOnly(TruthEstimatorModule):
 MODULES: list[type[Module]] = [
     CommanderModule, LandDetectorModule, SensorsModule, TruthAttitudeOnly, ImuModule, AhrsModule,
     PositionEstimatorModule, FlightModeManagerModule, NavigatorModule, PosControlModule, AttControlModule,
-    RateControlModule, MixerModule]
+    RateControlModule, MixerModule, PwmOutModule]
 
 
 class Runner:
