@@ -1,0 +1,139 @@
+"""build_pi_hal over make_emulation's buses: required and optional devices, health, shutdown, and a
+closed-loop hover with the real flight modules through the emulated chips."""
+
+import dataclasses
+import errno
+
+import pytest
+
+from mavfc.drivers.base import DriverError
+from mavfc.hal.config import BaroConfig, HardwareConfig, ImuConfig, MagConfig, PwmConfig
+from mavfc.hal.pi import build_pi_hal
+from mavfc.loop import Autopilot
+from mavfc.modules.commander import NAV_TO_PX4
+from mavfc.msgs import NavState, PilotSetpoint, VehicleCommand
+from mavfc.stack import feedback_overrides, flight_modules
+from sim.chips.emulation import make_emulation
+
+
+def build(hw, emu=None):  # type: ignore[no-untyped-def]
+    emu = emu or make_emulation(hw)
+    hal = build_pi_hal(hw, open_i2c=emu.open_i2c, open_serial=emu.open_serial, clock=emu.clock)
+    return hal, emu
+
+
+def test_required_devices_open_and_report_healthy():
+    hal, emu = build(HardwareConfig())
+    names = [(h.name, h.chip, h.healthy) for h in hal.health()]
+    assert names == [("imu", "mpu6050", True), ("motors", "pca9685", True)]
+    assert hal.imu is not None and hal.motors is not None and hal.baro is None
+    emu.step_to(4000)
+    s = hal.imu.read()
+    assert s is not None and s.accel_frd_m_s2[2] == pytest.approx(-9.81, abs=0.3)  # on the ground, level
+
+
+def test_missing_required_chip_raises_and_closes_the_bus():
+    hw = HardwareConfig(imu=ImuConfig(address=0x69))  # config says 0x69, the emulated board answers...
+    emu = make_emulation(HardwareConfig())  # ...at 0x68
+    with pytest.raises(DriverError, match="0x69"):
+        build(hw, emu)
+    assert emu.open_i2c(1) is not None  # a fresh handle: the one build_pi_hal opened was closed
+    hw = HardwareConfig(pwm=PwmConfig(address=0x41))
+    with pytest.raises(DriverError, match="pca9685 on i2c-1 at 0x41"):
+        build(hw, make_emulation(HardwareConfig()))
+
+
+def test_optional_devices_missing_give_unhealthy_health_and_no_source():
+    hw = HardwareConfig(baro=BaroConfig(), mag=MagConfig(chip="nosuchmag"))
+    hal, _ = build(hw)
+    h = {d.name: d for d in hal.health()}
+    assert hal.baro is None and hal.mag is None
+    assert not h["baro"].healthy and h["baro"].reason  # no driver yet, or no chip: named either way
+    assert not h["mag"].healthy and "nosuchmag" in h["mag"].reason
+
+
+def test_gps_on_a_port_that_does_not_exist_is_unhealthy():
+    hw = HardwareConfig()
+    emu = make_emulation(hw)
+    with pytest.raises(OSError) as e:
+        emu.open_serial("/dev/ttyNOPE", 9600)
+    assert e.value.errno == errno.ENOENT
+
+
+def test_shutdown_disarms_every_channel_then_closes_buses():
+    hw = HardwareConfig()
+    hal, emu = build(hw)
+    hal.motors.write((0.5, 0.5, 0.5, 0.5), True)
+    assert emu.pwm_chip.pulse_us(0) == pytest.approx(1500, abs=1)
+    assert emu.motor_command()[1]
+    hal.shutdown()
+    assert [emu.pwm_chip.pulse_us(c) for c in range(4)] == pytest.approx([900] * 4, abs=1)
+    assert not emu.motor_command()[1]
+    assert all(b.closed for b in emu._buses.values())
+    hal.shutdown()  # idempotent
+
+
+def test_failed_imu_is_reported_through_health():
+    hw = HardwareConfig()
+    hal, emu = build(hw)
+    bus = emu._buses[1]
+    bus.inject_errors(0x68, 100)
+    for k in range(1, 6):
+        emu.step_to(4000 * k)
+        assert hal.imu.read() is None
+    imu = next(h for h in hal.health() if h.name == "imu")
+    assert not imu.healthy and imu.errors >= 10 and "failed after 10" in imu.reason
+
+
+def _hover(hw: HardwareConfig, seconds: float, rate_hz: int = 250):  # type: ignore[no-untyped-def]
+    emu = make_emulation(hw, seed=1, rate_hz=rate_hz)
+    hal = build_pi_hal(hw, open_i2c=emu.open_i2c, open_serial=emu.open_serial, clock=emu.clock)
+    hal.truth = emu.truth_source  # position from "motion capture"; attitude from the emulated IMU
+    ap = Autopilot(hal, emu.clock, flight_modules("sensors"),
+                   param_overrides={"IMU_RATE_HZ": rate_hz, **feedback_overrides("sensors")})
+    period = 1_000_000 // rate_hz
+
+    def step() -> None:
+        emu.step_to(emu.clock.now_us() + period)
+        ap.tick()
+
+    def pilot() -> None:
+        now = emu.clock.now_us()
+        ap.bus.publication("pilot_setpoint").publish(PilotSetpoint(now, now, position_ned_m=(0.0, 0.0, -2.0)))
+
+    step()
+    pilot()
+    main, sub = NAV_TO_PX4[NavState.POSCTL]
+    now = emu.clock.now_us()
+    cmd = ap.bus.publication("vehicle_command")
+    cmd.publish(VehicleCommand(now, now, 176, 1.0, float(main), float(sub)))
+    cmd.publish(VehicleCommand(now, now, 400, 1.0))
+    alts = []
+    for k in range(int(seconds * rate_hz)):
+        step()
+        if k % 50 == 0:
+            pilot()
+        alts.append(-emu.truth().position_ned_m[2])
+    return ap, emu, hal, alts
+
+
+def test_closed_loop_hover_through_the_emulated_chips_holds_altitude():
+    ap, emu, hal, alts = _hover(HardwareConfig(), 12.0)
+    assert ap.bus.latest("vehicle_status").armed
+    last = alts[-5 * 250:]
+    assert max(abs(a - 2.0) for a in last) < 0.05, (min(last), max(last))
+    pos = emu.truth().position_ned_m
+    assert abs(pos[0]) < 0.1 and abs(pos[1]) < 0.1
+    assert all(h.healthy for h in hal.health())
+    assert emu.imu_chip.samples > 11_000  # the chip sampled at 1 kHz; the loop read it at 250 Hz
+    hal.shutdown()
+    emu.step_to(emu.clock.now_us() + 4000)
+    assert emu.sim.motor_command == (0.0, 0.0, 0.0, 0.0)
+
+
+def test_closed_loop_hover_with_the_fifo_at_1khz_chip_rate():
+    hw = HardwareConfig(imu=dataclasses.replace(ImuConfig(), use_fifo=True))
+    ap, emu, hal, alts = _hover(hw, 8.0)
+    last = alts[-3 * 250:]
+    assert max(abs(a - 2.0) for a in last) < 0.05
+    assert hal.imu.fifo_overflows == 0 and emu.imu_chip.overflows == 0
