@@ -128,14 +128,19 @@ class Pca9685:
                 raise ValueError(f"motor {i + 1}: need 0 <= min ({lo[i]}) < max ({hi[i]}) <= period "
                                  f"({self.period_us:.0f} us) and 0 <= disarmed ({dis[i]}) <= period")
         self._min, self._max, self._dis = lo, hi, dis
+        k = 4096.0 / self.period_us
+        self._lo_k = tuple(x * k for x in lo)
+        self._span_k = tuple((h - x) * k for x, h in zip(lo, hi))
+        self._dis_c = tuple(self.counts_for(x) for x in dis)
+        self._last_out: list[int] | None = None
 
     @property
     def limits_us(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
         return self._min, self._max, self._dis
 
     def counts_for(self, pulse_us: float) -> int:
-        c = int(round(pulse_us * 4096.0 / self.period_us))
-        return 0 if c < 0 else (4095 if c > 4095 else c)
+        c = int(pulse_us * 4096.0 / self.period_us + 0.5) if pulse_us > 0 else 0
+        return 4095 if c > 4095 else c
 
     def _send(self, counts: dict[int, int], force: bool = False) -> None:
         """Write the channels whose count changed (all of ``counts`` if ``force``), one block per
@@ -164,6 +169,7 @@ class Pca9685:
         """One PCA9685 channel (0..15, not the motor index) to ``pulse_us``."""
         if channel not in self.channels:
             raise ValueError(f"channel {channel} is not a configured output {self.channels}")
+        self._last_out = None
         self._send({channel: self.counts_for(pulse_us)})
 
     def pulse_us(self, channel: int) -> float:
@@ -171,20 +177,27 @@ class Pca9685:
         return self._counts.get(channel, 0) * self.period_us / 4096.0
 
     def write(self, control: Sequence[float], armed: bool) -> None:
-        chans, lo, hi, dis = self.channels, self._min, self._max, self._dis
-        counts = {}
-        for i, ch in enumerate(chans):
+        # Hot path (every control tick): counts straight from precomputed per-motor terms, and
+        # nothing sent when no count changed (the chip holds its registers).
+        lo_k, span_k, dis_c = self._lo_k, self._span_k, self._dis_c
+        out = []
+        for i in range(len(lo_k)):
             u = control[i] if armed and i < len(control) else math.nan
             if u != u:  # NaN: this motor disarmed
-                counts[ch] = self.counts_for(dis[i])
-            else:
-                u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
-                counts[ch] = self.counts_for(lo[i] + u * (hi[i] - lo[i]))
-        self._send(counts)
+                out.append(dis_c[i])
+                continue
+            u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+            c = int(lo_k[i] + u * span_k[i] + 0.5)
+            out.append(4095 if c > 4095 else c)
+        if out == self._last_out:
+            return
+        self._send(dict(zip(self.channels, out)))
+        self._last_out = out if all(self._counts.get(c) == v for c, v in zip(self.channels, out)) else None
 
     def disarm_all(self) -> None:
         """Every motor channel to its disarmed pulse, re-sent even if the chip should hold it."""
-        self._send({ch: self.counts_for(self._dis[i]) for i, ch in enumerate(self.channels)}, force=True)
+        self._last_out = None
+        self._send({ch: self._dis_c[i] for i, ch in enumerate(self.channels)}, force=True)
 
     def health(self) -> DeviceHealth:
         return health(self.name, self.dev, self.CHIP)
