@@ -38,6 +38,7 @@ from mavfc.hal.config import HardwareConfig
 from sim.chips.i2c import EmulatedI2CBus
 from sim.chips.mpu6050 import Mpu6050Chip
 from sim.chips.pca9685 import Pca9685Chip
+from sim.sensors import ISA_LAPSE_K_M, ISA_T0_K, isa_pressure_pa, rotate_inv
 from sim.sitl import Simulator, SimulatorConfig
 from sim.vehicle import load_vehicle
 
@@ -88,8 +89,11 @@ class Emulation:
         t = self.sim.params.imu.temperature_c
         self._imu = (first.gyro_frd_rad_s, first.accel_frd_m_s2, first.temperature_c) if first else \
             ((0.0, 0.0, 0.0), (0.0, 0.0, -self.sim.params.gravity_m_s2), t)
-        self._baro: tuple[float, float] | None = None
-        self._mag: tuple[float, float, float] | None = None
+        # until the first samples of the slow sensors: their noise-free value at the start state
+        st = self.sim.state
+        amsl = alt - st.position_ned[2]
+        self._baro: tuple[float, float] = (isa_pressure_pa(amsl), ISA_T0_K - ISA_LAPSE_K_M * amsl - 273.15)
+        self._mag: tuple[float, float, float] = rotate_inv(st.q_wxyz, self.sim.mag.field_ned)
         self._gps: GpsSample | None = None
         self._latch_slow()
         now = self.clock.now_us
@@ -118,10 +122,10 @@ class Emulation:
         self.truth_source = _Truth(self)
 
     # ------------------------------------------------------------------ feeds
-    def _baro_feed(self) -> tuple[float, float] | None:
+    def _baro_feed(self) -> tuple[float, float]:
         return self._baro
 
-    def _mag_feed(self) -> tuple[float, float, float] | None:
+    def _mag_feed(self) -> tuple[float, float, float]:
         return self._mag
 
     def _gps_feed(self) -> GpsSample | None:
