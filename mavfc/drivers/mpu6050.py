@@ -120,7 +120,8 @@ class Mpu6050:
         self.samples = 0
         self.last_temperature_c = math.nan
         self._last_sample_us = -1
-        self._next_recover_us = 0
+        self._next_recover_us = -1
+        self.recoveries = 0
         self._fifo_reads = 0
         self._configure()
 
@@ -170,10 +171,18 @@ class Mpu6050:
             raise dev.error(f"bus error during configuration ({exc})") from exc
         self.stuck.reset()
 
+    def _io_failed(self) -> None:
+        """If that error declared the chip failed, the first re-configuration attempt is due one
+        ``recover_every_us`` later (not at once: a dead bus must not cost a full boot per tick)."""
+        if self.dev.failed and self._next_recover_us < 0:
+            self._next_recover_us = self.clock.now_us() + self.recover_every_us
+
     def _try_recover(self) -> None:
         """A failed chip may have browned out: re-identify and re-configure it, at most every
         ``recover_every_us``; on success it is trusted again."""
         now = self.clock.now_us()
+        if self._next_recover_us < 0:
+            self._next_recover_us = now + self.recover_every_us
         if now < self._next_recover_us:
             return
         self._next_recover_us = now + self.recover_every_us
@@ -187,6 +196,8 @@ class Mpu6050:
         finally:
             dev.max_errors = saved
         dev.mark_recovered()
+        self._next_recover_us = -1
+        self.recoveries += 1
         self._last_sample_us = now
 
     # ------------------------------------------------------------------ reading
@@ -210,6 +221,7 @@ class Mpu6050:
         try:
             b = self.dev.read_block(INT_STATUS, 15)  # INT_STATUS + ACCEL(6) + TEMP(2) + GYRO(6)
         except OSError:
+            self._io_failed()
             return None
         if not b[0] & INT_DATA_RDY:
             return None
@@ -247,6 +259,7 @@ class Mpu6050:
                 return []
             data = dev.read_block(FIFO_R_W, n * FIFO_RECORD)
         except OSError:
+            self._io_failed()
             return []
         self._fifo_reads += 1
         if self._fifo_reads % 100 == 1:  # temperature changes slowly: one extra read in 100

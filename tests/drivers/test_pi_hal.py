@@ -82,7 +82,7 @@ def test_failed_imu_is_reported_through_health():
         emu.step_to(4000 * k)
         assert hal.imu.read() is None
     imu = next(h for h in hal.health() if h.name == "imu")
-    assert not imu.healthy and imu.errors >= 10 and "failed after 10" in imu.reason
+    assert not imu.healthy and imu.errors == 10 and "failed after 10" in imu.reason
 
 
 def _hover(hw: HardwareConfig, seconds: float, rate_hz: int = 250):  # type: ignore[no-untyped-def]
@@ -137,3 +137,47 @@ def test_closed_loop_hover_with_the_fifo_at_1khz_chip_rate():
     last = alts[-3 * 250:]
     assert max(abs(a - 2.0) for a in last) < 0.05
     assert hal.imu.fifo_overflows == 0 and emu.imu_chip.overflows == 0
+
+
+def test_whole_pi_stack_with_baro_mag_gps_flies_on_the_estimator():
+    """Every chip of the paper's build emulated, no truth in the loop (AHRS + position estimator
+    on the drivers' data). Skipped until the baro/mag/GPS drivers and emulators are on the branch."""
+    for mod in ("mavfc.drivers.bmp280", "mavfc.drivers.qmc5883l", "mavfc.drivers.gps", "sim.chips.bmp280",
+                "sim.chips.qmc5883l", "sim.chips.gps"):
+        pytest.importorskip(mod)
+    from mavfc.hal.config import GpsConfig
+
+    hw = HardwareConfig(baro=BaroConfig(), mag=MagConfig(), gps=GpsConfig())
+    emu = make_emulation(hw, seed=0)
+    hal = build_pi_hal(hw, open_i2c=emu.open_i2c, open_serial=emu.open_serial, clock=emu.clock)
+    ap = Autopilot(hal, emu.clock, flight_modules("estimator"),
+                   param_overrides={"IMU_RATE_HZ": 250, **feedback_overrides("estimator"),
+                                    "ATT_MAG_DECL": emu.sim.params.mag.declination_deg})
+
+    def step() -> None:
+        emu.step_to(emu.clock.now_us() + 4000)
+        ap.tick()
+
+    def pilot() -> None:
+        now = emu.clock.now_us()
+        ap.bus.publication("pilot_setpoint").publish(PilotSetpoint(now, now, position_ned_m=(0.0, 0.0, -2.0)))
+
+    for _ in range(3 * 250):  # GPS configured at boot, estimator converged on the ground
+        step()
+    pilot()
+    main, sub = NAV_TO_PX4[NavState.POSCTL]
+    now = emu.clock.now_us()
+    cmd = ap.bus.publication("vehicle_command")
+    cmd.publish(VehicleCommand(now, now, 176, 1.0, float(main), float(sub)))
+    cmd.publish(VehicleCommand(now, now, 400, 1.0))
+    worst = 0.0
+    for k in range(12 * 250):
+        step()
+        if k % 50 == 0:
+            pilot()
+        if k >= 8 * 250:
+            p = emu.truth().position_ned_m
+            worst = max(worst, abs(p[2] + 2.0), abs(p[0]), abs(p[1]))
+    assert ap.bus.latest("vehicle_status").armed
+    assert worst < 0.25, worst
+    assert all(h.healthy for h in hal.health()), hal.health()
