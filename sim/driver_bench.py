@@ -14,14 +14,16 @@
 
 and ``inner_loop_*``: one control tick of the flight stack flying a hover through the drivers and
 the emulated chips (IMU driver read + IMU -> AHRS -> attitude -> rate -> mixer, then ``pwm_out``
-writing the PCA9685), with the time spent inside the chip emulators subtracted (median / p99),
-plus the real-time factor of that emulated hover (emulators included).
+writing the PCA9685), with the time spent inside the emulated buses and chips subtracted
+(median / p99; on a Pi add the bus transfers above), plus the real-time factor of that emulated
+hover (emulators included).
 
 Run: ``python -m sim.driver_bench`` (the integrator wires it into ``mavfc bench``).
 """
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import json
 import statistics
@@ -38,7 +40,7 @@ from mavfc.modules.commander import NAV_TO_PX4
 from mavfc.msgs import NavState, PilotSetpoint, VehicleCommand
 from mavfc.stack import feedback_overrides, flight_modules
 
-from .chips.emulation import Emulation, make_emulation
+from .chips.emulation import make_emulation
 
 I2C_HZ = 400_000
 
@@ -68,10 +70,8 @@ class _ReplayBus:
         return self._next()
 
     def i2c_rdwr(self, *msgs: Any) -> None:
-        data = self._next()
-        r = msgs[-1]
-        for i, b in enumerate(data):
-            r.buf[i] = bytes([b])
+        data = bytes(self._next())
+        ctypes.memmove(msgs[-1].buf, data, len(data))  # as the kernel fills it: no Python per byte
 
     def write_byte_data(self, addr: int, reg: int, value: int) -> None:
         pass
@@ -92,7 +92,7 @@ def _record(bus: Any, replies: list[Any]) -> None:
 
     def rec_rdwr(*msgs: Any) -> None:
         rdwr(*msgs)
-        replies.append(list(msgs[-1]))
+        replies.append(bytes(msgs[-1]))
 
     bus.i2c_rdwr = rec_rdwr
 
@@ -136,14 +136,17 @@ def imu_path(use_fifo: bool, ticks: int = 2000, rate_hz: int = 250) -> dict[str,
             "chip_rate_hz": hw.imu.sample_rate_hz}
 
 
-class _ChipTimer:
-    """Accumulates the time spent inside the chip emulators (to subtract it)."""
+class _BusTimer:
+    """Accumulates the time spent inside the emulated buses (and their chips), to subtract it:
+    on a Pi that time is smbus2's ioctl and the wire instead, which the emulator cannot stand for."""
 
-    def __init__(self, emu: Emulation) -> None:
+    METHODS = ("read_byte_data", "write_byte_data", "read_i2c_block_data", "write_i2c_block_data", "i2c_rdwr")
+
+    def __init__(self, buses: Any) -> None:
         self.ns = 0
-        for _, _, chip in emu.chips.values():
-            for name in ("read", "write"):
-                fn = getattr(chip, name)
+        for bus in buses:
+            for name in self.METHODS:
+                fn = getattr(bus, name)
 
                 def timed(*a: Any, _fn: Callable[..., Any] = fn) -> Any:
                     t = time.perf_counter_ns()
@@ -152,7 +155,7 @@ class _ChipTimer:
                     finally:
                         self.ns += time.perf_counter_ns() - t
 
-                setattr(chip, name, timed)
+                setattr(bus, name, timed)
 
 
 def inner_loop(seconds: float = 10.0, rate_hz: int = 250, use_fifo: bool = False) -> dict[str, float]:
@@ -163,7 +166,7 @@ def inner_loop(seconds: float = 10.0, rate_hz: int = 250, use_fifo: bool = False
     ap = Autopilot(hal, emu.clock, flight_modules("sensors"),
                    param_overrides={"IMU_RATE_HZ": rate_hz, **feedback_overrides("sensors")})
     period = 1_000_000 // rate_hz
-    chips = _ChipTimer(emu)
+    chips = _BusTimer(emu._buses.values())
     sched = {s.module.NAME: s for s in ap._scheduled}
     imu_s, out_s = sched["imu"], sched["pwm_out"]
     samples: list[float] = []

@@ -93,7 +93,8 @@ class I2CDevice:
         return DriverError(self.chip, self.bus_id if self.bus_id is not None else self.bus, self.address, what,
                            seen=seen, expected=expected)
 
-    def _call(self, fn: Callable[..., Any], *args: Any) -> Any:
+    def call(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """``fn(*args)`` (a bus method) under the error policy: counted, retried, failure declared."""
         for attempt in range(self.retries + 1):
             try:
                 out = fn(*args)
@@ -119,28 +120,30 @@ class I2CDevice:
 
     # ------------------------------------------------------------------ register access
     def read_byte(self, register: int) -> int:
-        return self._call(self.bus.read_byte_data, self.address, register)
+        return self.call(self.bus.read_byte_data, self.address, register)
 
     def write_byte(self, register: int, value: int) -> None:
-        self._call(self.bus.write_byte_data, self.address, register, value & 0xFF)
+        self.call(self.bus.write_byte_data, self.address, register, value & 0xFF)
 
-    def read_block(self, register: int, length: int) -> list[int]:
-        """``length`` bytes from ``register`` on: one SMBus block read up to 32 bytes, else one
-        combined write-register / read transfer (``i2c_rdwr``, which has no 32-byte limit)."""
+    def read_block(self, register: int, length: int) -> Sequence[int]:
+        """``length`` bytes from ``register`` on: one SMBus block read up to 32 bytes (a list),
+        else one combined write-register / read transfer (``i2c_rdwr``, no 32-byte limit; the
+        reply as ``bytes``, copied out of the kernel buffer in one go: iterating an
+        ``i2c_msg`` costs ~0.3 us per byte in Python)."""
         if length <= 32:
-            return self._call(self.bus.read_i2c_block_data, self.address, register, length)
+            return self.call(self.bus.read_i2c_block_data, self.address, register, length)
         if i2c_msg is None:  # pragma: no cover
             raise RuntimeError("smbus2 is needed for transfers over 32 bytes")
 
-        def rdwr() -> list[int]:
+        def rdwr() -> bytes:
             w, r = i2c_msg.write(self.address, [register]), i2c_msg.read(self.address, length)
             self.bus.i2c_rdwr(w, r)
-            return list(r)
+            return bytes(r)
 
-        return self._call(rdwr)
+        return self.call(rdwr)
 
     def write_block(self, register: int, data: Sequence[int]) -> None:
-        self._call(self.bus.write_i2c_block_data, self.address, register, [d & 0xFF for d in data])
+        self.call(self.bus.write_i2c_block_data, self.address, register, [d & 0xFF for d in data])
 
 
 class StuckDetector:

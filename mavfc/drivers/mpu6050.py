@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from mavfc.drivers.base import Clock, DriverError, I2CDevice, StuckDetector, health
@@ -201,19 +201,15 @@ class Mpu6050:
         self._last_sample_us = now
 
     # ------------------------------------------------------------------ reading
-    def _convert(self, b: list[int] | bytes, o: int, t_us: int, temp_c: float) -> ImuSample:
-        a, g = self.accel_scale, self.gyro_scale
-        return ImuSample(
-            t_us,
-            (_s16(b[o + 8], b[o + 9]) * g, _s16(b[o + 10], b[o + 11]) * g, _s16(b[o + 12], b[o + 13]) * g),
-            (_s16(b[o], b[o + 1]) * a, _s16(b[o + 2], b[o + 3]) * a, _s16(b[o + 4], b[o + 5]) * a),
-            temp_c)
-
     def read(self) -> ImuSample | None:
-        """The newest sample not yet returned, or ``None`` (no new data, bus error, failed chip)."""
+        """The newest sample not yet returned, or ``None`` (no new data, bus error, failed chip).
+        With the FIFO, older queued samples are dropped here (use :meth:`read_all` for them)."""
         if self.use_fifo:
-            batch = self.read_all()
-            return batch[-1] if batch else None
+            got = self._fetch_fifo()
+            if got is None:
+                return None
+            data, n, now = got
+            return self._record(data, (n - 1) * FIFO_RECORD, now)
         if self.dev.failed:
             self._try_recover()
             if self.dev.failed:
@@ -225,13 +221,15 @@ class Mpu6050:
             return None
         if not b[0] & INT_DATA_RDY:
             return None
-        now = self.clock.now_us()
+        now = self.clock.now_us()  # polled: stamped when read (at most one chip period late)
         self._last_sample_us = now
         self.samples += 1
         self.stuck.feed(tuple(b[1:]))
         temp = _s16(b[7], b[8]) / 340.0 + 36.53
         self.last_temperature_c = temp
-        return self._convert(b, 1, now, temp)
+        a, g = self.accel_scale, self.gyro_scale
+        return ImuSample(now, (_s16(b[9], b[10]) * g, _s16(b[11], b[12]) * g, _s16(b[13], b[14]) * g),
+                         (_s16(b[1], b[2]) * a, _s16(b[3], b[4]) * a, _s16(b[5], b[6]) * a), temp)
 
     def read_all(self) -> list[ImuSample]:
         """FIFO mode: every sample queued since the last call, oldest first, stamped back from
@@ -239,53 +237,59 @@ class Mpu6050:
         if not self.use_fifo:
             s = self.read()
             return [] if s is None else [s]
+        got = self._fetch_fifo()
+        if got is None:
+            return []
+        data, n, now = got
+        period = self.sample_period_us
+        return [self._record(data, k * FIFO_RECORD, now - (n - 1 - k) * period) for k in range(n)]
+
+    def _record(self, d: Sequence[int], o: int, t_us: int) -> ImuSample:
+        """One 12-byte FIFO record (accel X,Y,Z then gyro X,Y,Z, big-endian) at offset ``o``."""
+        a, g = self.accel_scale, self.gyro_scale
+        return ImuSample(t_us, (_s16(d[o + 6], d[o + 7]) * g, _s16(d[o + 8], d[o + 9]) * g,
+                                _s16(d[o + 10], d[o + 11]) * g),
+                         (_s16(d[o], d[o + 1]) * a, _s16(d[o + 2], d[o + 3]) * a, _s16(d[o + 4], d[o + 5]) * a),
+                         self.last_temperature_c)
+
+    def _fetch_fifo(self) -> tuple[Sequence[int], int, int] | None:
+        """INT_STATUS (overflow?), FIFO_COUNT, then every whole record in one transfer:
+        ``(bytes, records, now_us)`` or ``None``."""
         dev = self.dev
         if dev.failed:
             self._try_recover()
             if dev.failed:
-                return []
+                return None
         try:
             status = dev.read_byte(INT_STATUS)
             if status & INT_FIFO_OFLOW:
                 self._reset_fifo()
-                return []
+                return None
             hi, lo = dev.read_block(FIFO_COUNTH, 2)
             count = (hi << 8) | lo
             if count >= FIFO_SIZE:  # full: the chip is overwriting; treat as an overflow too
                 self._reset_fifo()
-                return []
+                return None
             n = count // FIFO_RECORD
             if n == 0:
-                return []
+                return None
             data = dev.read_block(FIFO_R_W, n * FIFO_RECORD)
         except OSError:
             self._io_failed()
-            return []
+            return None
         self._fifo_reads += 1
         if self._fifo_reads % 100 == 1:  # temperature changes slowly: one extra read in 100
             try:
                 self.read_temperature()
             except OSError:
                 pass
-        now = self.clock.now_us()
-        period = self.sample_period_us
-        temp = self.last_temperature_c
-        out = []
-        g, a = self.gyro_scale, self.accel_scale
         feed = self.stuck.feed
         for k in range(n):
-            o = k * FIFO_RECORD
-            feed(tuple(data[o:o + FIFO_RECORD]))
-            out.append(ImuSample(
-                now - (n - 1 - k) * period,
-                (_s16(data[o + 6], data[o + 7]) * g, _s16(data[o + 8], data[o + 9]) * g,
-                 _s16(data[o + 10], data[o + 11]) * g),
-                (_s16(data[o], data[o + 1]) * a, _s16(data[o + 2], data[o + 3]) * a,
-                 _s16(data[o + 4], data[o + 5]) * a),
-                temp))
+            feed(data[k * FIFO_RECORD:(k + 1) * FIFO_RECORD])
+        now = self.clock.now_us()
         self._last_sample_us = now
         self.samples += n
-        return out
+        return data, n, now
 
     def _reset_fifo(self) -> None:
         """After an overflow the byte stream is no longer aligned to records: drop it all."""

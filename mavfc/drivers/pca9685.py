@@ -87,6 +87,9 @@ class Pca9685:
             else:
                 runs.append([c])
         self._runs = [tuple(r) for r in runs]
+        # the hot path of write(): one pre-addressed block when the motors sit on consecutive
+        # ascending channels (the usual 0..3)
+        self._block_reg = LED0_ON_L + 4 * chans[0] if len(runs) == 1 and self._runs[0] == chans else -1
         self._configure(sleep)
 
     def _configure(self, sleep: Callable[[float], None]) -> None:
@@ -190,6 +193,20 @@ class Pca9685:
             c = int(lo_k[i] + u * span_k[i] + 0.5)
             out.append(4095 if c > 4095 else c)
         if out == self._last_out:
+            return
+        if self._block_reg >= 0:  # channels ascending and consecutive in motor order: one block
+            data: list[int] = []
+            for c in out:
+                data += (0, 0, c & 0xFF, c >> 8) if c > 0 else (0, 0, 0, FULL)
+            try:
+                self.dev.call(self.dev.bus.write_i2c_block_data, self.dev.address, self._block_reg, data)
+            except OSError:
+                self._last_out = None
+                self._counts.clear()  # unknown now: re-sent next time
+                return
+            self.writes += 1
+            self._counts.update(zip(self.channels, out))
+            self._last_out = out
             return
         self._send(dict(zip(self.channels, out)))
         self._last_out = out if all(self._counts.get(c) == v for c, v in zip(self.channels, out)) else None
