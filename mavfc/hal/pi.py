@@ -79,14 +79,20 @@ class PiHal:
         if pwm.chip != "pca9685":
             raise DriverError(pwm.chip, pwm.bus, pwm.address, "unsupported PWM chip", seen=pwm.chip,
                               expected="pca9685")
-        self.devices["imu"] = Mpu6050(
-            self._bus(imu.bus), imu.address, clock=self.clock, sample_rate_hz=imu.sample_rate_hz,
-            dlpf_hz=imu.dlpf_hz, gyro_range_dps=imu.gyro_range_dps, accel_range_g=imu.accel_range_g,
-            use_fifo=imu.use_fifo, max_errors=max_errors, bus_id=imu.bus)
-        self.devices["motors"] = Pca9685(
-            self._bus(pwm.bus), pwm.address, clock=self.clock, frequency_hz=pwm.frequency_hz,
-            channels=pwm.channels, min_us=pwm.min_us, max_us=pwm.max_us, disarmed_us=pwm.disarmed_us,
-            max_errors=max_errors, bus_id=pwm.bus)
+        try:
+            self.devices["imu"] = Mpu6050(
+                self._bus(imu.bus), imu.address, clock=self.clock, sample_rate_hz=imu.sample_rate_hz,
+                dlpf_hz=imu.dlpf_hz, gyro_range_dps=imu.gyro_range_dps, accel_range_g=imu.accel_range_g,
+                use_fifo=imu.use_fifo, max_errors=max_errors, bus_id=imu.bus)
+        except (ValueError, OSError) as exc:  # a bad setting or a bus that cannot be opened
+            raise DriverError(imu.chip, imu.bus, imu.address, str(exc)) from exc
+        try:
+            self.devices["motors"] = Pca9685(
+                self._bus(pwm.bus), pwm.address, clock=self.clock, frequency_hz=pwm.frequency_hz,
+                channels=pwm.channels, min_us=pwm.min_us, max_us=pwm.max_us, disarmed_us=pwm.disarmed_us,
+                max_errors=max_errors, bus_id=pwm.bus)
+        except (ValueError, OSError) as exc:
+            raise DriverError(pwm.chip, pwm.bus, pwm.address, str(exc)) from exc
 
     def _try(self, name: str, chip: str, build: Callable[[], Any]) -> None:
         try:

@@ -43,6 +43,15 @@ def test_missing_required_chip_raises_and_closes_the_bus():
         build(hw, make_emulation(HardwareConfig()))
 
 
+def test_bad_settings_and_unopenable_bus_are_driver_errors():
+    with pytest.raises(DriverError, match="DLPF 77"):
+        build(HardwareConfig(imu=ImuConfig(dlpf_hz=77)), make_emulation(HardwareConfig()))
+    with pytest.raises(DriverError, match="mpu6050 on i2c-3 at 0x68.*No such file"):
+        def no_bus(n):  # type: ignore[no-untyped-def]
+            raise FileNotFoundError(errno.ENOENT, f"No such file or directory: '/dev/i2c-{n}'")
+        build_pi_hal(HardwareConfig(imu=ImuConfig(bus=3)), open_i2c=no_bus, open_serial=None, clock=None)
+
+
 def test_optional_devices_missing_give_unhealthy_health_and_no_source():
     hw = HardwareConfig(baro=BaroConfig(), mag=MagConfig(chip="nosuchmag"))
     hal, _ = build(hw)
