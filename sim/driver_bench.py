@@ -7,8 +7,8 @@
   transfers on a real bus);
 * ``wire_us_per_sample_400khz``: the I2C wire time those transfers take at 400 kHz (9 bit times per
   byte plus address/register/restart overhead per transfer), an estimate from the counts;
-* ``python_us_per_sample``: the driver's own Python time (accessor, error accounting,
-  big-endian decoding, SI conversion), timed against a bus that replays recorded replies at
+* ``python_us_per_sample`` (median call time x calls / samples): the driver's own Python time
+  (accessor, error accounting, big-endian decoding, SI conversion), timed against a bus that replays recorded replies at
   minimal cost, so neither the emulator nor a kernel is counted. On a Pi, add smbus2's ioctl
   call and the wire time.
 
@@ -46,9 +46,9 @@ I2C_HZ = 400_000
 
 
 def _wire_us(transactions: float, nbytes: float) -> float:
-    """Bytes on the wire (9 bit times each) plus per transfer: start + address, and for a
-    register read a repeated start + address again (counted as 2 bytes of overhead)."""
-    return (nbytes + 2.0 * transactions) * 9.0 / I2C_HZ * 1e6
+    """Bytes on the wire (9 bit times each) plus 3 bytes per transfer for the address, register
+    and repeated-start address (an estimate: start/stop conditions and clock stretching ignored)."""
+    return (nbytes + 3.0 * transactions) * 9.0 / I2C_HZ * 1e6
 
 
 class _ReplayBus:
@@ -131,7 +131,7 @@ def imu_path(use_fifo: bool, ticks: int = 2000, rate_hz: int = 250) -> dict[str,
     per_call = sorted(x / 1000.0 for x in times)
     return {"samples": n, "transactions_per_sample": tr, "bytes_per_sample": nb,
             "wire_us_per_sample_400khz": _wire_us(tr, nb),
-            "python_us_per_sample": sum(per_call) / max(1, got),
+            "python_us_per_sample": statistics.median(per_call) * len(per_call) / max(1, got),
             "python_us_per_call_median": statistics.median(per_call), "loop_rate_hz": rate_hz,
             "chip_rate_hz": hw.imu.sample_rate_hz}
 
