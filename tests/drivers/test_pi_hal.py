@@ -190,3 +190,41 @@ def test_whole_pi_stack_with_baro_mag_gps_flies_on_the_estimator():
     assert ap.bus.latest("vehicle_status").armed
     assert worst < 0.25, worst
     assert all(h.healthy for h in hal.health()), hal.health()
+
+
+def test_rotated_board_flies_once_the_imu_module_applies_sens_board_rot():
+    """The emulated MPU-6050 mounted upside down and yawed (PX4 rotation 10: roll 180, yaw 90);
+    SENS_BOARD_ROT says so; the hover must be as good as a straight mount. Skipped until the imu
+    module applies SENS_BOARD_ROT (engineer "gps")."""
+    from mavfc.modules.imu import ImuModule
+
+    if "SENS_BOARD_ROT" not in {p.name for p in ImuModule.PARAMS}:
+        pytest.skip("the imu module does not apply SENS_BOARD_ROT on this branch")
+    hw = HardwareConfig(imu=ImuConfig(rotation=10))
+    emu = make_emulation(hw, seed=1)
+    hal = build_pi_hal(hw, open_i2c=emu.open_i2c, open_serial=emu.open_serial, clock=emu.clock)
+    hal.truth = emu.truth_source
+    ap = Autopilot(hal, emu.clock, flight_modules("sensors"),
+                   param_overrides={"IMU_RATE_HZ": 250, "SENS_BOARD_ROT": 10, **feedback_overrides("sensors")})
+    emu.step_to(4000)
+    ap.tick()
+    s = ap.bus.latest("sensor_imu")
+    assert s is not None and s.accel_frd_m_s2[2] == pytest.approx(-9.81, abs=0.3)  # rotated back to FRD
+    now = emu.clock.now_us()
+    pilot = ap.bus.publication("pilot_setpoint")
+    pilot.publish(PilotSetpoint(now, now, position_ned_m=(0.0, 0.0, -2.0)))
+    main, sub = NAV_TO_PX4[NavState.POSCTL]
+    cmd = ap.bus.publication("vehicle_command")
+    cmd.publish(VehicleCommand(now, now, 176, 1.0, float(main), float(sub)))
+    cmd.publish(VehicleCommand(now, now, 400, 1.0))
+    worst = 0.0
+    for k in range(10 * 250):
+        emu.step_to(emu.clock.now_us() + 4000)
+        ap.tick()
+        if k % 50 == 0:
+            now = emu.clock.now_us()
+            pilot.publish(PilotSetpoint(now, now, position_ned_m=(0.0, 0.0, -2.0)))
+        if k >= 6 * 250:
+            p = emu.truth().position_ned_m
+            worst = max(worst, abs(p[2] + 2.0), abs(p[0]), abs(p[1]))
+    assert worst < 0.1, worst
