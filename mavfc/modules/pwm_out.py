@@ -23,7 +23,8 @@ Motor test (acted on only when the commander accepted it, and never while armed)
 param3 = value, param4 = timeout s; ``ACTUATOR_TEST`` param1 = value in [-1, 1] (NaN or < 0 =
 stop: these motors are not reversible), param2 = timeout s, param5 = output function (101 =
 motor 1 ... 104 = motor 4). Timeouts are capped at 3 s, as PX4 does; GCSs resend to keep a test
-going. Arming stops every test at once. The other motors stay at their disarmed pulse.
+going. Arming stops every test at once. The other motors stay at their disarmed pulse. One motor
+per command: MOTOR_TEST's motor count and order (param5, param6) are not used.
 """
 
 from __future__ import annotations
