@@ -13,7 +13,9 @@ adds no latency, and its own clock check ends a motor test on time whatever else
 TRIGGER: none (scheduled at ``IMU_RATE_HZ``)
 SUBSCRIBES: actuator_motors (what to output), vehicle_status (armed), vehicle_command_accepted
     (MOTOR_TEST / ACTUATOR_TEST, already decided by the commander)
-PUBLISHES: statustext (motor test start / stop / refusal, bad pulse limits)
+PUBLISHES: statustext (motor test start / stop / refusal, bad pulse limits, and a critical one
+    when armed with no new motor commands for 0.2 s: the ESCs then hold the last command, which
+    the commander's failsafes, not this module, must resolve)
 PARAMS: PWM_MAIN_MIN1..4, PWM_MAIN_MAX1..4, PWM_MAIN_DIS1..4 (PX4 names, microseconds, per motor
     in mixer order), pushed to the output with ``set_pulse_limits`` when it has one (the PCA9685;
     the simulator's output is normalised and has no pulses)
@@ -41,6 +43,7 @@ N_MOTORS = 4
 MAX_TEST_S = 3.0
 ACTUATOR_FUNCTION_MOTOR1 = 101
 THROTTLE_PERCENT, THROTTLE_PWM = 0, 1
+STALE_US = 200_000  # armed and no new actuator_motors for this long: tell the pilot
 
 
 def _limit_params() -> tuple[Param, ...]:
@@ -81,6 +84,7 @@ class PwmOutModule(Module):
         self._out = self.hal.motors
         self._tests: dict[int, tuple[float, int]] = {}  # motor index -> (thrust_norm, end_us)
         self._limits: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] | None = None
+        self._stale = False
 
     def _text(self, severity: int, text: str) -> None:
         now = self.clock.now_us()
@@ -171,5 +175,11 @@ class PwmOutModule(Module):
             out.write(tuple(tests[i][0] if i in tests else math.nan for i in range(N_MOTORS)), True)
         elif m is not None:
             out.write(m.control, m.armed)
+            if m.armed and now - m.timestamp_us > STALE_US:
+                if not self._stale:  # the chain stopped (IMU lost?): the ESCs hold the last command
+                    self._stale = True
+                    self._text(2, f"pwm_out: no motor commands for {STALE_US // 1000} ms")
+            else:
+                self._stale = False
         else:
             out.write((0.0, 0.0, 0.0, 0.0), False)

@@ -138,3 +138,15 @@ def test_only_accepted_commands_count():
     accept(ap, CommandId.MOTOR_TEST, 1.0, 0.0, math.nan, 2.0)  # NaN throttle
     tick(ap, clock)
     assert pulses(chip) == pytest.approx([900] * 4, abs=RES)
+
+
+def test_stale_motor_commands_while_armed_are_reported_once():
+    ap, chip, clock = make()
+    texts = ap.bus.subscription("statustext")
+    ap.bus.publication("actuator_motors").publish(ActuatorMotors(clock.now_us(), 0, (0.5,) * 4, True))
+    tick(ap, clock, 0.1)
+    assert not [t for t in texts.drain() if "no motor commands" in t.text]
+    tick(ap, clock, 0.5)
+    stale = [t for t in texts.drain() if "no motor commands" in t.text]
+    assert len(stale) == 1 and stale[0].severity == 2
+    assert chip.pulse_us(0) == pytest.approx(1500, abs=RES)  # held, not cut
