@@ -226,3 +226,25 @@ def test_bad_configuration_is_refused_before_touching_the_bus():
         make(dlpf_hz=77)
     with pytest.raises(ValueError, match="sample rate"):
         make(sample_rate_hz=300)
+
+
+def test_emulated_chip_honours_divider_and_dlpf():
+    # divider: 1 kHz / (1 + 3) = 250 Hz of samples whatever the read rate
+    imu, chip, _, clock = make(sample_rate_hz=250, use_fifo=True)
+    clock.advance_us(8000)
+    imu.read_all()
+    clock.advance_us(40_000)
+    assert len(imu.read_all()) == 10
+    # DLPF: a 1 rad/s step in the feed reaches 63 % after about 1 / (2 pi fc)
+    for dlpf, lo, hi in ((5, 0.2, 0.4), (98, 0.95, 1.01)):
+        step = {"on": False}
+
+        def feed(step=step):  # type: ignore[no-untyped-def]
+            return ((1.0 if step["on"] else 0.0, 0.0, 0.0), (0.0, 0.0, -9.80665), TEMP)
+
+        imu, chip, _, clock = make(dlpf_hz=dlpf, sample_rate_hz=1000, feed=feed)
+        first_sample(imu, clock)
+        step["on"] = True
+        clock.advance_us(10_000)  # 10 ms after the step
+        s = imu.read()
+        assert lo < s.gyro_frd_rad_s[0] < hi, (dlpf, s.gyro_frd_rad_s[0])

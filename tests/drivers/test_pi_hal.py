@@ -228,3 +228,14 @@ def test_rotated_board_flies_once_the_imu_module_applies_sens_board_rot():
             p = emu.truth().position_ned_m
             worst = max(worst, abs(p[2] + 2.0), abs(p[0]), abs(p[1]))
     assert worst < 0.1, worst
+
+
+def test_emulated_escs_read_the_pulses_with_the_config_calibration():
+    hw = HardwareConfig(pwm=PwmConfig(min_us=1100, max_us=1900, disarmed_us=1000))
+    hal, emu = build(hw)
+    assert emu.motor_command() == ((0.0, 0.0, 0.0, 0.0), False)  # disarmed pulse: motors off
+    hal.motors.write((0.0, 0.5, 1.0, 0.25), True)
+    cmd, on = emu.motor_command()
+    assert on and cmd == pytest.approx((0.0, 0.5, 1.0, 0.25), abs=0.002)
+    emu.step_to(4000)
+    assert emu.sim.motor_command == pytest.approx(cmd)
