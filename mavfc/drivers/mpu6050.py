@@ -57,6 +57,7 @@ PWR_RESET = 0x80
 PWR_SLEEP = 0x40
 CLKSEL_PLL_XGYRO = 0x01
 INT_DATA_RDY = 0x01
+INT_I2C_BYPASS = 0x02
 INT_FIFO_OFLOW = 0x10
 USER_FIFO_EN = 0x40
 USER_FIFO_RESET = 0x04
@@ -86,7 +87,8 @@ class Mpu6050:
                  dlpf_hz: int = 98, gyro_range_dps: int = 2000, accel_range_g: int = 8,
                  use_fifo: bool = False, max_errors: int = 10, stuck_samples: int = 50,
                  stale_after_us: int = 100_000, recover_every_us: int = 500_000, name: str = "imu",
-                 bus_id: int | None = None, sleep: Callable[[float], None] = time.sleep) -> None:
+                 bus_id: int | None = None, i2c_bypass: bool = False,
+                 sleep: Callable[[float], None] = time.sleep) -> None:
         if dlpf_hz not in DLPF_CFG:
             raise ValueError(f"MPU-6050 DLPF {dlpf_hz} Hz: choose one of {sorted(set(DLPF_CFG))}")
         if gyro_range_dps not in GYRO_FS:
@@ -107,6 +109,7 @@ class Mpu6050:
         self.gyro_scale = DEG / lsb_dps  # rad/s per LSB
         self.accel_scale = G / lsb_g  # m/s^2 per LSB
         self.use_fifo = use_fifo
+        self.i2c_bypass = i2c_bypass
         self.clock = clock
         self.name = name
         self._sleep = sleep
@@ -153,7 +156,9 @@ class Mpu6050:
                 (SMPLRT_DIV, self.smplrt_div),
                 (GYRO_CONFIG, self.fs_sel << 3),
                 (ACCEL_CONFIG, self.afs_sel << 3),
-                (INT_PIN_CFG, 0x00),  # INT_RD_CLEAR = 0: INT_STATUS clears when it is read
+                # INT_RD_CLEAR = 0: INT_STATUS clears when it is read; I2C_BYPASS_EN joins the aux
+                # bus to the main bus (a magnetometer behind the MPU on GY-86/GY-87 boards)
+                (INT_PIN_CFG, INT_I2C_BYPASS if self.i2c_bypass else 0x00),
                 (INT_ENABLE, INT_DATA_RDY | (INT_FIFO_OFLOW if fifo else 0)),
                 (FIFO_EN, FIFO_ACCEL_GYRO if fifo else 0x00),
             ]

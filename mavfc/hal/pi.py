@@ -83,7 +83,9 @@ class PiHal:
             self.devices["imu"] = Mpu6050(
                 self._bus(imu.bus), imu.address, clock=self.clock, sample_rate_hz=imu.sample_rate_hz,
                 dlpf_hz=imu.dlpf_hz, gyro_range_dps=imu.gyro_range_dps, accel_range_g=imu.accel_range_g,
-                use_fifo=imu.use_fifo, max_errors=max_errors, bus_id=imu.bus)
+                use_fifo=imu.use_fifo, max_errors=max_errors, bus_id=imu.bus,
+                # a magnetometer on the IMU's bus may sit behind the MPU's aux bus (GY-86/87)
+                i2c_bypass=hw.mag is not None and hw.mag.bus == imu.bus)
         except (ValueError, OSError) as exc:  # a bad setting or a bus that cannot be opened
             raise DriverError(imu.chip, imu.bus, imu.address, str(exc)) from exc
         try:

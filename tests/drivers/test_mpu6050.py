@@ -78,6 +78,11 @@ def test_scaling_every_full_scale(dps, g):  # type: ignore[no-untyped-def]
     assert abs(s.temperature_c - TEMP) < 1 / 340
 
 
+def test_i2c_bypass_for_a_magnetometer_behind_the_mpu():
+    _, chip, _, _ = make(i2c_bypass=True)
+    assert (0x37, 0x02) in chip.writes and chip.regs[0x37] == 0x02
+
+
 def test_big_endian_signed_and_saturation():
     # 2000 dps = 34.9 rad/s; feed beyond it saturates at int16 limits in each direction
     def feed():  # type: ignore[no-untyped-def]
