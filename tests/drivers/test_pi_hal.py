@@ -54,7 +54,7 @@ def test_bad_settings_and_unopenable_bus_are_driver_errors():
 
 def test_optional_devices_missing_give_unhealthy_health_and_no_source():
     hw = HardwareConfig(baro=BaroConfig(), mag=MagConfig(chip="nosuchmag"))
-    hal, _ = build(hw)
+    hal, _ = build(hw, make_emulation(HardwareConfig()))  # the emulated board has no baro or mag
     h = {d.name: d for d in hal.health()}
     assert hal.baro is None and hal.mag is None
     assert not h["baro"].healthy and h["baro"].reason  # no driver yet, or no chip: named either way
