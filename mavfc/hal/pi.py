@@ -101,8 +101,8 @@ class PiHal:
             self.devices[name] = build()
         except ImportError as exc:
             self.missing[name] = DeviceHealth(name, chip, False, True, False, 0, f"no driver: {exc}")
-        except (DriverError, OSError, ValueError) as exc:
-            self.missing[name] = DeviceHealth(name, chip, False, True, False, 0, str(exc))
+        except Exception as exc:  # noqa: BLE001 - an optional sensor never stops the boot, whatever it raises
+            self.missing[name] = DeviceHealth(name, chip, False, True, False, 0, str(exc) or type(exc).__name__)
 
     def _optional(self, open_serial: OpenSerial) -> None:
         hw, clock = self.hw, self.clock
