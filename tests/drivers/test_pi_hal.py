@@ -239,3 +239,15 @@ def test_emulated_escs_read_the_pulses_with_the_config_calibration():
     assert on and cmd == pytest.approx((0.0, 0.5, 1.0, 0.25), abs=0.002)
     emu.step_to(4000)
     assert emu.sim.motor_command == pytest.approx(cmd)
+
+
+def test_reboot_builds_the_hal_again_on_the_same_emulated_board():
+    hw = HardwareConfig()
+    hal, emu = build(hw)
+    emu.step_to(40_000)
+    assert hal.imu.read() is not None
+    hal.shutdown()
+    hal2 = build_pi_hal(hw, open_i2c=emu.open_i2c, open_serial=emu.open_serial, clock=emu.clock)
+    assert emu.imu_chip.resets == 2  # the driver reset the chip again
+    emu.step_to(80_000)
+    assert hal2.imu.read() is not None and all(h.healthy for h in hal2.health())
