@@ -1,0 +1,270 @@
+"""The one mapping table from bus topics to logged ULog topics.
+
+Where PX4 has a topic for the same quantity, the log uses PX4's topic name, field names, units
+and conventions (PX4 ``nav_state`` numbers, thrust along body -z, PWM-like ``actuator_outputs``),
+so Flight Review, PlotJuggler layouts and PX4 scripts read our logs unchanged. The remaining
+topics keep our own bus names and fields. Each entry says how to turn one bus record into the
+flat tuple of field values: this is the only per-sample work the logger does besides packing.
+
+``profile`` is the ``SDLOG_PROFILE`` bit that enables the entry; ``fast`` entries follow
+``SDLOG_FAST_HZ``, the others ``SDLOG_SLOW_HZ``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from mavfc.frames import euler_from_q, q_from_euler
+from mavfc.log.ulog import Field, Format
+from mavfc.msgs import NavState
+
+PROFILE_DEFAULT = 1  # the PX4-named flight topics
+PROFILE_HIGH_RATE = 2  # fast topics at the inner-loop rate (for FFTs and step responses)
+PROFILE_GROUNDTRUTH = 4  # simulator truth (SIL only)
+PROFILE_DEBUG = 8  # our own topics: controller internals, setpoints, sensors
+
+# Our NavState -> PX4 vehicle_status.nav_state (Flight Review colours the plots by it).
+PX4_NAV_STATE: dict[int, int] = {
+    NavState.MANUAL: 0, NavState.ALTCTL: 1, NavState.POSCTL: 2, NavState.AUTO_MISSION: 3,
+    NavState.AUTO_LOITER: 4, NavState.AUTO_RTL: 5, NavState.ACRO: 10, NavState.OFFBOARD: 14,
+    NavState.STABILIZED: 15, NavState.AUTO_TAKEOFF: 17, NavState.AUTO_LAND: 18,
+}
+_NAN4 = (math.nan,) * 8
+
+
+def fields(spec: str) -> tuple[Field, ...]:
+    """``"uint64_t timestamp;float[4] q"`` -> Fields (the F-message syntax)."""
+    out = []
+    for part in spec.split(";"):
+        part = part.strip()
+        if not part:
+            continue
+        t, name = part.split()
+        count = 1
+        if "[" in t:
+            t, n = t[:-1].split("[")
+            count = int(n)
+        out.append(Field(t, name, count))
+    return tuple(out)
+
+
+Encoder = Callable[[Any], tuple[Any, ...]]
+Latest = Callable[[str], Any]
+
+
+@dataclass(frozen=True)
+class LoggedTopic:
+    bus_topic: str
+    ulog_name: str
+    spec: str
+    make_encoder: Callable[[Latest], Encoder]
+    profile: int = PROFILE_DEFAULT
+    fast: bool = False
+
+    def format(self) -> Format:
+        return Format(self.ulog_name, fields(self.spec))
+
+
+def _const(enc: Encoder) -> Callable[[Latest], Encoder]:
+    return lambda _latest: enc
+
+
+def _att_sp(latest: Latest) -> Encoder:
+    """q_d from roll/pitch and the yaw setpoint; with yaw-rate-only control (yaw NaN) the current
+    heading stands in, so roll_d / pitch_d stay plottable."""
+    def enc(m: Any) -> tuple[Any, ...]:
+        yaw = m.yaw_rad
+        if not math.isfinite(yaw):
+            att = latest("vehicle_attitude")
+            yaw = euler_from_q(att.q_wxyz)[2] if att is not None else 0.0
+        q = q_from_euler(m.roll_rad, m.pitch_rad, yaw)
+        return (m.timestamp_us, m.roll_rad, m.pitch_rad, m.yaw_rad, m.yaw_rate_rad_s, *q,
+                0.0, 0.0, -m.thrust_norm)
+    return enc
+
+
+def _sensor_combined(_latest: Latest) -> Encoder:
+    last = [0]
+
+    def enc(m: Any) -> tuple[Any, ...]:
+        dt = m.timestamp_sample_us - last[0] if last[0] else 0
+        last[0] = m.timestamp_sample_us
+        g, a = m.gyro_frd_rad_s, m.accel_frd_m_s2
+        return (m.timestamp_us, g[0], g[1], g[2], dt, 0, a[0], a[1], a[2], dt)
+    return enc
+
+
+def _outputs(m: Any) -> tuple[Any, ...]:
+    c = m.control
+    if m.armed:
+        pwm = (1000.0 + 1000.0 * c[0], 1000.0 + 1000.0 * c[1], 1000.0 + 1000.0 * c[2], 1000.0 + 1000.0 * c[3])
+    else:
+        pwm = (900.0, 900.0, 900.0, 900.0)
+    return (m.timestamp_us, len(c), *pwm, *((0.0,) * 12))
+
+
+def _lpos(m: Any) -> tuple[Any, ...]:
+    p, v, a = m.position_ned_m, m.velocity_ned_m_s, m.acceleration_ned_m_s2
+    return (m.timestamp_us, m.timestamp_sample_us, m.xy_valid, m.z_valid, m.xy_valid, m.z_valid,
+            p[0], p[1], p[2], v[0], v[1], v[2], a[0], a[1], a[2], m.heading_rad,
+            m.ref_lat_deg, m.ref_lon_deg, m.ref_alt_amsl_m)
+
+
+_LPOS_SPEC = ("uint64_t timestamp;uint64_t timestamp_sample;bool xy_valid;bool z_valid;bool v_xy_valid;"
+              "bool v_z_valid;float x;float y;float z;float vx;float vy;float vz;float ax;float ay;float az;"
+              "float heading;double ref_lat;double ref_lon;float ref_alt")
+
+
+def _gt_lpos(s: Any) -> tuple[Any, ...]:
+    p, v, a = s.position_ned_m, s.velocity_ned_m_s, s.acceleration_ned_m_s2
+    t = s.timestamp_sample_us
+    return (t, t, True, True, True, True, p[0], p[1], p[2], v[0], v[1], v[2], a[0], a[1], a[2],
+            euler_from_q(s.q_wxyz)[2], s.ref_lat_deg, s.ref_lon_deg, s.ref_alt_amsl_m)
+
+
+def _att(m: Any) -> tuple[Any, ...]:
+    return (m.timestamp_us, m.timestamp_sample_us, *m.q_wxyz)
+
+
+def _rates(m: Any) -> tuple[Any, ...]:
+    return (m.timestamp_us, m.timestamp_sample_us, *m.rates_frd_rad_s)
+
+
+def _status(m: Any) -> tuple[Any, ...]:
+    return (m.timestamp_us, m.arming_time_us, PX4_NAV_STATE.get(m.nav_state, 0), 2 if m.armed else 1,
+            1, False, m.failsafe, int(m.nav_state), m.alt_hold, m.prearm_ok)
+
+
+def _traj(m: Any) -> tuple[Any, ...]:
+    p, v, a = m.position_ned_m, m.velocity_ned_m_s, m.acceleration_ned_m_s2
+    return (m.timestamp_us, p[0], p[1], p[2], v[0], v[1], v[2], a[0], a[1], a[2], m.yaw_rad, m.yaw_rate_rad_s)
+
+
+def _gps(m: Any) -> tuple[Any, ...]:
+    v = m.vel_ned_m_s
+    return (m.timestamp_us, m.timestamp_sample_us, m.lat_deg, m.lon_deg, m.alt_amsl_m, m.fix_type, m.satellites,
+            m.eph_m, m.epv_m, v[0], v[1], v[2], math.hypot(v[0], v[1]))
+
+
+def _mc(m: Any) -> tuple[Any, ...]:
+    t = m.throttle * 2.0 - 1.0 if math.isfinite(m.throttle) else math.nan
+    return (m.timestamp_us, m.timestamp_sample_us, m.roll, m.pitch, m.yaw, t, m.throttle)
+
+
+TABLE: tuple[LoggedTopic, ...] = (
+    # --- PX4 names (Flight Review's plots)
+    LoggedTopic("vehicle_attitude", "vehicle_attitude", "uint64_t timestamp;uint64_t timestamp_sample;float[4] q",
+                _const(_att), fast=True),
+    LoggedTopic("vehicle_angular_velocity", "vehicle_angular_velocity",
+                "uint64_t timestamp;uint64_t timestamp_sample;float[3] xyz", _const(_rates), fast=True),
+    LoggedTopic("sensor_imu", "sensor_combined",
+                "uint64_t timestamp;float[3] gyro_rad;uint32_t gyro_integral_dt;"
+                "int32_t accelerometer_timestamp_relative;float[3] accelerometer_m_s2;"
+                "uint32_t accelerometer_integral_dt", _sensor_combined, fast=True),
+    LoggedTopic("vehicle_rates_setpoint", "vehicle_rates_setpoint",
+                "uint64_t timestamp;float roll;float pitch;float yaw;float[3] thrust_body",
+                _const(lambda m: (m.timestamp_us, *m.rates_frd_rad_s, 0.0, 0.0, -m.thrust_norm)), fast=True),
+    LoggedTopic("vehicle_attitude_setpoint", "vehicle_attitude_setpoint",
+                "uint64_t timestamp;float roll_body;float pitch_body;float yaw_body;float yaw_sp_move_rate;"
+                "float[4] q_d;float[3] thrust_body", _att_sp, fast=True),
+    LoggedTopic("actuator_motors", "actuator_outputs", "uint64_t timestamp;uint32_t noutputs;float[16] output",
+                _const(_outputs), fast=True),
+    LoggedTopic("actuator_motors", "actuator_motors",
+                "uint64_t timestamp;uint64_t timestamp_sample;float[12] control",
+                _const(lambda m: (m.timestamp_us, m.timestamp_sample_us, *m.control, *_NAN4)), fast=True),
+    LoggedTopic("vehicle_local_position", "vehicle_local_position", _LPOS_SPEC, _const(_lpos)),
+    LoggedTopic("trajectory_setpoint", "vehicle_local_position_setpoint",
+                "uint64_t timestamp;float x;float y;float z;float vx;float vy;float vz;float[3] acceleration;"
+                "float yaw;float yawspeed", _const(_traj)),
+    LoggedTopic("vehicle_status", "vehicle_status",
+                "uint64_t timestamp;uint64_t armed_time;uint8_t nav_state;uint8_t arming_state;"
+                "uint8_t vehicle_type;bool is_vtol;bool failsafe;uint8_t mavfc_nav_state;bool alt_hold;"
+                "bool prearm_ok", _const(_status)),
+    LoggedTopic("battery_status", "battery_status",
+                "uint64_t timestamp;float voltage_v;float current_a;float discharged_mah;float remaining;"
+                "uint8_t cell_count;bool connected",
+                _const(lambda m: (m.timestamp_us, m.voltage_v, m.current_a, m.discharged_mah, m.remaining_frac,
+                                  m.cell_count, True))),
+    LoggedTopic("vehicle_land_detected", "vehicle_land_detected",
+                "uint64_t timestamp;bool landed;bool ground_contact",
+                _const(lambda m: (m.timestamp_us, m.landed, m.ground_contact))),
+    LoggedTopic("vehicle_control_mode", "vehicle_control_mode",
+                "uint64_t timestamp;bool flag_armed;bool flag_control_rates_enabled;"
+                "bool flag_control_attitude_enabled;bool flag_control_altitude_enabled;"
+                "bool flag_control_position_enabled;bool flag_control_velocity_enabled",
+                _const(lambda m: (m.timestamp_us, m.armed, m.rates_enabled, m.attitude_enabled,
+                                  m.altitude_enabled, m.position_enabled, m.velocity_enabled))),
+    LoggedTopic("sensor_gps", "vehicle_gps_position",
+                "uint64_t timestamp;uint64_t timestamp_sample;double latitude_deg;double longitude_deg;"
+                "double altitude_msl_m;uint8_t fix_type;uint8_t satellites_used;float eph;float epv;"
+                "float vel_n_m_s;float vel_e_m_s;float vel_d_m_s;float vel_m_s", _const(_gps)),
+    LoggedTopic("sensor_baro", "vehicle_air_data",
+                "uint64_t timestamp;uint64_t timestamp_sample;float baro_alt_meter;float baro_temp_celcius;"
+                "float baro_pressure_pa",
+                _const(lambda m: (m.timestamp_us, m.timestamp_sample_us, m.altitude_amsl_m, m.temperature_c,
+                                  m.pressure_pa))),
+    LoggedTopic("sensor_mag", "vehicle_magnetometer",
+                "uint64_t timestamp;uint64_t timestamp_sample;float[3] magnetometer_ga",
+                _const(lambda m: (m.timestamp_us, m.timestamp_sample_us, *m.field_frd_gauss))),
+    LoggedTopic("manual_control_setpoint", "manual_control_setpoint",
+                "uint64_t timestamp;uint64_t timestamp_sample;float roll;float pitch;float yaw;float throttle;"
+                "float throttle_norm", _const(_mc)),
+    LoggedTopic("home_position", "home_position",
+                "uint64_t timestamp;double lat;double lon;float alt;float x;float y;float z;bool valid_hpos",
+                _const(lambda m: (m.timestamp_us, m.lat_deg, m.lon_deg, m.alt_amsl_m, *m.position_ned_m,
+                                  m.valid))),
+    LoggedTopic("vehicle_thrust_setpoint", "vehicle_thrust_setpoint", "uint64_t timestamp;float[3] xyz",
+                _const(lambda m: (m.timestamp_us, 0.0, 0.0, -m.thrust_norm)), profile=PROFILE_DEBUG),
+    LoggedTopic("rate_ctrl_status", "rate_ctrl_status",
+                "uint64_t timestamp;float rollspeed_integ;float pitchspeed_integ;float yawspeed_integ",
+                _const(lambda m: (m.timestamp_us, *m.integrator_frd)), profile=PROFILE_DEBUG),
+    LoggedTopic("mission_progress", "mission_result",
+                "uint64_t timestamp;int32_t seq_current;int32_t seq_reached;bool finished;uint32_t mission_id",
+                _const(lambda m: (m.timestamp_us, m.current_index, m.reached_index, m.finished,
+                                  m.mission_id & 0xFFFFFFFF))),
+    # --- ground truth (SIL): PX4's *_groundtruth names; these encoders take a hal TruthState
+    LoggedTopic("truth", "vehicle_attitude_groundtruth",
+                "uint64_t timestamp;uint64_t timestamp_sample;float[4] q",
+                _const(lambda s: (s.timestamp_sample_us, s.timestamp_sample_us, *s.q_wxyz)),
+                profile=PROFILE_GROUNDTRUTH, fast=True),
+    LoggedTopic("truth", "vehicle_angular_velocity_groundtruth",
+                "uint64_t timestamp;uint64_t timestamp_sample;float[3] xyz",
+                _const(lambda s: (s.timestamp_sample_us, s.timestamp_sample_us, *s.rates_frd_rad_s)),
+                profile=PROFILE_GROUNDTRUTH, fast=True),
+    LoggedTopic("truth", "vehicle_local_position_groundtruth", _LPOS_SPEC, _const(_gt_lpos),
+                profile=PROFILE_GROUNDTRUTH),
+    # --- our own names (no PX4 equivalent with the same meaning)
+    LoggedTopic("actuator_controls", "actuator_controls", "uint64_t timestamp;uint64_t timestamp_sample;"
+                "float[3] torque_frd_norm;float thrust_norm",
+                _const(lambda m: (m.timestamp_us, m.timestamp_sample_us, *m.torque_frd_norm, m.thrust_norm)),
+                profile=PROFILE_DEBUG, fast=True),
+    LoggedTopic("control_allocator_status", "control_allocator_status",
+                "uint64_t timestamp;int8_t[3] saturation_frd;int8_t thrust_saturation;"
+                "float[3] unallocated_torque_frd",
+                _const(lambda m: (m.timestamp_us, *m.saturation_frd, m.thrust_saturation,
+                                  *m.unallocated_torque_frd)), profile=PROFILE_DEBUG),
+    LoggedTopic("pilot_setpoint", "pilot_setpoint",
+                "uint64_t timestamp;float[3] rates_frd_rad_s;float roll_rad;float pitch_rad;float yaw_rad;"
+                "float yaw_rate_rad_s;float thrust_norm;float altitude_m;float[3] position_ned_m",
+                _const(lambda m: (m.timestamp_us, *m.rates_frd_rad_s, m.roll_rad, m.pitch_rad, m.yaw_rad,
+                                  m.yaw_rate_rad_s, m.thrust_norm, m.altitude_m, *m.position_ned_m)),
+                profile=PROFILE_DEBUG),
+    LoggedTopic("offboard_setpoint", "offboard_setpoint",
+                "uint64_t timestamp;uint8_t level;float[3] position_ned_m;float[3] velocity_ned_m_s;"
+                "float[3] acceleration_ned_m_s2;float yaw_rad;float yaw_rate_rad_s;float[4] q_wxyz;"
+                "float[3] rates_frd_rad_s;float thrust_norm",
+                _const(lambda m: (m.timestamp_us, int(m.level), *m.position_ned_m, *m.velocity_ned_m_s,
+                                  *m.acceleration_ned_m_s2, m.yaw_rad, m.yaw_rate_rad_s, *m.q_wxyz,
+                                  *m.rates_frd_rad_s, m.thrust_norm)), profile=PROFILE_DEBUG),
+)
+
+# The pseudo bus topic of the ground-truth entries: the logger reads them from
+# ``LoggerConfig.groundtruth`` (the simulator's truth), not from the bus.
+TRUTH = "truth"
+
+
+def bus_topics() -> tuple[str, ...]:
+    return tuple(dict.fromkeys(t.bus_topic for t in TABLE if t.bus_topic != TRUTH))

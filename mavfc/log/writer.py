@@ -1,0 +1,232 @@
+"""A bounded log buffer filled on the control thread and written to disk by a writer thread.
+
+Why a thread (the rest of mavfc is single-threaded on purpose): a file write can stall for tens
+to hundreds of milliseconds (SD-card garbage collection on a Raspberry Pi, page-cache writeback,
+``fsync``), and the inner loop has 4 ms. PX4's logger has a writer thread for the same reason.
+The control thread only appends finished ``bytes`` messages to a ``deque`` (atomic under the
+GIL, no lock) and counts them; the writer thread joins and writes them in chunks and releases the
+GIL inside ``os.write`` / ``os.fsync``, so the control loop keeps running while the disk is slow.
+
+Bounded: when more than ``capacity_bytes`` are queued (the disk fell behind), new messages are
+dropped, and the gap is recorded as a ULog dropout (``O``) message, with its duration on the
+control clock, as soon as there is room again. Each counter is written by one thread only
+(``queued`` = enqueued - dequeued), so no lock is needed on the fast path either.
+
+Crash safety: chunks go to the kernel with ``os.write`` at least every ``flush_interval_s``, and
+``fsync`` runs every ``fsync_interval_s``. A killed process therefore loses at most what was still
+queued; everything before is whole ULog messages (a reader tolerates a truncated last message),
+with a sync (``S``) message every second so a reader can resynchronise after a damaged region.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from datetime import datetime
+from pathlib import Path
+
+from mavfc.log import ulog
+
+
+class _Open:
+    __slots__ = ("log_dir", "when", "definitions", "flat")
+
+    def __init__(self, log_dir: Path, when: datetime, definitions: Callable[[], bytes], flat: bool) -> None:
+        self.log_dir, self.when, self.definitions, self.flat = log_dir, when, definitions, flat
+
+
+class _Close:
+    __slots__ = ()
+
+
+def log_path(log_dir: Path, when: datetime, flat: bool = False) -> Path:
+    """``log_dir/2026-12-15/19_42_07.ulg`` (PX4's layout) or ``log_dir/2026-12-15_19_42_07.ulg``;
+    a ``_1``, ``_2``... suffix if that second is taken."""
+    stem = when.strftime("%H_%M_%S")
+    base = log_dir / when.strftime("%Y-%m-%d")
+    if flat:
+        base, stem = log_dir, when.strftime("%Y-%m-%d_") + stem
+    path = base / f"{stem}.ulg"
+    n = 0
+    while path.exists():
+        n += 1
+        path = base / f"{stem}_{n}.ulg"
+    return path
+
+
+class LogWriter:
+    """One writer thread; logs are opened and closed in order through the same queue as the data,
+    so a new flight's file never receives the end of the previous one."""
+
+    def __init__(self, capacity_bytes: int = 256 * 1024, flush_interval_s: float = 0.05,
+                 fsync_interval_s: float = 1.0, sync_interval_s: float = 1.0) -> None:
+        self.capacity_bytes = int(capacity_bytes)
+        self.flush_interval_s = flush_interval_s
+        self.fsync_interval_s = fsync_interval_s
+        self.sync_interval_s = sync_interval_s
+        self._q: deque[bytes | _Open | _Close] = deque()
+        self._enq = 0  # bytes enqueued (control thread only)
+        self._deq = 0  # bytes written (writer thread only)
+        self._wake = threading.Event()
+        self._stop = False
+        self._thread: threading.Thread | None = None
+        self.now_us = 0  # the control clock, set by the logger once per run (dropout durations)
+        self._drop_start_us: int | None = None
+        self.dropped_bytes = 0
+        self.dropouts = 0
+        self.written_bytes = 0
+        self.write_errors = 0
+        self.path: Path | None = None  # the file being written (set by the writer thread)
+        self.closed_paths: list[Path] = []
+        self._fd: int | None = None
+        self.active = False  # a log is open on the control side (between open() and close())
+
+    # ------------------------------------------------------------------ control thread
+    def open(self, log_dir: Path, when: datetime, definitions: Callable[[], bytes], flat: bool = False) -> None:
+        """Start a new log. ``definitions`` builds the header and definitions on the writer thread
+        (hundreds of parameters: too slow for a control tick)."""
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._run, name="mavfc-log-writer", daemon=True)
+            self._thread.start()
+        self._drop_start_us = None
+        self._q.append(_Open(Path(log_dir), when, definitions, flat))
+        self.active = True
+        self._wake.set()
+
+    def write(self, msg: bytes) -> bool:
+        """The fast path: queue one finished ULog message. False = dropped (buffer full)."""
+        n = len(msg)
+        if self._enq - self._deq + n > self.capacity_bytes:
+            self.dropped_bytes += n
+            if self._drop_start_us is None:
+                self._drop_start_us = self.now_us
+                self.dropouts += 1
+                self._wake.set()
+            return False
+        if self._drop_start_us is not None:
+            ms = max(1, (self.now_us - self._drop_start_us) // 1000)
+            self._drop_start_us = None
+            o = ulog.dropout(ms)
+            self._q.append(o)
+            self._enq += len(o)
+        self._q.append(msg)
+        self._enq += n
+        return True
+
+    def close(self) -> None:
+        """End the current log (the writer drains it, fsyncs and closes the file)."""
+        if self.active:
+            self._q.append(_Close())
+            self.active = False
+            self._wake.set()
+
+    @property
+    def queued_bytes(self) -> int:
+        return self._enq - self._deq
+
+    def shutdown(self, timeout_s: float = 5.0) -> None:
+        """Close the log, drain everything and stop the thread (process exit, reboot)."""
+        self.close()
+        self._stop = True
+        self._wake.set()
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+            self._thread = None
+
+    def flush(self, timeout_s: float = 5.0) -> bool:
+        """Wait until everything queued so far is on disk (tests, shutdown)."""
+        deadline = time.monotonic() + timeout_s
+        while self._q and time.monotonic() < deadline:
+            self._wake.set()
+            time.sleep(0.002)
+        return not self._q
+
+    # ------------------------------------------------------------------ writer thread
+    def _run(self) -> None:
+        last_fsync = last_sync = time.monotonic()
+        while True:
+            self._wake.wait(self.flush_interval_s)
+            self._wake.clear()
+            stop = self._stop
+            self._drain()
+            now = time.monotonic()
+            if self._fd is not None:
+                if now - last_sync >= self.sync_interval_s:
+                    last_sync = now
+                    self._write_raw(ulog.sync())
+                if now - last_fsync >= self.fsync_interval_s:
+                    last_fsync = now
+                    self._fsync()
+            if stop and not self._q:
+                self._close_file()
+                return
+
+    def _drain(self) -> None:
+        chunk: list[bytes] = []
+        size = 0
+        q = self._q
+        while q:
+            item = q.popleft()
+            if type(item) is bytes:
+                chunk.append(item)
+                size += len(item)
+                if size >= 65536:
+                    self._flush_chunk(chunk, size)
+                    chunk, size = [], 0
+                continue
+            self._flush_chunk(chunk, size)
+            chunk, size = [], 0
+            if isinstance(item, _Open):
+                self._close_file()
+                self._open_file(item)
+            else:
+                self._close_file()
+        self._flush_chunk(chunk, size)
+
+    def _flush_chunk(self, chunk: list[bytes], size: int) -> None:
+        if not chunk:
+            return
+        self._write_raw(b"".join(chunk))
+        self._deq += size
+
+    def _write_raw(self, data: bytes) -> None:
+        if self._fd is None:
+            return  # no file (open failed): the data is discarded, counted as written errors
+        try:
+            view = memoryview(data)
+            while view:
+                n = os.write(self._fd, view)
+                view = view[n:]
+            self.written_bytes += len(data)
+        except OSError:
+            self.write_errors += 1
+
+    def _open_file(self, op: _Open) -> None:
+        try:
+            path = log_path(op.log_dir, op.when, op.flat)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            self.path = path
+            self._write_raw(op.definitions())
+        except Exception:  # noqa: BLE001 - a full or read-only disk must not stop the vehicle
+            self.write_errors += 1
+            self._fd = None
+
+    def _fsync(self) -> None:
+        if self._fd is not None:
+            try:
+                os.fsync(self._fd)
+            except OSError:
+                self.write_errors += 1
+
+    def _close_file(self) -> None:
+        if self._fd is None:
+            return
+        self._fsync()
+        os.close(self._fd)
+        self._fd = None
+        if self.path is not None:
+            self.closed_paths.append(self.path)
