@@ -21,8 +21,9 @@ trailing padding (pyulog flags a ``D`` that carries declared trailing padding as
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 
 MAGIC = b"ULog\x01\x12\x35"
 VERSION = 1
@@ -103,6 +104,11 @@ class Format:
     def data(self, msg_id: int, values: Sequence[object]) -> bytes:
         """A complete ``D`` message. ``values`` are flat, in field order (arrays expanded)."""
         return self._st.pack(self._size, 68, msg_id, *values)
+
+    def packer(self, msg_id: int) -> Callable[..., bytes]:
+        """``packer(msg_id)(*values)`` == ``data(msg_id, values)``, with the header bound once
+        (the logger's per-sample call)."""
+        return partial(self._st.pack, self._size, 68, msg_id)
 
     @property
     def message_size(self) -> int:

@@ -83,6 +83,7 @@ class LogWriter:
         self.closed_paths: list[Path] = []
         self._fd: int | None = None
         self.active = False  # a log is open on the control side (between open() and close())
+        self._kicked = False
 
     # ------------------------------------------------------------------ control thread
     def open(self, log_dir: Path, when: datetime, definitions: Callable[[], bytes], flat: bool = False) -> None:
@@ -116,12 +117,42 @@ class LogWriter:
         self._enq += n
         return True
 
+    def write_many(self, msgs: list[bytes]) -> bool:
+        """The fast path, batched: queue one run's messages (all or, when full, none)."""
+        n = 0
+        for m in msgs:
+            n += len(m)
+        queued = self._enq - self._deq
+        if queued + n > self.capacity_bytes:
+            self.dropped_bytes += n
+            if self._drop_start_us is None:
+                self._drop_start_us = self.now_us
+                self.dropouts += 1
+                self._wake.set()
+            return False
+        if self._drop_start_us is not None:
+            ms = max(1, (self.now_us - self._drop_start_us) // 1000)
+            self._drop_start_us = None
+            o = ulog.dropout(ms)
+            self._q.append(o)
+            self._enq += len(o)
+        self._q.extend(msgs)
+        self._enq += n
+        if queued > self._kick_bytes and not self._kicked:
+            self._kicked = True  # the buffer fills faster than the flush interval: wake the writer now
+            self._wake.set()
+        return True
+
     def close(self) -> None:
         """End the current log (the writer drains it, fsyncs and closes the file)."""
         if self.active:
             self._q.append(_Close())
             self.active = False
             self._wake.set()
+
+    @property
+    def _kick_bytes(self) -> int:
+        return self.capacity_bytes // 4
 
     @property
     def queued_bytes(self) -> int:
@@ -150,6 +181,7 @@ class LogWriter:
         while True:
             self._wake.wait(self.flush_interval_s)
             self._wake.clear()
+            self._kicked = False
             stop = self._stop
             self._drain()
             now = time.monotonic()

@@ -40,6 +40,10 @@ from mavfc.params import Param
 MODE_DISABLED, MODE_ARMED, MODE_BOOT_UNTIL_DISARM, MODE_BOOT_UNTIL_SHUTDOWN = -1, 0, 1, 2
 
 
+def _none() -> None:
+    return None
+
+
 def _utc_now() -> datetime:
     return datetime.now(timezone.utc)
 
@@ -63,7 +67,7 @@ PARAMS: tuple[Param, ...] = (
     Param("SDLOG_PROFILE", topics.PROFILE_DEFAULT | topics.PROFILE_GROUNDTRUTH, 0, 15, "int", "",
           "Logged topic sets (bits): 1 default PX4 topics, 2 high rate (fast topics at the loop rate), "
           "4 ground truth (SIL), 8 debug (controller internals)"),
-    Param("SDLOG_FAST_HZ", 100, 1, 1000, "int", "Hz", "Rate of the fast topics (attitude, rates, IMU, "
+    Param("SDLOG_FAST_HZ", 50, 1, 1000, "int", "Hz", "Rate of the fast topics (attitude, rates, IMU, "
           "setpoints, outputs); capped at the loop rate; profile bit 2 = the loop rate"),
     Param("SDLOG_SLOW_HZ", 10, 1, 1000, "int", "Hz", "Rate of the other topics (position, status, battery...)"),
     Param("SDLOG_BUF_KB", 256, 16, 65536, "int", "KiB", "Log buffer between the control loop and the "
@@ -71,11 +75,9 @@ PARAMS: tuple[Param, ...] = (
 )
 
 
-class _Entry:
-    __slots__ = ("sub", "enc", "data", "msg_id")
-
-    def __init__(self, sub: Any, enc: Any, data: Any, msg_id: int) -> None:
-        self.sub, self.enc, self.data, self.msg_id = sub, enc, data, msg_id
+# One logged topic on the fast path: (subscription.update, encoder, packer); plain tuples, so the
+# loop in run() does no attribute lookups.
+_Entry = tuple[Callable[[], Any], Callable[[Any], tuple[Any, ...]], Callable[..., bytes]]
 
 
 class LoggerModule(Module):
@@ -123,6 +125,9 @@ class LoggerModule(Module):
         return min(loop, max(float(self.p("SDLOG_FAST_HZ")), float(self.p("SDLOG_SLOW_HZ"))))
 
     def on_params(self) -> None:
+        self._mode = int(self.p("SDLOG_MODE"))
+        if self._mode == MODE_DISABLED:
+            self.stop_log()
         self._slow_every = max(1, round(self.rate_hz() / float(self.p("SDLOG_SLOW_HZ"))))
 
     def _selected(self) -> list[topics.LoggedTopic]:
@@ -150,14 +155,17 @@ class LoggerModule(Module):
         self._fast, self._slow, self._truth_fast, self._truth_slow = [], [], [], []
         latest = self.bus.latest
         adds: list[bytes] = []
+        subs = []
         for msg_id, t in enumerate(selected):
             fmt = formats.setdefault(t.ulog_name, t.format())
-            sub = None if t.bus_topic == topics.TRUTH else self.bus.subscription(t.bus_topic)
-            entry = _Entry(sub, t.make_encoder(latest), fmt.data, msg_id)
-            if sub is None:
-                (self._truth_fast if t.fast else self._truth_slow).append(entry)
+            enc, pack = t.make_encoder(latest), fmt.packer(msg_id)
+            if t.bus_topic == topics.TRUTH:
+                (self._truth_fast if t.fast else self._truth_slow).append((_none, enc, pack))
             else:
-                (self._fast if t.fast else self._slow).append(entry)
+                sub = self.bus.subscription(t.bus_topic)
+                sub.update()  # samples from before the log are not written with a stale timestamp
+                subs.append(sub)
+                (self._fast if t.fast else self._slow).append((sub.update, enc, pack))
             adds.append(ulog.add_logged(msg_id, t.ulog_name))
         self._param_snapshot = {n: self.params.get(n) for n in self.params.names()}
         snapshot = dict(self._param_snapshot)
@@ -180,8 +188,6 @@ class LoggerModule(Module):
         self.writer.now_us = now
         self.writer.open(cfg.log_dir, when, definitions, cfg.flat)
         self.logs_started += 1
-        for e in self._fast + self._slow:
-            e.sub.update()  # old samples (before the log) are not written with a stale timestamp
         self._text_sub.drain()
         self._param_sub.update()
         self._n = 0
@@ -200,56 +206,59 @@ class LoggerModule(Module):
     # ------------------------------------------------------------------ the fast path
     def run(self) -> None:
         st = self._status_sub.update()
-        if st is not None or not self._booted:
+        if not self._booted or (st is not None and st.armed != self._was_armed):
             self._state(st)
         if not self.writer.active:
             return
         w = self.writer
         w.now_us = self.clock.now_us()
-        write = w.write
-        for e in self._fast:
-            m = e.sub.update()
+        out: list[bytes] = []
+        app = out.append
+        for upd, enc, pack in self._fast:
+            m = upd()
             if m is not None:
-                write(e.data(e.msg_id, e.enc(m)))
+                app(pack(*enc(m)))
         self._n += 1
         slow = self._n % self._slow_every == 0
         if slow:
-            for e in self._slow:
-                m = e.sub.update()
+            for upd, enc, pack in self._slow:
+                m = upd()
                 if m is not None:
-                    write(e.data(e.msg_id, e.enc(m)))
+                    app(pack(*enc(m)))
         if self._truth_fast or self._truth_slow:
             truth = self.config.groundtruth
             s = truth() if truth is not None else None
             if s is not None:
-                for e in self._truth_fast:
-                    write(e.data(e.msg_id, e.enc(s)))
+                for _, enc, pack in self._truth_fast:
+                    app(pack(*enc(s)))
                 if slow:
-                    for e in self._truth_slow:
-                        write(e.data(e.msg_id, e.enc(s)))
+                    for _, enc, pack in self._truth_slow:
+                        app(pack(*enc(s)))
         if self._text_sub.updated():
             for t in self._text_sub.drain():
-                write(ulog.logging(t.severity, t.timestamp_us, t.text))
+                app(ulog.logging(t.severity, t.timestamp_us, t.text))
         if self._param_sub.updated():
             self._param_sub.update()
-            self._param_changes(write)
+            self._param_changes(app)
+        if out:
+            w.write_many(out)
 
     def _state(self, st: Any) -> None:
-        mode = int(self.p("SDLOG_MODE"))
+        mode = self._mode
         armed = bool(st.armed) if st is not None else self._was_armed
         if not self._booted:
             self._booted = True
             if mode in (MODE_BOOT_UNTIL_DISARM, MODE_BOOT_UNTIL_SHUTDOWN):
                 self.start_log()
         if mode == MODE_DISABLED:
-            self.stop_log()
+            pass
         elif armed and not self._was_armed:
             self.start_log()
         elif self._was_armed and not armed and mode != MODE_BOOT_UNTIL_SHUTDOWN:
             self.stop_log()
         self._was_armed = armed
 
-    def _param_changes(self, write: Callable[[bytes], bool]) -> None:
+    def _param_changes(self, write: Callable[[bytes], None]) -> None:
         snap = self._param_snapshot
         for n in self.params.names():
             v = self.params.get(n)

@@ -51,7 +51,7 @@ def test_flight_log_has_px4_topics_fields_and_rates(tmp_path: Path) -> None:
         ts = u.get_dataset(t).data["timestamp"]
         assert np.all(np.diff(ts.astype(np.int64)) > 0)
         hz = 1e6 / np.median(np.diff(ts.astype(np.int64)))
-        assert hz == pytest.approx(100, rel=0.05), (t, hz)  # SDLOG_FAST_HZ default
+        assert hz == pytest.approx(50, rel=0.05), (t, hz)  # SDLOG_FAST_HZ default
     lp = u.get_dataset("vehicle_local_position").data
     hz = 1e6 / np.median(np.diff(lp["timestamp"].astype(np.int64)))
     assert hz == pytest.approx(10, rel=0.05)

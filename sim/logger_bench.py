@@ -1,0 +1,126 @@
+"""What the logger costs the control loop (for ``mavfc bench``).
+
+Two figures, at 250 Hz control while the vehicle hovers in SIL with sensor feedback:
+
+* ``fast_path``: the logger module's own ``run()`` (pack the due topics, queue them), timed each
+  time it runs; ``per_tick_us`` spreads it over every inner-loop tick (the module runs at the
+  fastest logged rate, so at ``SDLOG_FAST_HZ`` 50 it runs on 1 tick out of 5). Compared with the
+  inner loop (IMU -> AHRS -> attitude -> rate -> mixer) timed the same way in the same run, and
+  with the 4 ms control period.
+* ``whole``: wall time of a hover with and without the logger, per tick. This also counts the
+  writer thread's share of the GIL (joining and writing the buffer), which ``fast_path`` cannot see.
+
+Both for the default profile and for the high-rate profile (every fast topic at the loop rate).
+"""
+
+from __future__ import annotations
+
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from mavfc.log.topics import PROFILE_DEFAULT, PROFILE_GROUNDTRUTH, PROFILE_HIGH_RATE
+from mavfc.modules.logger import LoggerConfig, LoggerModule
+
+from .sil import Sil, SilConfig
+from .sil_bench import _hover, _keep_pilot
+
+
+def _sil(rate_hz: int, log_dir: Path | None, params: dict[str, float]) -> Sil:
+    extra: list[Any] = []
+    cfg = None
+    if log_dir is not None:
+        cfg = LoggerConfig(log_dir=log_dir)
+        extra.append(LoggerModule.configure(cfg))
+    sil = Sil(SilConfig(rate_hz=rate_hz, feedback="sensors", params=params), extra_modules=extra)
+    if cfg is not None:
+        cfg.groundtruth = sil.sim.truth
+    sil.step()
+    _hover(sil)
+    for _ in range(8):
+        sil.run_for(0.25)
+        _keep_pilot(sil)
+    return sil
+
+
+def _timed(sil: Sil, name: str, out: list[int]) -> Any:
+    s = next(s for s in sil.ap._scheduled if s.module.NAME == name)
+    inner = s.run
+    pc = time.perf_counter_ns
+
+    def timed() -> None:
+        t0 = pc()
+        inner()
+        out.append(pc() - t0)
+
+    s.run = timed
+    return s, inner
+
+
+def _stats(ns: list[int]) -> dict[str, float]:
+    us = sorted(x / 1000.0 for x in ns)
+    return {"runs": len(us), "median_us": statistics.median(us), "p99_us": us[int(0.99 * (len(us) - 1))],
+            "max_us": us[-1]}
+
+
+def fast_path(ticks: int = 5000, rate_hz: int = 250, high_rate: bool = False) -> dict[str, Any]:
+    profile = PROFILE_DEFAULT | PROFILE_GROUNDTRUTH | (PROFILE_HIGH_RATE if high_rate else 0)
+    with tempfile.TemporaryDirectory() as d:
+        sil = _sil(rate_hz, Path(d), {"SDLOG_PROFILE": profile})
+        lg_ns: list[int] = []
+        imu_ns: list[int] = []
+        lg_s, lg_run = _timed(sil, "logger", lg_ns)
+        imu_s, imu_run = _timed(sil, "imu", imu_ns)
+        for n in range(ticks):
+            sil.step()
+            if n % 50 == 0:
+                _keep_pilot(sil)
+        lg_s.run, imu_s.run = lg_run, imu_run
+        logger = sil.ap.module("logger")
+        assert isinstance(logger, LoggerModule)
+        logger.close()
+        written = logger.writer.written_bytes
+        dropouts = logger.writer.dropouts
+    per_tick = sum(lg_ns) / 1000.0 / ticks
+    inner = statistics.median(x / 1000.0 for x in imu_ns)
+    inner_mean = sum(imu_ns) / 1000.0 / len(imu_ns)
+    period_us = 1e6 / rate_hz
+    return {"rate_hz": rate_hz, "high_rate": high_rate, "ticks": ticks, "logger_run": _stats(lg_ns),
+            "per_tick_us": per_tick, "inner_loop_median_us": inner, "inner_loop_mean_us": inner_mean,
+            "fraction_of_inner_loop": per_tick / inner_mean, "fraction_of_period": per_tick / period_us,
+            "bytes_per_s": written / (ticks / rate_hz), "dropouts": dropouts}
+
+
+def whole(seconds: float = 20.0, rate_hz: int = 250, high_rate: bool = False) -> dict[str, Any]:
+    profile = PROFILE_DEFAULT | PROFILE_GROUNDTRUTH | (PROFILE_HIGH_RATE if high_rate else 0)
+    walls = []
+    with tempfile.TemporaryDirectory() as d:
+        for log_dir in (None, Path(d)):
+            sil = _sil(rate_hz, log_dir, {"SDLOG_PROFILE": profile})
+            t0 = time.perf_counter()
+            left = seconds
+            while left > 0:
+                sil.run_for(min(0.5, left))
+                _keep_pilot(sil)
+                left -= 0.5
+            if log_dir is not None:
+                sil.ap.module("logger").close()  # type: ignore[attr-defined]
+            walls.append(time.perf_counter() - t0)
+    ticks = seconds * rate_hz
+    return {"rate_hz": rate_hz, "high_rate": high_rate, "sim_s": seconds, "wall_without_s": walls[0],
+            "wall_with_s": walls[1], "overhead_per_tick_us": (walls[1] - walls[0]) / ticks * 1e6}
+
+
+def run_bench(ticks: int = 5000, seconds: float = 20.0) -> dict[str, Any]:
+    """What ``mavfc bench`` prints for the logger. Target: ``per_tick_us`` < 10 % of the inner loop."""
+    default = fast_path(ticks)
+    return {"default": default, "high_rate": fast_path(ticks, high_rate=True),
+            "whole_default": whole(seconds), "target_met": default["fraction_of_inner_loop"] < 0.10}
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(run_bench(), indent=1))
