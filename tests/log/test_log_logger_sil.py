@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -97,12 +98,15 @@ def test_one_file_per_flight_and_profiles(tmp_path: Path) -> None:
 def test_full_buffer_drops_and_records_a_dropout(tmp_path: Path) -> None:
     sil, pilot, _ = make_sil(tmp_path, {"SDLOG_MODE": 1, "SDLOG_BUF_KB": 16})
     lg = _logger(sil)
-    lg.writer.flush_interval_s = 10.0  # a stalled disk: the writer thread does not drain
     sil.run_for(0.02)
-    lg.writer.flush()  # header written, then the writer sleeps
+    assert lg.writer.flush()  # header written
+    disk = threading.Event()
+    drain = lg.writer._drain
+    lg.writer._drain = lambda: (disk.wait(), drain())  # type: ignore[method-assign]  # a stalled disk
     sil.run_for(1.0)
     assert lg.writer.dropouts >= 1 and lg.writer.dropped_bytes > 0
-    lg.writer.flush()  # the disk catches up
+    disk.set()  # the disk catches up
+    assert lg.writer.flush()
     sil.run_for(0.2)
     lg.close()
     u = ULog(str(_logs(tmp_path)[0]))
