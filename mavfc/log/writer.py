@@ -28,7 +28,7 @@ from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 
-from mavfc.log import ulog
+from mavfc.log import store, ulog
 
 
 class _Open:
@@ -242,6 +242,7 @@ class LogWriter:
             path.parent.mkdir(parents=True, exist_ok=True)
             self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
             self.path = path
+            store.ACTIVE.add(path)
             self._write_raw(op.definitions())
         except Exception:  # noqa: BLE001 - a full or read-only disk must not stop the vehicle
             self.write_errors += 1
@@ -262,3 +263,4 @@ class LogWriter:
         self._fd = None
         if self.path is not None:
             self.closed_paths.append(self.path)
+            store.ACTIVE.discard(self.path)

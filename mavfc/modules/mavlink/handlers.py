@@ -18,6 +18,7 @@ from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink import offboard
 from mavfc.modules.mavlink.commands import CommandTracker
 from mavfc.modules.mavlink.links import Link
+from mavfc.modules.mavlink.log_proto import IDS as LOG_IDS
 from mavfc.modules.mavlink.modes import split_custom_mode
 from mavfc.modules.mavlink.params_proto import ParamProtocol
 from mavfc.msgs import NAN, ManualControlSetpoint, VehicleCommand
@@ -62,6 +63,7 @@ class Host(Protocol):
     def mission_handle(self, link: Link, msg: Any) -> bool: ...
     def heading_rad(self) -> float: ...
     def gcs_heartbeat(self, link: Link, msg: Any) -> None: ...
+    def log_handle(self, link: Link, msg: Any) -> bool: ...  # log download (log_proto.py)
 
 
 def _mission_ids() -> list[int]:
@@ -90,6 +92,8 @@ class Incoming:
         }
         for mid in _mission_ids():
             self.table[mid] = self.on_mission
+        for mid in LOG_IDS:
+            self.table[mid] = self.on_log
         self.local_commands: dict[int, Callable[[Link, VehicleCommand], int | None]] = {
             CMD_SET_MESSAGE_INTERVAL: self.cmd_set_message_interval,
             CMD_GET_MESSAGE_INTERVAL: self.cmd_get_message_interval,
@@ -280,6 +284,9 @@ class Incoming:
     # ------------------------------------------------------------------ delegated protocols
     def on_param(self, link: Link, msg: Any) -> None:
         self.h.params_proto.handle(link, msg)
+
+    def on_log(self, link: Link, msg: Any) -> None:
+        self.h.log_handle(link, msg)
 
     def on_mission(self, link: Link, msg: Any) -> None:
         if not self.h.mission_handle(link, msg):

@@ -35,6 +35,7 @@ from mavfc.modules.mavlink import streams
 from mavfc.modules.mavlink.commands import CommandTracker
 from mavfc.modules.mavlink.handlers import Incoming
 from mavfc.modules.mavlink.links import Link, Priority, SerialLink, UdpLink
+from mavfc.modules.mavlink.log_proto import LogProtocol
 from mavfc.modules.mavlink.mission_proto import MissionProtocol as _DefaultMission
 from mavfc.modules.mavlink.params_proto import ParamProtocol
 from mavfc.modules.mavlink.scheduler import PROFILES, StreamScheduler
@@ -104,6 +105,7 @@ class MavlinkConfig:
     max_rx_bytes_per_run: int = 65536  # per link
     command_timeout_s: float = 5.0
     reject_text_interval_s: float = 2.0  # rate limit of "setpoint refused" STATUSTEXTs
+    log_store: Any | None = None  # mavfc.log.store.LogStore served by log download; None = no logs
 
 
 def make_mavlink_module(config: MavlinkConfig) -> type[MavlinkModule]:
@@ -217,6 +219,7 @@ class MavlinkModule(Module):
         self.tracker = CommandTracker(self._pubs["vehicle_command"].publish, self.send_ack, cfg.command_timeout_s)
         self.params_proto = ParamProtocol(self.params, self.sysid, self.compid, self.statustext)
         self.params_proto.set_broadcast(lambda msg, except_id: self.broadcast(msg, except_link=except_id))
+        self.log_proto = LogProtocol(cfg.log_store, self.sysid, self.compid)
         factory = cfg.mission_factory if cfg.mission_factory is not None else _DefaultMission
         self.mission = factory(self.bus, self.params, self.sysid, self.compid)
         self.sctx.mission = self.mission
@@ -263,6 +266,7 @@ class MavlinkModule(Module):
             self._send_text(text)
         # 4. parameter downloads, 5. mission protocol timers
         self.params_proto.poll(wall)
+        self.log_proto.poll()  # log download bursts, within each link's budget
         try:
             out = self.mission.poll(wall)
             if out:
@@ -397,6 +401,9 @@ class MavlinkModule(Module):
 
     def heading_rad(self) -> float:
         return streams.heading_rad(self.sctx)
+
+    def log_handle(self, link: Link, msg: Any) -> bool:
+        return self.log_proto.handle(link, msg)
 
     def gcs_heartbeat(self, link: Link, msg: Any) -> None:
         now = self.wall.now_us()
