@@ -30,7 +30,7 @@ from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.links import Link, Priority
 
 CHUNK = 90
-MAX_FRAMES_PER_POLL = 200
+MAX_FRAMES_PER_POLL = 520  # one whole MAVSDK / QGC chunk (512 x 90 B) per run
 _ZEROS = bytes(CHUNK)
 IDS = (M.MAVLINK_MSG_ID_LOG_REQUEST_LIST, M.MAVLINK_MSG_ID_LOG_REQUEST_DATA, M.MAVLINK_MSG_ID_LOG_REQUEST_END,
        M.MAVLINK_MSG_ID_LOG_ERASE)
