@@ -20,9 +20,11 @@ with a sync (``S``) message every second so a reader can resynchronise after a d
 
 from __future__ import annotations
 
+import atexit
 import os
 import threading
 import time
+import weakref
 from collections import deque
 from collections.abc import Callable
 from datetime import datetime
@@ -55,6 +57,12 @@ def log_path(log_dir: Path, when: datetime, flat: bool = False) -> Path:
         n += 1
         path = base / f"{stem}_{n}.ulg"
     return path
+
+
+def _shutdown_at_exit(ref: weakref.ref[LogWriter]) -> None:
+    w = ref()
+    if w is not None:
+        w.shutdown(2.0)
 
 
 class LogWriter:
@@ -92,6 +100,8 @@ class LogWriter:
         if self._thread is None:
             self._thread = threading.Thread(target=self._run, name="mavfc-log-writer", daemon=True)
             self._thread.start()
+            ref = weakref.ref(self)
+            atexit.register(_shutdown_at_exit, ref)  # a normal exit finishes the file too
         self._drop_start_us = None
         self._q.append(_Open(Path(log_dir), when, definitions, flat))
         self.active = True

@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 from mavfc.log import topics, ulog
+from mavfc.log.store import LogStore
 from mavfc.log.writer import LogWriter
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.imu import IMU_RATE
@@ -59,6 +60,11 @@ class LoggerConfig:
     sys_name: str = "mavfc"
     ver_hw: str = "SITL"
     ver_sw: str = "mavfc"
+
+    def store(self) -> LogStore:
+        """The same directory as the MAVLink log-download protocol sees it:
+        ``MavlinkConfig(log_store=cfg.store())``."""
+        return LogStore(self.log_dir)
 
 
 PARAMS: tuple[Param, ...] = (

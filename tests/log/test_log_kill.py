@@ -58,3 +58,21 @@ def test_kill_9_mid_log_leaves_a_parsable_file(tmp_path: Path) -> None:
     assert len(att) > 200
     lp = u.get_dataset("vehicle_local_position").data
     assert lp["z"].min() < -1.0  # the flight is in it
+
+
+def test_normal_exit_without_close_finishes_the_file(tmp_path: Path) -> None:
+    root = Path(__file__).resolve().parents[2]
+    child = textwrap.dedent("""
+        import sys
+        from pathlib import Path
+        from tests.log.sil_flight import make_sil
+        sil, pilot, _ = make_sil(Path(sys.argv[1]), {"SDLOG_MODE": 1})
+        sil.run_for(2.0)
+        print(sil.clock.now_us())
+    """)
+    out = subprocess.run([sys.executable, "-c", child, str(tmp_path)], cwd=root, capture_output=True, text=True,
+                         env=dict(os.environ, PYTHONPATH=str(root)), timeout=60, check=True)
+    end_us = int(out.stdout.split()[-1])
+    u = ULog(str(next(tmp_path.rglob("*.ulg"))))
+    ts = u.get_dataset("vehicle_attitude").data["timestamp"]
+    assert end_us - int(ts[-1]) <= 40_000  # nothing but the last (unsampled) tick is missing
