@@ -64,6 +64,7 @@ class Host(Protocol):
     def heading_rad(self) -> float: ...
     def gcs_heartbeat(self, link: Link, msg: Any) -> None: ...
     def log_handle(self, link: Link, msg: Any) -> bool: ...  # log download (log_proto.py)
+    def shell_handle(self, link: Link, msg: Any) -> bool: ...  # SERIAL_CONTROL shell (shell.py)
 
 
 def _mission_ids() -> list[int]:
@@ -94,6 +95,7 @@ class Incoming:
             self.table[mid] = self.on_mission
         for mid in LOG_IDS:
             self.table[mid] = self.on_log
+        self.table[M.MAVLINK_MSG_ID_SERIAL_CONTROL] = lambda link, msg: self.h.shell_handle(link, msg)
         self.local_commands: dict[int, Callable[[Link, VehicleCommand], int | None]] = {
             CMD_SET_MESSAGE_INTERVAL: self.cmd_set_message_interval,
             CMD_GET_MESSAGE_INTERVAL: self.cmd_get_message_interval,

@@ -39,6 +39,7 @@ from mavfc.modules.mavlink.log_proto import LogProtocol
 from mavfc.modules.mavlink.mission_proto import MissionProtocol as _DefaultMission
 from mavfc.modules.mavlink.params_proto import ParamProtocol
 from mavfc.modules.mavlink.scheduler import PROFILES, StreamScheduler
+from mavfc.modules.mavlink.shell import Shell
 from mavfc.msgs import StatusText, TelemetryStatus
 from mavfc.params import Param
 
@@ -220,6 +221,7 @@ class MavlinkModule(Module):
         self.params_proto = ParamProtocol(self.params, self.sysid, self.compid, self.statustext)
         self.params_proto.set_broadcast(lambda msg, except_id: self.broadcast(msg, except_link=except_id))
         self.log_proto = LogProtocol(cfg.log_store, self.sysid, self.compid)
+        self.shell = Shell(self.bus, self.params, self.clock, self.wall)  # SERIAL_CONTROL console
         factory = cfg.mission_factory if cfg.mission_factory is not None else _DefaultMission
         self.mission = factory(self.bus, self.params, self.sysid, self.compid)
         self.sctx.mission = self.mission
@@ -267,6 +269,7 @@ class MavlinkModule(Module):
         # 4. parameter downloads, 5. mission protocol timers
         self.params_proto.poll(wall)
         self.log_proto.poll()  # log download bursts, within each link's budget
+        self.shell.poll()
         try:
             out = self.mission.poll(wall)
             if out:
@@ -404,6 +407,9 @@ class MavlinkModule(Module):
 
     def log_handle(self, link: Link, msg: Any) -> bool:
         return self.log_proto.handle(link, msg)
+
+    def shell_handle(self, link: Link, msg: Any) -> bool:
+        return self.shell.handle(link, msg)
 
     def gcs_heartbeat(self, link: Link, msg: Any) -> None:
         now = self.wall.now_us()
