@@ -161,16 +161,15 @@ class LoggerModule(Module):
         self._fast, self._slow, self._truth_fast, self._truth_slow = [], [], [], []
         latest = self.bus.latest
         adds: list[bytes] = []
-        subs = []
         for msg_id, t in enumerate(selected):
             fmt = formats.setdefault(t.ulog_name, t.format())
             enc, pack = t.make_encoder(latest), fmt.packer(msg_id)
             if t.bus_topic == topics.TRUTH:
                 (self._truth_fast if t.fast else self._truth_slow).append((_none, enc, pack))
             else:
+                # A fresh subscription: the first run writes each topic's current value, so topics
+                # published rarely (home position, control mode) are in the log too (as PX4 does).
                 sub = self.bus.subscription(t.bus_topic)
-                sub.update()  # samples from before the log are not written with a stale timestamp
-                subs.append(sub)
                 (self._fast if t.fast else self._slow).append((sub.update, enc, pack))
             adds.append(ulog.add_logged(msg_id, t.ulog_name))
         self._param_snapshot = {n: self.params.get(n) for n in self.params.names()}
