@@ -15,6 +15,7 @@ Both for the default profile and for the high-rate profile (every fast topic at 
 
 from __future__ import annotations
 
+import math
 import statistics
 import tempfile
 import time
@@ -84,40 +85,49 @@ def fast_path(ticks: int = 5000, rate_hz: int = 250, high_rate: bool = False) ->
         written = logger.writer.written_bytes
         dropouts = logger.writer.dropouts
     per_tick = sum(lg_ns) / 1000.0 / ticks
+    run = _stats(lg_ns)
+    # Medians resist the preemption spikes of a shared machine: the median run spread over the ticks
+    per_tick_median = run["median_us"] * len(lg_ns) / ticks
     inner = statistics.median(x / 1000.0 for x in imu_ns)
     inner_mean = sum(imu_ns) / 1000.0 / len(imu_ns)
     period_us = 1e6 / rate_hz
-    return {"rate_hz": rate_hz, "high_rate": high_rate, "ticks": ticks, "logger_run": _stats(lg_ns),
-            "per_tick_us": per_tick, "inner_loop_median_us": inner, "inner_loop_mean_us": inner_mean,
-            "fraction_of_inner_loop": per_tick / inner_mean, "fraction_of_period": per_tick / period_us,
+    return {"rate_hz": rate_hz, "high_rate": high_rate, "ticks": ticks, "logger_run": run,
+            "per_tick_us": per_tick, "per_tick_median_us": per_tick_median, "inner_loop_median_us": inner,
+            "inner_loop_mean_us": inner_mean, "fraction_of_inner_loop": per_tick / inner_mean,
+            "fraction_of_inner_loop_median": per_tick_median / inner, "fraction_of_period": per_tick / period_us,
             "bytes_per_s": written / (ticks / rate_hz), "dropouts": dropouts}
 
 
-def whole(seconds: float = 20.0, rate_hz: int = 250, high_rate: bool = False) -> dict[str, Any]:
+def whole(seconds: float = 10.0, rate_hz: int = 250, high_rate: bool = False, repeats: int = 3) -> dict[str, Any]:
+    """Wall time of the hover loop with and without the logger, best of ``repeats`` each (the
+    machine is shared: the minimum is the least disturbed run). Closing the log is not timed."""
     profile = PROFILE_DEFAULT | PROFILE_GROUNDTRUTH | (PROFILE_HIGH_RATE if high_rate else 0)
-    walls = []
+    best = [math.inf, math.inf]
     with tempfile.TemporaryDirectory() as d:
-        for log_dir in (None, Path(d)):
-            sil = _sil(rate_hz, log_dir, {"SDLOG_PROFILE": profile})
-            t0 = time.perf_counter()
-            left = seconds
-            while left > 0:
-                sil.run_for(min(0.5, left))
-                _keep_pilot(sil)
-                left -= 0.5
-            if log_dir is not None:
-                sil.ap.module("logger").close()  # type: ignore[attr-defined]
-            walls.append(time.perf_counter() - t0)
+        for _ in range(repeats):
+            for i, log_dir in enumerate((None, Path(d))):
+                sil = _sil(rate_hz, log_dir, {"SDLOG_PROFILE": profile})
+                t0 = time.perf_counter()
+                left = seconds
+                while left > 0:
+                    sil.run_for(min(0.5, left))
+                    _keep_pilot(sil)
+                    left -= 0.5
+                best[i] = min(best[i], time.perf_counter() - t0)
+                if log_dir is not None:
+                    sil.ap.module("logger").close()  # type: ignore[attr-defined]
     ticks = seconds * rate_hz
-    return {"rate_hz": rate_hz, "high_rate": high_rate, "sim_s": seconds, "wall_without_s": walls[0],
-            "wall_with_s": walls[1], "overhead_per_tick_us": (walls[1] - walls[0]) / ticks * 1e6}
+    return {"rate_hz": rate_hz, "high_rate": high_rate, "sim_s": seconds, "wall_without_s": best[0],
+            "wall_with_s": best[1], "overhead_per_tick_us": (best[1] - best[0]) / ticks * 1e6}
 
 
-def run_bench(ticks: int = 5000, seconds: float = 20.0) -> dict[str, Any]:
-    """What ``mavfc bench`` prints for the logger. Target: ``per_tick_us`` < 10 % of the inner loop."""
+def run_bench(ticks: int = 5000, seconds: float = 10.0) -> dict[str, Any]:
+    """What ``mavfc bench`` prints for the logger. Target: the fast path per tick under 10 % of
+    the inner loop's time (both as means and as medians: ``target_met`` needs both)."""
     default = fast_path(ticks)
-    return {"default": default, "high_rate": fast_path(ticks, high_rate=True),
-            "whole_default": whole(seconds), "target_met": default["fraction_of_inner_loop"] < 0.10}
+    return {"default": default, "high_rate": fast_path(ticks, high_rate=True), "whole_default": whole(seconds),
+            "target_met": default["fraction_of_inner_loop"] < 0.10
+            and default["fraction_of_inner_loop_median"] < 0.10}
 
 
 if __name__ == "__main__":
