@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from mavfc.frames import euler_from_q, q_from_euler
+from mavfc.frames import euler_from_q
 from mavfc.log.ulog import Field, Format
 from mavfc.msgs import NavState
 
@@ -32,7 +32,7 @@ PX4_NAV_STATE: dict[int, int] = {
     NavState.AUTO_LOITER: 4, NavState.AUTO_RTL: 5, NavState.ACRO: 10, NavState.OFFBOARD: 14,
     NavState.STABILIZED: 15, NavState.AUTO_TAKEOFF: 17, NavState.AUTO_LAND: 18,
 }
-_NAN4 = (math.nan,) * 8
+_NAN8 = (math.nan,) * 8
 
 
 def fields(spec: str) -> tuple[Field, ...]:
@@ -60,87 +60,73 @@ class LoggedTopic:
     bus_topic: str
     ulog_name: str
     spec: str
-    make_encoder: Callable[[Latest], Encoder]
+    make_encoder: Callable[[Latest], Encoder] | None
     profile: int = PROFILE_DEFAULT
     fast: bool = False
+    # The field values as one Python expression over the record ``m`` (names from EXPR_NAMESPACE):
+    # compiled into a single packing call, for the topics logged at the fast rate.
+    expr: str = ""
+    # Or a hand-written emitter: (packer, latest) -> record -> D message.
+    make_emitter: Callable[[Callable[..., bytes], Latest], Callable[[Any], bytes]] | None = None
 
     def format(self) -> Format:
         return Format(self.ulog_name, fields(self.spec))
+
+    def emitter(self, fmt: Format, msg_id: int, latest: Latest, namespace: dict[str, Any]) -> Callable[[Any], bytes]:
+        """record -> complete ``D`` message."""
+        if self.expr:
+            return fmt.compile(msg_id, self.expr, namespace)
+        if self.make_emitter is not None:
+            return self.make_emitter(fmt.packer(msg_id), latest)
+        assert self.make_encoder is not None
+        enc, pack = self.make_encoder(latest), fmt.packer(msg_id)
+        return lambda m: pack(*enc(m))
+
+
+def expr_namespace(loop_rate_hz: float) -> dict[str, Any]:
+    """Constants the table's expressions use."""
+    return {"IMU_DT_US": int(round(1e6 / loop_rate_hz)), "PWM_DISARMED": (900.0,) * 4, "ZEROS12": (0.0,) * 12,
+            "NAN8": _NAN8, "PX4_NAV_STATE": PX4_NAV_STATE, "euler_from_q": euler_from_q}
 
 
 def _const(enc: Encoder) -> Callable[[Latest], Encoder]:
     return lambda _latest: enc
 
 
-def _att_sp(latest: Latest) -> Encoder:
-    """q_d from roll/pitch and the yaw setpoint; with yaw-rate-only control (yaw NaN) the current
-    heading stands in, so roll_d / pitch_d stay plottable."""
-    def enc(m: Any) -> tuple[Any, ...]:
+def _att_sp(pack: Callable[..., bytes], latest: Latest) -> Callable[[Any], bytes]:
+    """q_d from roll/pitch and the yaw setpoint (``frames.q_from_euler``, inlined: this is the
+    costliest sample of the fast path); with yaw-rate-only control (yaw NaN) the current heading
+    stands in, so roll_d / pitch_d stay plottable."""
+    cos, sin, atan2 = math.cos, math.sin, math.atan2
+
+    def emit(m: Any) -> bytes:
         yaw = m.yaw_rad
-        if not math.isfinite(yaw):
+        if yaw != yaw:  # NaN
             att = latest("vehicle_attitude")
-            yaw = euler_from_q(att.q_wxyz)[2] if att is not None else 0.0
-        q = q_from_euler(m.roll_rad, m.pitch_rad, yaw)
-        return (m.timestamp_us, m.roll_rad, m.pitch_rad, m.yaw_rad, m.yaw_rate_rad_s, *q,
-                0.0, 0.0, -m.thrust_norm)
-    return enc
+            if att is None:
+                yaw = 0.0
+            else:
+                w, x, y, z = att.q_wxyz
+                yaw = atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        r, p = m.roll_rad, m.pitch_rad
+        cr, sr, cp, sp, cy, sy = cos(r * 0.5), sin(r * 0.5), cos(p * 0.5), sin(p * 0.5), cos(yaw * 0.5), sin(yaw * 0.5)
+        return pack(m.timestamp_us, r, p, m.yaw_rad, m.yaw_rate_rad_s, cr * cp * cy + sr * sp * sy,
+                    sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
+                    0.0, 0.0, -m.thrust_norm)
+    return emit
 
 
-def _sensor_combined(_latest: Latest) -> Encoder:
-    last = [0]
-
-    def enc(m: Any) -> tuple[Any, ...]:
-        dt = m.timestamp_sample_us - last[0] if last[0] else 0
-        last[0] = m.timestamp_sample_us
-        g, a = m.gyro_frd_rad_s, m.accel_frd_m_s2
-        return (m.timestamp_us, g[0], g[1], g[2], dt, 0, a[0], a[1], a[2], dt)
-    return enc
-
-
-def _outputs(m: Any) -> tuple[Any, ...]:
-    c = m.control
-    if m.armed:
-        pwm = (1000.0 + 1000.0 * c[0], 1000.0 + 1000.0 * c[1], 1000.0 + 1000.0 * c[2], 1000.0 + 1000.0 * c[3])
-    else:
-        pwm = (900.0, 900.0, 900.0, 900.0)
-    return (m.timestamp_us, len(c), *pwm, *((0.0,) * 12))
-
-
-def _lpos(m: Any) -> tuple[Any, ...]:
-    p, v, a = m.position_ned_m, m.velocity_ned_m_s, m.acceleration_ned_m_s2
-    return (m.timestamp_us, m.timestamp_sample_us, m.xy_valid, m.z_valid, m.xy_valid, m.z_valid,
-            p[0], p[1], p[2], v[0], v[1], v[2], a[0], a[1], a[2], m.heading_rad,
-            m.ref_lat_deg, m.ref_lon_deg, m.ref_alt_amsl_m)
+_LPOS_EXPR = ("m.timestamp_us, m.timestamp_sample_us, m.xy_valid, m.z_valid, m.xy_valid, m.z_valid, "
+              "*m.position_ned_m, *m.velocity_ned_m_s, *m.acceleration_ned_m_s2, m.heading_rad, "
+              "m.ref_lat_deg, m.ref_lon_deg, m.ref_alt_amsl_m")
+_GT_LPOS_EXPR = ("m.timestamp_sample_us, m.timestamp_sample_us, True, True, True, True, *m.position_ned_m, "
+                 "*m.velocity_ned_m_s, *m.acceleration_ned_m_s2, euler_from_q(m.q_wxyz)[2], "
+                 "m.ref_lat_deg, m.ref_lon_deg, m.ref_alt_amsl_m")
 
 
 _LPOS_SPEC = ("uint64_t timestamp;uint64_t timestamp_sample;bool xy_valid;bool z_valid;bool v_xy_valid;"
               "bool v_z_valid;float x;float y;float z;float vx;float vy;float vz;float ax;float ay;float az;"
               "float heading;double ref_lat;double ref_lon;float ref_alt")
-
-
-def _gt_lpos(s: Any) -> tuple[Any, ...]:
-    p, v, a = s.position_ned_m, s.velocity_ned_m_s, s.acceleration_ned_m_s2
-    t = s.timestamp_sample_us
-    return (t, t, True, True, True, True, p[0], p[1], p[2], v[0], v[1], v[2], a[0], a[1], a[2],
-            euler_from_q(s.q_wxyz)[2], s.ref_lat_deg, s.ref_lon_deg, s.ref_alt_amsl_m)
-
-
-def _att(m: Any) -> tuple[Any, ...]:
-    return (m.timestamp_us, m.timestamp_sample_us, *m.q_wxyz)
-
-
-def _rates(m: Any) -> tuple[Any, ...]:
-    return (m.timestamp_us, m.timestamp_sample_us, *m.rates_frd_rad_s)
-
-
-def _status(m: Any) -> tuple[Any, ...]:
-    return (m.timestamp_us, m.arming_time_us, PX4_NAV_STATE.get(m.nav_state, 0), 2 if m.armed else 1,
-            1, False, m.failsafe, int(m.nav_state), m.alt_hold, m.prearm_ok)
-
-
-def _traj(m: Any) -> tuple[Any, ...]:
-    p, v, a = m.position_ned_m, m.velocity_ned_m_s, m.acceleration_ned_m_s2
-    return (m.timestamp_us, p[0], p[1], p[2], v[0], v[1], v[2], a[0], a[1], a[2], m.yaw_rad, m.yaw_rate_rad_s)
 
 
 def _gps(m: Any) -> tuple[Any, ...]:
@@ -157,46 +143,56 @@ def _mc(m: Any) -> tuple[Any, ...]:
 TABLE: tuple[LoggedTopic, ...] = (
     # --- PX4 names (Flight Review's plots)
     LoggedTopic("vehicle_attitude", "vehicle_attitude", "uint64_t timestamp;uint64_t timestamp_sample;float[4] q",
-                _const(_att), fast=True),
+                None, fast=True, expr="m.timestamp_us, m.timestamp_sample_us, *m.q_wxyz"),
     LoggedTopic("vehicle_angular_velocity", "vehicle_angular_velocity",
-                "uint64_t timestamp;uint64_t timestamp_sample;float[3] xyz", _const(_rates), fast=True),
+                "uint64_t timestamp;uint64_t timestamp_sample;float[3] xyz", None, fast=True,
+                expr="m.timestamp_us, m.timestamp_sample_us, *m.rates_frd_rad_s"),
     LoggedTopic("sensor_imu", "sensor_combined",
                 "uint64_t timestamp;float[3] gyro_rad;uint32_t gyro_integral_dt;"
                 "int32_t accelerometer_timestamp_relative;float[3] accelerometer_m_s2;"
-                "uint32_t accelerometer_integral_dt", _sensor_combined, fast=True),
+                "uint32_t accelerometer_integral_dt", None, fast=True,
+                expr="m.timestamp_us, *m.gyro_frd_rad_s, IMU_DT_US, 0, *m.accel_frd_m_s2, IMU_DT_US"),
     LoggedTopic("vehicle_rates_setpoint", "vehicle_rates_setpoint",
                 "uint64_t timestamp;float roll;float pitch;float yaw;float[3] thrust_body",
-                _const(lambda m: (m.timestamp_us, *m.rates_frd_rad_s, 0.0, 0.0, -m.thrust_norm)), fast=True),
+                None, fast=True, expr="m.timestamp_us, *m.rates_frd_rad_s, 0.0, 0.0, -m.thrust_norm"),
     LoggedTopic("vehicle_attitude_setpoint", "vehicle_attitude_setpoint",
                 "uint64_t timestamp;float roll_body;float pitch_body;float yaw_body;float yaw_sp_move_rate;"
-                "float[4] q_d;float[3] thrust_body", _att_sp, fast=True),
+                "float[4] q_d;float[3] thrust_body", None, fast=True, make_emitter=_att_sp),
     LoggedTopic("actuator_motors", "actuator_outputs", "uint64_t timestamp;uint32_t noutputs;float[16] output",
-                _const(_outputs), fast=True),
+                None, fast=True,
+                expr="m.timestamp_us, 4, *((1000.0 + 1000.0 * m.control[0], 1000.0 + 1000.0 * m.control[1], "
+                     "1000.0 + 1000.0 * m.control[2], 1000.0 + 1000.0 * m.control[3]) if m.armed "
+                     "else PWM_DISARMED), *ZEROS12"),
     LoggedTopic("actuator_motors", "actuator_motors",
                 "uint64_t timestamp;uint64_t timestamp_sample;float[12] control",
-                _const(lambda m: (m.timestamp_us, m.timestamp_sample_us, *m.control, *_NAN4)), fast=True),
-    LoggedTopic("vehicle_local_position", "vehicle_local_position", _LPOS_SPEC, _const(_lpos)),
+                None, profile=PROFILE_DEBUG, fast=True,
+                expr="m.timestamp_us, m.timestamp_sample_us, *m.control, *NAN8"),
+    LoggedTopic("vehicle_local_position", "vehicle_local_position", _LPOS_SPEC, None, expr=_LPOS_EXPR),
     LoggedTopic("trajectory_setpoint", "vehicle_local_position_setpoint",
                 "uint64_t timestamp;float x;float y;float z;float vx;float vy;float vz;float[3] acceleration;"
-                "float yaw;float yawspeed", _const(_traj)),
+                "float yaw;float yawspeed", None,
+                expr="m.timestamp_us, *m.position_ned_m, *m.velocity_ned_m_s, *m.acceleration_ned_m_s2, m.yaw_rad, "
+                     "m.yaw_rate_rad_s"),
     LoggedTopic("vehicle_status", "vehicle_status",
                 "uint64_t timestamp;uint64_t armed_time;uint8_t nav_state;uint8_t arming_state;"
                 "uint8_t vehicle_type;bool is_vtol;bool failsafe;uint8_t mavfc_nav_state;bool alt_hold;"
-                "bool prearm_ok", _const(_status)),
+                "bool prearm_ok", None,
+                expr="m.timestamp_us, m.arming_time_us, PX4_NAV_STATE.get(m.nav_state, 0), 2 if m.armed else 1, 1, "
+                     "False, m.failsafe, int(m.nav_state), m.alt_hold, m.prearm_ok"),
     LoggedTopic("battery_status", "battery_status",
                 "uint64_t timestamp;float voltage_v;float current_a;float discharged_mah;float remaining;"
                 "uint8_t cell_count;bool connected",
-                _const(lambda m: (m.timestamp_us, m.voltage_v, m.current_a, m.discharged_mah, m.remaining_frac,
-                                  m.cell_count, True))),
+                None, expr="m.timestamp_us, m.voltage_v, m.current_a, m.discharged_mah, m.remaining_frac, "
+                           "m.cell_count, True"),
     LoggedTopic("vehicle_land_detected", "vehicle_land_detected",
                 "uint64_t timestamp;bool landed;bool ground_contact",
-                _const(lambda m: (m.timestamp_us, m.landed, m.ground_contact))),
+                None, expr="m.timestamp_us, m.landed, m.ground_contact"),
     LoggedTopic("vehicle_control_mode", "vehicle_control_mode",
                 "uint64_t timestamp;bool flag_armed;bool flag_control_rates_enabled;"
                 "bool flag_control_attitude_enabled;bool flag_control_altitude_enabled;"
                 "bool flag_control_position_enabled;bool flag_control_velocity_enabled",
-                _const(lambda m: (m.timestamp_us, m.armed, m.rates_enabled, m.attitude_enabled,
-                                  m.altitude_enabled, m.position_enabled, m.velocity_enabled))),
+                None, expr="m.timestamp_us, m.armed, m.rates_enabled, m.attitude_enabled, m.altitude_enabled, "
+                           "m.position_enabled, m.velocity_enabled"),
     LoggedTopic("sensor_gps", "vehicle_gps_position",
                 "uint64_t timestamp;uint64_t timestamp_sample;double latitude_deg;double longitude_deg;"
                 "double altitude_msl_m;uint8_t fix_type;uint8_t satellites_used;float eph;float epv;"
@@ -204,11 +200,10 @@ TABLE: tuple[LoggedTopic, ...] = (
     LoggedTopic("sensor_baro", "vehicle_air_data",
                 "uint64_t timestamp;uint64_t timestamp_sample;float baro_alt_meter;float baro_temp_celcius;"
                 "float baro_pressure_pa",
-                _const(lambda m: (m.timestamp_us, m.timestamp_sample_us, m.altitude_amsl_m, m.temperature_c,
-                                  m.pressure_pa))),
+                None, expr="m.timestamp_us, m.timestamp_sample_us, m.altitude_amsl_m, m.temperature_c, m.pressure_pa"),
     LoggedTopic("sensor_mag", "vehicle_magnetometer",
                 "uint64_t timestamp;uint64_t timestamp_sample;float[3] magnetometer_ga",
-                _const(lambda m: (m.timestamp_us, m.timestamp_sample_us, *m.field_frd_gauss))),
+                None, expr="m.timestamp_us, m.timestamp_sample_us, *m.field_frd_gauss"),
     LoggedTopic("manual_control_setpoint", "manual_control_setpoint",
                 "uint64_t timestamp;uint64_t timestamp_sample;float roll;float pitch;float yaw;float throttle;"
                 "float throttle_norm", _const(_mc)),
@@ -228,13 +223,13 @@ TABLE: tuple[LoggedTopic, ...] = (
     # --- ground truth (SIL): PX4's *_groundtruth names; these encoders take a hal TruthState
     LoggedTopic("truth", "vehicle_attitude_groundtruth",
                 "uint64_t timestamp;uint64_t timestamp_sample;float[4] q",
-                _const(lambda s: (s.timestamp_sample_us, s.timestamp_sample_us, *s.q_wxyz)),
-                profile=PROFILE_GROUNDTRUTH, fast=True),
+                None, profile=PROFILE_GROUNDTRUTH, fast=True,
+                expr="m.timestamp_sample_us, m.timestamp_sample_us, *m.q_wxyz"),
     LoggedTopic("truth", "vehicle_angular_velocity_groundtruth",
                 "uint64_t timestamp;uint64_t timestamp_sample;float[3] xyz",
-                _const(lambda s: (s.timestamp_sample_us, s.timestamp_sample_us, *s.rates_frd_rad_s)),
-                profile=PROFILE_GROUNDTRUTH, fast=True),
-    LoggedTopic("truth", "vehicle_local_position_groundtruth", _LPOS_SPEC, _const(_gt_lpos),
+                None, profile=PROFILE_GROUNDTRUTH, fast=True,
+                expr="m.timestamp_sample_us, m.timestamp_sample_us, *m.rates_frd_rad_s"),
+    LoggedTopic("truth", "vehicle_local_position_groundtruth", _LPOS_SPEC, None, expr=_GT_LPOS_EXPR,
                 profile=PROFILE_GROUNDTRUTH),
     # --- our own names (no PX4 equivalent with the same meaning)
     LoggedTopic("actuator_controls", "actuator_controls", "uint64_t timestamp;uint64_t timestamp_sample;"

@@ -24,6 +24,7 @@ import struct
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
+from typing import Any
 
 MAGIC = b"ULog\x01\x12\x35"
 VERSION = 1
@@ -109,6 +110,16 @@ class Format:
         """``packer(msg_id)(*values)`` == ``data(msg_id, values)``, with the header bound once
         (the logger's per-sample call)."""
         return partial(self._st.pack, self._size, 68, msg_id)
+
+    def compile(self, msg_id: int, expr: str, namespace: dict[str, Any] | None = None) -> Callable[[Any], bytes]:
+        """A packer for one record ``m`` from a Python expression listing the field values, e.g.
+        ``"m.timestamp_us, *m.q_wxyz"``: one call and no intermediate tuple per sample (the
+        logger's fast path). ``expr`` comes from the topic table in code, never from outside."""
+        ns: dict[str, Any] = dict(namespace or {})
+        ns["_pack"] = self._st.pack
+        fn: Callable[[Any], bytes] = eval(  # noqa: S307 - a constant expression from mavfc.log.topics
+            f"lambda m, _pack=_pack: _pack({self._size}, 68, {int(msg_id)}, {expr})", ns)
+        return fn
 
     @property
     def message_size(self) -> int:

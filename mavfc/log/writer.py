@@ -129,9 +129,7 @@ class LogWriter:
 
     def write_many(self, msgs: list[bytes]) -> bool:
         """The fast path, batched: queue one run's messages (all or, when full, none)."""
-        n = 0
-        for m in msgs:
-            n += len(m)
+        n = sum(map(len, msgs))
         queued = self._enq - self._deq
         if queued + n > self.capacity_bytes:
             self.dropped_bytes += n

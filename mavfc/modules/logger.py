@@ -81,9 +81,9 @@ PARAMS: tuple[Param, ...] = (
 )
 
 
-# One logged topic on the fast path: (subscription.update, encoder, packer); plain tuples, so the
-# loop in run() does no attribute lookups.
-_Entry = tuple[Callable[[], Any], Callable[[Any], tuple[Any, ...]], Callable[..., bytes]]
+# One logged topic on the fast path: (subscription.update, record -> D message); plain tuples, so
+# the loop in run() does no attribute lookups.
+_Entry = tuple[Callable[[], Any], Callable[[Any], bytes]]
 
 
 class LoggerModule(Module):
@@ -161,16 +161,17 @@ class LoggerModule(Module):
         self._fast, self._slow, self._truth_fast, self._truth_slow = [], [], [], []
         latest = self.bus.latest
         adds: list[bytes] = []
+        ns = topics.expr_namespace(float(self.p("IMU_RATE_HZ")))
         for msg_id, t in enumerate(selected):
             fmt = formats.setdefault(t.ulog_name, t.format())
-            enc, pack = t.make_encoder(latest), fmt.packer(msg_id)
+            emit = t.emitter(fmt, msg_id, latest, ns)
             if t.bus_topic == topics.TRUTH:
-                (self._truth_fast if t.fast else self._truth_slow).append((_none, enc, pack))
+                (self._truth_fast if t.fast else self._truth_slow).append((_none, emit))
             else:
                 # A fresh subscription: the first run writes each topic's current value, so topics
                 # published rarely (home position, control mode) are in the log too (as PX4 does).
                 sub = self.bus.subscription(t.bus_topic)
-                (self._fast if t.fast else self._slow).append((sub.update, enc, pack))
+                (self._fast if t.fast else self._slow).append((sub.update, emit))
             adds.append(ulog.add_logged(msg_id, t.ulog_name))
         self._param_snapshot = {n: self.params.get(n) for n in self.params.names()}
         snapshot = dict(self._param_snapshot)
@@ -219,26 +220,26 @@ class LoggerModule(Module):
         w.now_us = self.clock.now_us()
         out: list[bytes] = []
         app = out.append
-        for upd, enc, pack in self._fast:
+        for upd, emit in self._fast:
             m = upd()
             if m is not None:
-                app(pack(*enc(m)))
+                app(emit(m))
         self._n += 1
         slow = self._n % self._slow_every == 0
         if slow:
-            for upd, enc, pack in self._slow:
+            for upd, emit in self._slow:
                 m = upd()
                 if m is not None:
-                    app(pack(*enc(m)))
+                    app(emit(m))
         if self._truth_fast or self._truth_slow:
             truth = self.config.groundtruth
             s = truth() if truth is not None else None
             if s is not None:
-                for _, enc, pack in self._truth_fast:
-                    app(pack(*enc(s)))
+                for _, emit in self._truth_fast:
+                    app(emit(s))
                 if slow:
-                    for _, enc, pack in self._truth_slow:
-                        app(pack(*enc(s)))
+                    for _, emit in self._truth_slow:
+                        app(emit(s))
         if self._text_sub.updated():
             for t in self._text_sub.drain():
                 app(ulog.logging(t.severity, t.timestamp_us, t.text))

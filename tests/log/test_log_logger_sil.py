@@ -63,8 +63,9 @@ def test_flight_log_has_px4_topics_fields_and_rates(tmp_path: Path) -> None:
     assert 2 in st["arming_state"] and 2 in st["nav_state"]  # armed, PX4 POSCTL
     sc = u.get_dataset("sensor_combined").data
     assert np.median(sc["accelerometer_m_s2[2]"]) == pytest.approx(-9.8, abs=0.5)
+    assert set(sc["gyro_integral_dt"]) == {4000}  # the IMU sample's period at 250 Hz (PX4's meaning)
     out = u.get_dataset("actuator_outputs").data
-    assert out["noutputs"][0] == 4 and out["output[0]"].max() > 1100
+    assert out["noutputs"][0] == 4 and out["output[0]"].max() > 1100 and out["output[5]"].max() == 0
     assert "IMU_RATE_HZ" in u.initial_parameters and u.initial_parameters["SDLOG_MODE"] == 0
     assert u.msg_info_dict["sys_name"] == "mavfc"
 
@@ -78,6 +79,7 @@ def test_param_changes_and_status_texts_are_logged(tmp_path: Path) -> None:
     sil.run_for(0.2)
     lg.close()
     u = ULog(str(_logs(tmp_path)[0]))
+    assert set(u.get_dataset("actuator_outputs").data["output[0]"]) == {900}  # disarmed (PX4's PWM)
     assert ("SDLOG_SLOW_HZ", 5) in [(n, v) for _, n, v in u.changed_parameters]
     assert ("WARNING", "low battery test") in [(m.log_level_str(), m.message) for m in u.logged_messages]
 

@@ -94,3 +94,23 @@ def test_every_table_format_is_valid_and_parses() -> None:
     u = ULog(io.BytesIO(b"".join(parts)))
     assert not u.file_corruption
     assert sorted(d.name for d in u.data_list) == sorted(names)
+
+
+def test_attitude_setpoint_q_d_matches_frames() -> None:
+    """The inlined q_d of vehicle_attitude_setpoint equals frames.q_from_euler; NaN yaw takes the
+    current heading."""
+    from mavfc.frames import q_from_euler
+    from mavfc.msgs import VehicleAttitude, VehicleAttitudeSetpoint
+
+    t = next(x for x in TABLE if x.ulog_name == "vehicle_attitude_setpoint")
+    fmt = t.format()
+    att = VehicleAttitude(0, 0, q_from_euler(0.0, 0.0, 1.2))
+    emit = t.emitter(fmt, 0, lambda name: att, {})
+    parts = [ulog.header(0), ulog.flag_bits(), fmt.format_message(), ulog.add_logged(0, fmt.name),
+             emit(VehicleAttitudeSetpoint(10, 10, 0.1, -0.2, 0.5, 0.0, 0.6)),
+             emit(VehicleAttitudeSetpoint(20, 20, 0.1, -0.2, math.nan, 0.3, 0.6))]
+    d = ULog(io.BytesIO(b"".join(parts))).get_dataset(fmt.name).data
+    for i, yaw in enumerate((0.5, 1.2)):
+        q = q_from_euler(0.1, -0.2, yaw)
+        assert [d[f"q_d[{k}]"][i] for k in range(4)] == pytest.approx(q, abs=1e-6)
+    assert list(d["thrust_body[2]"]) == pytest.approx([-0.6, -0.6])
