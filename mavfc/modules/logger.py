@@ -107,7 +107,6 @@ class LoggerModule(Module):
         self._status_sub = self.bus.subscription("vehicle_status")
         self._param_sub = self.bus.subscription("parameter_update")
         self._text_sub = self.bus.subscription("statustext")
-        self._att_sub = self.bus.subscription("vehicle_attitude")
         self._text_sub.drain()  # texts before the module existed are not this flight's
         self.writer = LogWriter(int(self.p("SDLOG_BUF_KB")) * 1024)
         self._fast: list[_Entry] = []
