@@ -153,3 +153,17 @@ def test_other_targets_ignored(logs: tuple[Vehicle, Gcs, list[Path]]) -> None:
     g.send(M.MAVLink_log_request_list_message(1, 50, 0, 0xFFFF))
     assert of_type(g.collect(v, 5), "LOG_ENTRY") == []
     assert all(p.exists() for p in paths)
+
+
+def test_a_failing_transfer_does_not_stop_the_streams(logs: tuple[Vehicle, Gcs, list[Path]],
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    v, g, _ = logs
+
+    def boom(*_a: object) -> None:
+        raise RuntimeError("disk gone")
+
+    monkeypatch.setattr(v.mod.log_proto, "_send_data", boom)
+    g.send(M.MAVLink_log_request_data_message(1, 1, 1, 0, 0xFFFFFFFF))
+    msgs = g.collect(v, 150)
+    assert v.mod.log_proto.errors == 1 and of_type(msgs, "HEARTBEAT")
+    assert v.mod.log_proto._links[0].transfer is None

@@ -69,6 +69,7 @@ class LogProtocol:
         self._links: dict[int, _Link] = {}
         self.sent_data = 0
         self.erased = 0
+        self.errors = 0
 
     def _state(self, link: Link) -> _Link:
         st = self._links.get(link.link_id)
@@ -148,12 +149,18 @@ class LogProtocol:
 
     # ------------------------------------------------------------------ outgoing (each MAVLink run)
     def poll(self) -> None:
+        """Called every MAVLink run; a failure ends that link's transfer, never the run."""
         for st in self._links.values():
-            if st.entries:
-                self._send_entries(st)
-            t = st.transfer
-            if t is not None and (t.zero_reply or t.ofs < t.end):
-                self._send_data(t)
+            try:
+                if st.entries:
+                    self._send_entries(st)
+                t = st.transfer
+                if t is not None and (t.zero_reply or t.ofs < t.end):
+                    self._send_data(t)
+            except Exception:  # noqa: BLE001 - the streams after us must still go out
+                self.errors += 1
+                st.entries.clear()
+                self._end(st.link)
 
     def _send_entries(self, st: _Link) -> None:
         while st.entries:

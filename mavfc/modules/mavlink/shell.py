@@ -128,7 +128,11 @@ class Shell:
         """Continue listeners and send queued output within each link's budget."""
         for s in self._sessions.values():
             if s.listen is not None:
-                self._continue_listen(s)
+                try:
+                    self._continue_listen(s)
+                except Exception as exc:  # noqa: BLE001 - the streams after us must still go out
+                    s.listen = None
+                    self._write(s, f"listener: error: {exc}\n{PROMPT}")
             while s.out:
                 data = s.out[0]
                 frame = M.MAVLink_serial_control_message(DEVICE, REPLY, 0, 0, len(data),
