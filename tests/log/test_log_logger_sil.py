@@ -66,6 +66,12 @@ def test_flight_log_has_px4_topics_fields_and_rates(tmp_path: Path) -> None:
     assert set(sc["gyro_integral_dt"]) == {4000}  # the IMU sample's period at 250 Hz (PX4's meaning)
     out = u.get_dataset("actuator_outputs").data
     assert out["noutputs"][0] == 4 and out["output[0]"].max() > 1100 and out["output[5]"].max() == 0
+    from pyulog.px4 import PX4ULog
+
+    PX4ULog(u).add_roll_pitch_yaw()  # what Flight Review does: roll/pitch/yaw from q, *_d from q_d
+    sp = u.get_dataset("vehicle_attitude_setpoint").data
+    assert np.all(np.isfinite(sp["roll_d"])) and np.all(np.abs(sp["pitch_d"]) < 0.5)
+    assert np.all(np.abs(u.get_dataset("vehicle_attitude").data["roll"]) < 0.5)
     assert "IMU_RATE_HZ" in u.initial_parameters and u.initial_parameters["SDLOG_MODE"] == 0
     assert u.msg_info_dict["sys_name"] == "mavfc"
 
