@@ -186,6 +186,8 @@ class LoggerModule(Module):
                       ulog.info("ver_data_format", 2, "uint32_t"), ulog.info("time_ref_utc", 0, "int32_t"),
                       ulog.info("start_time_utc", when.strftime("%Y-%m-%dT%H:%M:%SZ"))]
             parts += [ulog.parameter(n, v, is_int[n]) for n, v in snapshot.items()]
+            if "MAV_TYPE" not in snapshot:  # Flight Review's vehicle type (2 = quadrotor); no such param here
+                parts.append(ulog.parameter("MAV_TYPE", 2, True))
             parts += adds
             return b"".join(parts)
 

@@ -72,6 +72,7 @@ def test_flight_log_has_px4_topics_fields_and_rates(tmp_path: Path) -> None:
     sp = u.get_dataset("vehicle_attitude_setpoint").data
     assert np.all(np.isfinite(sp["roll_d"])) and np.all(np.abs(sp["pitch_d"]) < 0.5)
     assert np.all(np.abs(u.get_dataset("vehicle_attitude").data["roll"]) < 0.5)
+    assert u.initial_parameters["MAV_TYPE"] == 2
     assert "IMU_RATE_HZ" in u.initial_parameters and u.initial_parameters["SDLOG_MODE"] == 0
     assert u.msg_info_dict["sys_name"] == "mavfc"
 
