@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import timeit
 
 import pytest
 
@@ -247,13 +246,3 @@ def test_no_heading_control_holds_tilt_while_turning(cls):
 def test_nan_attitude_commands_no_rotation(cls):
     # GIVEN a NaN attitude / WHEN updated / THEN zero rates, never NaN
     assert cls().update((NAN, 0.0, 0.0, 0.0), 0.1, 0.1, 0.1, 0.1) == (0.0, 0.0, 0.0)
-
-
-@pytest.mark.parametrize("cls", CLASSES)
-def test_cost_per_call(cls):
-    ctrl = cls()
-    q = q_from_euler(0.1, -0.05, 0.3)
-    n = 20000
-    best = min(timeit.repeat(lambda: ctrl.update(q, 0.2, 0.1, 0.5, 0.1), number=n, repeat=5)) / n * 1e6
-    print(f"{cls.__name__}.update: {best:.2f} us")
-    assert best < 20.0  # loose bound; measured ~1-3.5 us

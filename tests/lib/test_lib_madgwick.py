@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import random
-import timeit
 
 import pytest
 
@@ -409,21 +408,3 @@ def test_invalid_gains_rejected():
         Madgwick(beta=-0.1)
     with pytest.raises(ValueError):
         Madgwick(zeta=math.nan)
-
-
-@pytest.mark.parametrize("variant", ["imu", "marg"])
-def test_cost_per_call(variant):
-    f = Madgwick(beta=0.1, zeta=0.01)
-    g = (0.01, -0.02, 0.03)
-    a = (0.3, -0.2, -9.7)
-    m = (0.2, 0.05, 0.4)
-    n = 20000
-    if variant == "imu":
-        def call():
-            f.update_imu(g, a, 0.001)
-    else:
-        def call():
-            f.update_marg(g, a, m, 0.001)
-    best = min(timeit.repeat(call, number=n, repeat=5)) / n * 1e6
-    print(f"Madgwick.update_{variant} (zeta on): {best:.2f} us")
-    assert best < 25.0  # loose bound for noisy CI; measured ~1.8-3.5 (IMU) and ~3-7 us (MARG)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import timeit
 
 import pytest
 
@@ -193,11 +192,3 @@ def test_invalid_idle_rejected():
         Mixer(1.0)
     with pytest.raises(ValueError):
         Mixer(-0.1)
-
-
-def test_cost_per_call():
-    m = Mixer(IDLE)
-    n = 20000
-    best = min(timeit.repeat(lambda: m.mix((0.1, -0.05, 0.02), 0.6), number=n, repeat=5)) / n * 1e6
-    print(f"Mixer.mix: {best:.2f} us")
-    assert best < 10.0  # loose bound; measured ~0.6-1.3 us

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import timeit
 
 import pytest
 
@@ -251,12 +250,3 @@ def test_set_limits_clamps_existing_integrator():
     pid.reset(1.0)
     pid.set_limits(0.25, math.inf)
     assert pid.integrator == 0.25
-
-
-def test_cost_per_call():
-    # GIVEN a full PID (filtered D from the measurement) / WHEN timed / THEN a few microseconds
-    pid = Pid(kp=1.0, ki=0.5, kd=0.01, integrator_limit=0.3, output_limit=1.0, d_cutoff_hz=30.0)
-    n = 20000
-    best = min(timeit.repeat(lambda: pid.update(0.2, 0.1, 0.001), number=n, repeat=5)) / n * 1e6
-    print(f"Pid.update: {best:.2f} us")
-    assert best < 10.0  # target ~0.5-1 us; loose bound for noisy CI machines

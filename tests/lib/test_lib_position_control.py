@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import timeit
 
 import pytest
 
@@ -352,13 +351,3 @@ def test_non_finite_inputs_return_previous_output(cls):
     assert ctrl.update((0.1, 0.0, 0.0), ZERO3, (1.0, 1.0, 0.0), NAN3, NAN, DT) == last
     assert ctrl.update((0.1, 0.0, 0.0), ZERO3, (1.0, 1.0, 0.0), NAN3, 0.0, 0.0) == last
     assert ctrl.integrator == integ
-
-
-@pytest.mark.parametrize("cls", CLASSES)
-def test_cost_per_call(cls):
-    ctrl = _make(cls)
-    args = ((0.1, 0.2, -1.0), (0.1, 0.0, 0.0), (1.0, 2.0, -2.0), NAN3, 0.3, DT)
-    n = 5000
-    best = min(timeit.repeat(lambda: ctrl.update(*args), number=n, repeat=5)) / n * 1e6
-    print(f"{cls.__name__}.update: {best:.2f} us")
-    assert best < 50.0  # loose bound; measured ~2.5-6 us

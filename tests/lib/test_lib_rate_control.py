@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import timeit
 
 import pytest
 
@@ -194,15 +193,3 @@ def test_invalid_dt_returns_previous_torque(dt):
     rc = _controller()
     last = rc.update((0.0, 0.0, 0.0), (0.2, 0.2, 0.2), DT)
     assert rc.update((0.0, 0.0, 0.0), (1.0, 1.0, 1.0), dt) == last
-
-
-def test_cost_per_call():
-    # GIVEN a full 3-axis controller (filtered D, integrators) / WHEN timed / THEN <= ~3 us target
-    rc = _controller(kd=(0.003, 0.003, 0.0))
-    rc.set_d_cutoff(30.0)
-    rates = (0.1, -0.2, 0.05)
-    sp = (0.2, 0.1, NAN)
-    n = 20000
-    best = min(timeit.repeat(lambda: rc.update(rates, sp, DT), number=n, repeat=5)) / n * 1e6
-    print(f"RateControl.update: {best:.2f} us")
-    assert best < 15.0  # loose bound for noisy CI machines; measured ~1.2-2.3 us

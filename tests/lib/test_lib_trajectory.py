@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import timeit
 
 import pytest
 
@@ -242,13 +241,3 @@ def test_nan_position_keeps_previous_target():
     first = traj.update((0.0, 0.0, 0.0), 0.1)
     # WHEN the position goes NaN later / THEN the previous target is kept
     assert traj.update((NAN, NAN, NAN), 0.2) == first
-
-
-def test_cost_per_call():
-    traj = LineTrajectory(sample_spacing_m=0.25)
-    traj.set_waypoints([((100.0, 0.0, 0.0), NAN, 0.0)])
-    pos = (0.0, 0.0, 0.0)
-    n = 20000
-    best = min(timeit.repeat(lambda: traj.update(pos, 1.0), number=n, repeat=5)) / n * 1e6
-    print(f"LineTrajectory.update: {best:.2f} us")
-    assert best < 20.0

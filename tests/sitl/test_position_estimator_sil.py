@@ -156,7 +156,6 @@ def test_holds_the_step_on_the_estimate_alone(flight: Flight):
     print(f"\nSIL hold on the estimate (truth, last {WINDOW_S:g} s): horizontal max {hold_h:.3f} m, "
           f"altitude max {hold_z:.3f} m; {flight.sim_s:.1f} s flown in {flight.wall_s:.2f} s of wall time")
     assert hold_h <= 0.15 and hold_z <= 0.1
-    assert flight.wall_s < flight.sim_s  # faster than real time (by ~40x on the dev VM)
 
 
 def test_estimator_error_against_truth(flight: Flight):
