@@ -33,6 +33,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     b.add_argument("--json", action="store_true")
     b.add_argument("--seconds", type=float, default=60.0, help="simulated hover length for the RTF runs")
     b.add_argument("--ticks", type=int, default=5000, help="inner-loop ticks to time")
+    b.add_argument("--only", action="append", choices=["loop", "kernels", "drivers", "logger"], default=None,
+                   help="run only these parts (repeatable; default: all)")
     b.set_defaults(func=cmd_bench)
 
     try:
@@ -91,10 +93,26 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from .sil_bench import run_bench
 
-    res = run_bench(seconds=args.seconds, ticks=args.ticks)
+    parts = set(args.only or ["loop", "kernels", "drivers", "logger"])
+    res: dict[str, object] = {}
+    if "loop" in parts:
+        res.update(run_bench(seconds=args.seconds, ticks=args.ticks))
+    if "kernels" in parts:
+        from .kernel_bench import kernel_costs
+
+        res["kernels_us"] = kernel_costs()
+    if "drivers" in parts:
+        from .driver_bench import driver_bench
+
+        res["drivers"] = driver_bench(ticks=min(args.ticks, 2000), seconds=min(args.seconds, 10.0))
+    if "logger" in parts:
+        from .logger_bench import run_bench as logger_bench
+
+        res["logger"] = logger_bench(ticks=args.ticks, seconds=min(args.seconds, 10.0))
     if args.json:
         print(json.dumps(res, indent=1))
-    else:
+        return 0
+    if "inner_loop" in res:
         il = res["inner_loop"]
         print(f"inner loop (IMU -> AHRS -> attitude -> rate -> mixer via the bus, {il['ticks']} ticks):")
         print(f"  back-to-back replay: median {il['replay_median_us']:.1f} us, p99 {il['replay_p99_us']:.1f} us")
@@ -103,5 +121,24 @@ def cmd_bench(args: argparse.Namespace) -> int:
         for r in res["rtf"]:
             print(f"SIL real-time factor, {r['rate_hz']} Hz control / {r['physics_hz']} Hz physics, "
                   f"{r['sim_s']:.0f} s hover, full stack: {r['rtf']:.1f}x ({r['wall_s']:.2f} s wall)")
+    if "kernels_us" in res:
+        print("maths kernels, cost per call (best of 5 batches):")
+        for name, us in res["kernels_us"].items():
+            print(f"  {name:36s} {us:6.2f} us")
+    if "drivers" in res:
+        d = res["drivers"]
+        for mode in ("polling", "fifo"):
+            p, il = d[f"imu_{mode}"], d[f"inner_loop_{mode}"]
+            print(f"MPU-6050 driver path ({mode}, emulated bus): {p['transactions_per_sample']:.2f} I2C transactions "
+                  f"and {p['bytes_per_sample']:.0f} bytes per sample; inner loop with the driver: median "
+                  f"{il['median_us']:.1f} us, p99 {il['p99_us']:.1f} us")
+    if "logger" in res:
+        lg = res["logger"]
+        for key, label in (("default", "SIL default"), ("default_no_groundtruth", "vehicle default"),
+                           ("high_rate", "high rate")):
+            r = lg[key]
+            print(f"logger ({label}): {r['per_tick_median_us']:.2f} us per tick = "
+                  f"{100 * r['fraction_of_inner_loop_median']:.1f} % of the inner loop (target < 10 %), "
+                  f"{r['bytes_per_s'] / 1024:.0f} KiB/s, {r['dropouts']} dropouts")
     sys.stdout.flush()
     return 0
