@@ -64,14 +64,16 @@ class Qmc5883l:
     def _configure(self) -> None:
         chip_id = self.dev.read_byte(REG_CHIP_ID)
         if chip_id != CHIP_ID:
-            raise DriverError(f"QMC5883L at 0x{self.dev.address:02x}: chip id 0x{chip_id:02x}, expected 0x{CHIP_ID:02x}")
+            raise DriverError(f"QMC5883L at 0x{self.dev.address:02x}: chip id 0x{chip_id:02x}, "
+                              f"expected 0x{CHIP_ID:02x}")
         self.dev.write_byte(REG_CNTL2, SOFT_RST)
         self._sleep(0.01)  # power-on reset after SOFT_RST
         self.dev.write_byte(REG_SET_RESET, 0x01)
         self.dev.write_byte(REG_CNTL1, self.cntl1)
         got = self.dev.read_byte(REG_CNTL1)
         if got != self.cntl1:
-            raise DriverError(f"QMC5883L at 0x{self.dev.address:02x}: CNTL1 reads 0x{got:02x}, wrote 0x{self.cntl1:02x}")
+            raise DriverError(f"QMC5883L at 0x{self.dev.address:02x}: CNTL1 reads 0x{got:02x}, "
+                              f"wrote 0x{self.cntl1:02x}")
 
     def read(self) -> MagSample | None:
         dev = self.dev
