@@ -60,11 +60,12 @@ class Qmc5883lChip(RegisterFile):
             return
         if now < self._next_us:
             return
-        self._next_us = now + period if now - self._next_us > period else self._next_us + period
+        missed = (now - self._next_us) // period  # samples the chip made and overwrote since
+        self._next_us = now + period if missed else self._next_us + period
         rng = (cntl1 >> 4) & 3
         field = body_to_sensor(self.rotation, self.feed())
         status = self.regs[REG_STATUS]
-        if status & STATUS_DRDY:
+        if status & STATUS_DRDY or missed:
             status |= STATUS_DOR
         status |= STATUS_DRDY
         if any(abs(b) > _FULL_SCALE[rng] for b in field):
