@@ -174,6 +174,7 @@ class GpsReceiver:
                 self._start_attempt()
         elif self.configured and now - self._last_msg_us > self._reconfigure_us:
             self._last_msg_us = now
+            self._candidate = -1  # silence most likely means a power cycle: factory rate first
             self._start_attempt()
         return newest
 

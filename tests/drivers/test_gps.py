@@ -1,0 +1,194 @@
+"""GPS receiver driver against the emulated u-blox / MTK receiver: boot configuration and baud
+switch, UBX NAV-PVT and NMEA decoding, garbage and checksum errors, silence and reconfiguration."""
+
+import pynmea2
+import pytest
+from pyubx2 import GET, UBXMessage
+
+from mavfc.clock import LockstepClock
+from mavfc.drivers.gps import GpsReceiver, nmea_sentence, ubx_fix_type
+from mavfc.hal.base import GpsSample
+from sim.chips.gps import EmulatedGpsSerial
+
+
+def truth(clock):
+    t = clock.now_us() * 1e-6
+    return GpsSample(clock.now_us(), 47.397742 + 2e-6 * t, 8.545594 - 1e-6 * t, 488.0 + 0.5 * t,
+                     (0.25, -0.4, -0.5), 3, 14, 0.7, 1.1)
+
+
+def make(protocol="ubx", feed=None, **kw):
+    clock = LockstepClock()
+    port = EmulatedGpsSerial(feed or (lambda: truth(clock)), clock.now_us, protocol)
+    return clock, port, GpsReceiver(port, clock=clock, protocol=protocol, **kw)
+
+
+def run(clock, drv, seconds, step_us=10_000):
+    out = []
+    for _ in range(int(seconds * 1e6 / step_us)):
+        clock.advance_us(step_us)
+        s = drv.read()
+        if s is not None:
+            out.append(s)
+    return out
+
+
+@pytest.mark.parametrize("protocol", ["ubx", "nmea"])
+def test_boot_configures_baud_rate_and_messages(protocol):
+    clock, port, drv = make(protocol, rate_hz=5.0, baud=115200, boot_baud=9600)
+    samples = run(clock, drv, 3.0)
+    assert drv.configured and drv.config_attempts == 1
+    assert port.receiver_baud == 115200 and port.baudrate == 115200 and port.period_ms == 200
+    if protocol == "ubx":
+        assert port.nav_pvt and not port.out_nmea  # NAV-PVT on, NMEA off
+    assert 13 <= len(samples) <= 15  # 5 Hz
+    assert drv.checksum_errors == 0 and drv.parse_errors == 0 and drv.health().healthy
+
+
+@pytest.mark.parametrize("protocol", ["ubx", "nmea"])
+def test_fix_decoded_as_fed(protocol):
+    clock, _, drv = make(protocol)
+    s = run(clock, drv, 2.0)[-1]
+    want = truth(clock)  # the epoch and this poll are on the same 10 ms step
+    assert s.lat_deg == pytest.approx(want.lat_deg, abs=2e-7) and s.lon_deg == pytest.approx(want.lon_deg, abs=2e-7)
+    assert s.alt_amsl_m == pytest.approx(want.alt_amsl_m, abs=2e-3)
+    assert s.fix_type == 3 and s.satellites == 14
+    vn, ve, vd = s.vel_ned_m_s
+    assert (vn, ve) == pytest.approx((0.25, -0.4), abs=2e-3)
+    # UBX carries vertical velocity; NMEA has none and the driver differences the altitude
+    assert vd == pytest.approx(-0.5, abs=1e-3 if protocol == "ubx" else 0.03)
+    assert s.eph_m == pytest.approx(0.7, abs=0.02) and s.epv_m == pytest.approx(1.1, abs=0.02)
+    assert s.timestamp_sample_us == clock.now_us()  # stamped on arrival, like the simulator's GPS
+
+
+def test_restart_with_receiver_already_switched_to_the_fast_baud():
+    clock, port, drv = make("ubx")
+    run(clock, drv, 1.0)
+    again = GpsReceiver(port, clock=clock, protocol="ubx")  # autopilot reboot: receiver stays at 115200
+    assert len(run(clock, again, 2.0)) >= 9 and again.configured
+
+
+def test_receiver_power_cycle_is_noticed_and_reconfigured():
+    clock, port, drv = make("ubx", reconfigure_after_s=1.0, stale_after_s=0.5)
+    run(clock, drv, 1.0)
+    fresh = EmulatedGpsSerial(lambda: truth(clock), clock.now_us, "ubx")  # factory state: 9600 baud, NMEA
+    fresh.baudrate = port.baudrate
+    drv.port = fresh
+    run(clock, drv, 0.9)
+    assert not drv.health().healthy and "no fix data" in drv.health().reason  # noise at the wrong rate
+    samples = run(clock, drv, 2.0)
+    assert samples and drv.configured and drv.config_attempts >= 2 and drv.health().healthy
+
+
+def test_wrong_baud_bytes_are_garbage_both_ways():
+    clock = LockstepClock()
+    port = EmulatedGpsSerial(lambda: truth(clock), clock.now_us, "ubx")
+    port.baudrate = 115200  # host at the wrong rate: receiver still at 9600
+    port.write(UBXMessage("CFG", "CFG-RATE", 1, measRate=100, navRate=1, timeRef=1).serialize())
+    assert port.garbage_in > 0 and port.period_ms == 1000
+    clock.advance_us(2_100_000)
+    junk = port.read(port.in_waiting)
+    assert junk and b"$GN" not in junk  # NMEA sent at 9600 is noise at 115200
+
+
+def test_no_receiver_unhealthy_and_cycles_baud_rates():
+    clock = LockstepClock()
+    port = EmulatedGpsSerial(lambda: None, clock.now_us, "ubx")
+    port.protocol = "none"  # a device that answers nothing (wrong device on the UART)
+    drv = GpsReceiver(port, clock=clock, ack_timeout_s=0.2)
+    run(clock, drv, 1.5)
+    h = drv.health()
+    assert not h.healthy and "no answer" in h.reason and drv.config_attempts >= 5
+
+
+def test_no_fix_reported_as_no_fix():
+    clock, _, drv = make("ubx", feed=lambda: None)
+    samples = run(clock, drv, 1.5)
+    assert samples and all(s.fix_type == 1 for s in samples)
+    clock, _, drv = make("nmea", feed=lambda: None)
+    assert run(clock, drv, 1.5) == []  # GGA with quality 0: nothing to report
+    assert "no fix" in drv.health().reason
+
+
+class _Scripted:
+    """A port that hands out scripted bytes in small pieces."""
+
+    def __init__(self, data, chunk=7):
+        self.data, self.chunk, self.baudrate, self.written = bytearray(data), chunk, 9600, []
+
+    @property
+    def in_waiting(self):
+        return min(len(self.data), self.chunk)
+
+    def read(self, n):
+        out = bytes(self.data[:n])
+        del self.data[:n]
+        return out
+
+    def write(self, b):
+        self.written.append(bytes(b))
+
+
+def _pvt(lat, lon):
+    return UBXMessage("NAV", "NAV-PVT", GET, lat=lat, lon=lon, hMSL=500000, fixType=3, gnssFixOk=1, numSV=9,
+                      hAcc=900, vAcc=1500).serialize()
+
+
+def test_ubx_garbage_bad_checksum_and_split_frames_are_survived():
+    good1, good2 = _pvt(47.1, 8.1), _pvt(47.2, 8.2)
+    bad = bytearray(_pvt(10.0, 10.0))
+    bad[-1] ^= 0xFF
+    stream = b"\x00\xff\xb5\x00garbage" + good1 + bytes(bad) + b"\xb5\x62\x01\x07\xff\xff" + good2
+    clock, port = LockstepClock(), _Scripted(b"")
+    drv = GpsReceiver(port, clock=clock)
+    port.data += stream  # after the boot configuration, which drains the input once
+    got = []
+    for _ in range(200):
+        clock.advance_us(1000)
+        s = drv.read()
+        if s is not None:
+            got.append(s)
+    assert [round(s.lat_deg, 6) for s in got] == [47.1, 47.2]
+    assert drv.checksum_errors == 1 and drv.garbage_bytes >= 10
+    assert got[0].eph_m == pytest.approx(0.9) and got[0].epv_m == pytest.approx(1.5)
+
+
+def test_nmea_garbage_and_checksum_errors_counted_never_raised():
+    gga = "GNGGA,120000.00,4723.8645200,N,00832.7356400,E,1,10,0.40,488.000,M,0.0,M,,"
+    good = nmea_sentence(gga)
+    bad = good.replace(b"488.000", b"489.000")  # checksum no longer matches
+    no_cs = b"$" + gga.encode() + b"\r\n"
+    nonsense = b"$GNGGA,xx,yy,zz*00\r\n" + b"$\xff\xfe*12\r\n" + b"$" + b"A" * 150 + b"\r\n"
+    clock, port = LockstepClock(), _Scripted(b"", chunk=13)
+    drv = GpsReceiver(port, clock=clock, protocol="nmea")
+    port.data += b"\x00\x01" + bad + no_cs + nonsense + good
+    got = []
+    for _ in range(300):
+        clock.advance_us(1000)
+        s = drv.read()
+        if s is not None:
+            got.append(s)
+    assert len(got) == 1 and got[0].lat_deg == pytest.approx(47 + 23.86452 / 60, abs=1e-9)
+    assert got[0].alt_amsl_m == 488.0 and got[0].satellites == 10
+    assert drv.checksum_errors >= 3 and drv.garbage_bytes > 100
+
+
+def test_pmtk_and_ubx_sentences_built_with_valid_checksums():
+    s = nmea_sentence("PMTK220,200")
+    assert s == b"$PMTK220,200*2C\r\n"
+    assert pynmea2.parse(s.decode().strip(), check=True)
+
+
+def test_ubx_fix_type_mapping():
+    assert ubx_fix_type(3, 1, 0, 0) == 3 and ubx_fix_type(2, 1, 0, 0) == 2
+    assert ubx_fix_type(3, 0, 0, 0) == 1  # gnssFixOK clear: not a fix
+    assert ubx_fix_type(1, 1, 0, 0) == 1  # dead reckoning only
+    assert ubx_fix_type(3, 1, 1, 0) == 4 and ubx_fix_type(3, 1, 1, 2) == 6 and ubx_fix_type(4, 1, 0, 1) == 5
+
+
+def test_bad_arguments_refused():
+    clock = LockstepClock()
+    with pytest.raises(ValueError):
+        GpsReceiver(_Scripted(b""), clock=clock, protocol="sirf")
+    with pytest.raises(ValueError):
+        GpsReceiver(_Scripted(b""), clock=clock, rate_hz=100.0)
