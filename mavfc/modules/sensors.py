@@ -2,13 +2,40 @@
 
 Kept apart from the IMU module so the gyro-rate path does not pay for devices that update at
 5-100 Hz.
+
+The magnetometer arrives in its chip frame and leaves in the body frame, corrected as PX4 does
+(:mod:`mavfc.lib.calibration`): hard iron ``CAL_MAG0_XOFF..``, soft iron ``CAL_MAG0_XSCALE..``
+(chip frame), then the mounting. ``CAL_MAG0_ROT`` = -1 (PX4's "internal") means the mag sits on the
+board and follows ``SENS_BOARD_ROT`` and the level trim; 0..40 is an external mag's own rotation.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
+from mavfc.lib.board_rotation import rotation_matrix
+from mavfc.lib.calibration import Correction, board_matrix
 from mavfc.modules.base import Module, ModuleContext
+from mavfc.modules.imu import BOARD_ROT, LEVEL_PARAMS, Affine, affine, apply_affine, param_vec
 from mavfc.msgs import BatteryStatus, SensorBaro, SensorGps, SensorMag
 from mavfc.params import Param
+
+MAG_ROT = Param("CAL_MAG0_ROT", -1, -1, 40, type="int",
+                description="external magnetometer rotation (PX4 enum); -1 = on the board (SENS_BOARD_ROT)")
+MAG_CAL_PARAMS = tuple(Param(f"CAL_MAG0_{a}OFF", 0.0, -5.0, 5.0, unit="gauss",
+                             description=f"magnetometer {a} hard-iron offset, chip frame, from calibration")
+                       for a in "XYZ") + \
+    tuple(Param(f"CAL_MAG0_{a}SCALE", 1.0, 0.2, 5.0, description=f"magnetometer {a} soft-iron scale, chip frame")
+          for a in "XYZ")
+
+
+def mag_correction(get: Callable[[str], float]) -> Correction:
+    """The magnetometer correction from the parameters (``get`` is ``Module.p``)."""
+    rot = int(get("CAL_MAG0_ROT"))
+    m = board_matrix(int(get("SENS_BOARD_ROT")), param_vec(get, "SENS_BOARD_{}_OFF")) if rot < 0 \
+        else rotation_matrix(rot)
+    return Correction(m, param_vec(get, "CAL_MAG0_{}OFF"), param_vec(get, "CAL_MAG0_{}SCALE"))
+
 
 _P0 = 101325.0
 
@@ -29,6 +56,7 @@ class SensorsModule(Module):
         Param("BAT1_N_CELLS", 4, 1, 14, "int", "", "Number of cells in series"),
         Param("BAT1_V_EMPTY", 3.5, 2.5, 4.0, unit="V", description="Cell voltage at empty"),
         Param("BAT1_V_CHARGED", 4.05, 3.5, 4.4, unit="V", description="Cell voltage when full"),
+        BOARD_ROT, *LEVEL_PARAMS, MAG_ROT, *MAG_CAL_PARAMS,
     )
 
     def __init__(self, ctx: ModuleContext) -> None:
@@ -37,12 +65,19 @@ class SensorsModule(Module):
         self._baro_pub = self.pub("sensor_baro")
         self._gps_pub = self.pub("sensor_gps")
         self._bat_pub = self.pub("battery_status")
+        self.mag_correction = Correction()
+        self._mag: Affine | None = None  # None: identity
+
+    def on_params(self) -> None:
+        self.mag_correction = mag_correction(self.p)
+        self._mag = None if self.mag_correction.identity else affine(self.mag_correction)
 
     def run(self) -> None:
         now = self.clock.now_us()
         hal = self.hal
         if hal.mag is not None and (m := hal.mag.read()) is not None:
-            self._mag_pub.publish(SensorMag(now, m.timestamp_sample_us, m.field_frd_gauss))
+            field = m.field_frd_gauss if self._mag is None else apply_affine(self._mag, m.field_frd_gauss)
+            self._mag_pub.publish(SensorMag(now, m.timestamp_sample_us, field))
         if hal.baro is not None and (b := hal.baro.read()) is not None:
             self._baro_pub.publish(SensorBaro(now, b.timestamp_sample_us, b.pressure_pa, b.temperature_c,
                                               pressure_altitude_m(b.pressure_pa)))
