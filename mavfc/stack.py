@@ -12,6 +12,7 @@ import mavfc.profiles  # noqa: F401  (registers the named gain profiles)
 from mavfc.modules.ahrs import AhrsModule
 from mavfc.modules.att_control import AttControlModule
 from mavfc.modules.base import Module
+from mavfc.modules.calibration import CalibrationModule
 from mavfc.modules.commander import CommanderModule
 from mavfc.modules.flight_mode_manager import FlightModeManagerModule
 from mavfc.modules.imu import ImuModule
@@ -42,6 +43,10 @@ def flight_modules(feedback: str = "sensors") -> list[type[Module]]:
         mods += [PositionEstimatorModule]  # after the AHRS: same sensor_imu pass, this sample's attitude
     mods += [FlightModeManagerModule, NavigatorModule, PosControlModule, AttControlModule, RateControlModule,
              MixerModule]
+    # 50 Hz, idle until the commander accepts a PREFLIGHT_CALIBRATION. It acts only on the commander's
+    # verdicts (vehicle_command_accepted), so it joins once the commander publishes them.
+    if feedback in ("sensors", "estimator") and "vehicle_command_accepted" in CommanderModule.PUBLISHES:
+        mods += [CalibrationModule]
     return mods
 
 

@@ -15,9 +15,9 @@ module undoes the correction in force with :meth:`Correction.invert`, so the imu
 modules need no second, raw output):
 
 * gyro: the mean of still samples (true rate zero);
-* accelerometer, six positions: per axis, a straight-line fit of the chip reading against the
-  gravity the axis should feel on each side (``raw = g_true / scale + offset``), PX4's
-  ``calculate_calibration_values`` restricted to the diagonal PX4 stores;
+* accelerometer, six positions: per axis, the two sides that put +g and -g on it give offset and
+  scale (``raw = g_true / scale + offset``), PX4's ``calculate_calibration_values`` restricted to
+  the diagonal PX4 stores;
 * level horizon: the tilt the accelerometer reports while the vehicle sits level, composed into
   the existing trim;
 * magnetometer: an axis-aligned ellipsoid fit (hard iron = centre, soft iron = per-axis scale,
@@ -97,6 +97,10 @@ class Correction(NamedTuple):
         o, s = self.offset, self.scale
         return (c[0] / s[0] + o[0], c[1] / s[1] + o[1], c[2] / s[2] + o[2])
 
+    def invert_rotation(self, v_body: Vec3) -> Vec3:
+        """A body-frame vector (gravity on a side) expressed on the chip axes."""
+        return _mv(transpose(self.matrix), v_body)
+
 
 def board_matrix(rotation: int, level_offsets_deg: Vec3 = (0.0, 0.0, 0.0)) -> Matrix3:
     """``R_level * R_board`` (PX4: ``Dcmf(Eulerf(offsets)) * get_rot_matrix(SENS_BOARD_ROT)``)."""
@@ -138,23 +142,25 @@ def detect_side(accel_body: Vec3, tolerance_m_s2: float = 2.0) -> str | None:
 
 def accel_six_position(means_chip: dict[str, Vec3], truth_chip: dict[str, Vec3]) -> tuple[Vec3, Vec3]:
     """Offsets and scales from the six sides' mean chip readings and the gravity each side puts on
-    the chip axes (``truth_chip``): per axis, least squares of ``raw = t / scale + offset``."""
+    the chip axes (``truth_chip``). Per axis, PX4's two-point form on the two sides that load it
+    most (``+g`` and ``-g``): ``raw = t / scale + offset`` through both. Why not a fit over all six:
+    on the four other sides the axis reads ``g sin(tilt)`` of however roughly the vehicle was held,
+    which would leak into the offset; on its own two sides the tilt only enters as ``cos(tilt)``."""
     if set(means_chip) != set(SIDES):
         raise CalibrationError(f"six sides needed, have {sorted(means_chip)}")
     offset, scale = [0.0, 0.0, 0.0], [1.0, 1.0, 1.0]
     for i in range(3):
-        ts = [truth_chip[s][i] for s in SIDES]
-        rs = [means_chip[s][i] for s in SIDES]
-        n = len(ts)
-        mt, mr = sum(ts) / n, sum(rs) / n
-        stt = sum((t - mt) ** 2 for t in ts)
-        if stt < G * G:  # the axis never pointed along gravity
+        hi = max(SIDES, key=lambda s: truth_chip[s][i])
+        lo = min(SIDES, key=lambda s: truth_chip[s][i])
+        t_hi, t_lo = truth_chip[hi][i], truth_chip[lo][i]
+        if t_hi - t_lo < G:  # no side put gravity along this axis
             raise CalibrationError(f"axis {'xyz'[i]} was not exercised")
-        gain = sum((t - mt) * (r - mr) for t, r in zip(ts, rs)) / stt
+        r_hi, r_lo = means_chip[hi][i], means_chip[lo][i]
+        gain = (r_hi - r_lo) / (t_hi - t_lo)
         if not 0.5 < gain < 2.0:
             raise CalibrationError(f"axis {'xyz'[i]} gain {gain:.3f} out of range")
         scale[i] = 1.0 / gain
-        offset[i] = mr - gain * mt
+        offset[i] = 0.5 * (r_hi + r_lo) - gain * 0.5 * (t_hi + t_lo)
     return (offset[0], offset[1], offset[2]), (scale[0], scale[1], scale[2])
 
 
