@@ -35,6 +35,7 @@ from mavfc.hal.base import GpsSample
 
 EPOCH = dt.datetime(2026, 12, 15, 12, 0, 0, tzinfo=dt.timezone.utc)
 _GPS_EPOCH = dt.datetime(1980, 1, 6, tzinfo=dt.timezone.utc)
+TX_BUFFER = 4096  # bytes (u-blox M8: 4 kB per port)
 
 
 class EmulatedGpsSerial:
@@ -61,6 +62,7 @@ class EmulatedGpsSerial:
         self._next_epoch_us = self._last_us + self.period_ms * 1000
         self._rng = random.Random(f"emulated-gps:{seed}")
         self.garbage_in = 0  # bytes written at the wrong baud
+        self.tx_overruns = 0  # messages dropped because the line is too slow for the output
         self.epochs = 0
         self.acks = 0
         self.naks = 0
@@ -125,6 +127,9 @@ class EmulatedGpsSerial:
             del self._host[:-65536]
 
     def _send(self, data: bytes) -> None:
+        if sum(len(c) for _, c in self._tx) + len(data) > TX_BUFFER:
+            self.tx_overruns += 1  # the receiver's transmit buffer is full: the message is lost
+            return
         self._tx.append((self.receiver_baud, data))
 
     # ------------------------------------------------------------------ configuration input

@@ -192,3 +192,23 @@ def test_bad_arguments_refused():
         GpsReceiver(_Scripted(b""), clock=clock, protocol="sirf")
     with pytest.raises(ValueError):
         GpsReceiver(_Scripted(b""), clock=clock, rate_hz=100.0)
+
+
+def test_serial_oserror_mid_flight_is_counted_not_raised():
+    clock, port, drv = make("ubx")
+    run(clock, drv, 1.0)
+
+    def broken(n=1):
+        raise OSError(5, "Input/output error")
+
+    port.read = broken
+    assert run(clock, drv, 0.5) == []
+    assert drv.io_errors > 0 and drv.health().errors >= drv.io_errors
+
+
+def test_too_much_output_for_9600_baud_overruns_the_receiver_buffer():
+    clock = LockstepClock()
+    port = EmulatedGpsSerial(lambda: truth(clock), clock.now_us, "nmea")
+    drv = GpsReceiver(port, clock=clock, protocol="nmea", rate_hz=10.0, baud=9600)  # ~3 kB/s into 960 B/s
+    samples = run(clock, drv, 10.0)
+    assert port.tx_overruns > 0 and len(samples) < 60  # far fewer than the 100 fixes asked for

@@ -257,3 +257,54 @@ def test_mag_calibration_recovers_hard_and_soft_iron():
     assert got_off == pytest.approx(offset, abs=5e-3)
     products = [ap.params.get(f"CAL_MAG0_{a}SCALE") * g for a, g in zip("XYZ", gain)]
     assert max(products) / min(products) == pytest.approx(1.0, abs=0.015)
+
+
+# --------------------------------------------------------------------------- the corrections applied downstream
+
+
+class _Fixed:
+    def __init__(self, sample):
+        self.sample = sample
+
+    def read(self):
+        return self.sample
+
+
+def _one_tick(hal, overrides=None):
+    clock = LockstepClock()
+    ap = Autopilot(hal, clock, [ImuModule, SensorsModule], param_overrides=overrides)
+    imu, mag = ap.bus.subscription("sensor_imu"), ap.bus.subscription("sensor_mag")
+    clock.advance_us(10_000)
+    ap.tick()
+    return ap, imu.latest(), mag.latest()
+
+
+def test_identity_defaults_publish_the_hal_sample_untouched():
+    s = ImuSample(1, (0.1, -0.2, 0.3), (0.5, 0.25, -9.7))
+    m = MagSample(1, (0.2, -0.05, 0.43))
+    _, imu, mag = _one_tick(Hal(imu=_Fixed(s), mag=_Fixed(m)))
+    assert imu.gyro_frd_rad_s is s.gyro_frd_rad_s and imu.accel_frd_m_s2 is s.accel_frd_m_s2
+    assert mag.field_frd_gauss is m.field_frd_gauss
+
+
+def test_board_rotation_offsets_scales_and_level_trim_applied():
+    from mavfc.lib.board_rotation import sensor_to_body
+    from mavfc.lib.calibration import board_matrix
+
+    s = ImuSample(1, (0.1, -0.2, 0.3), (0.5, 0.25, -9.7))
+    m = MagSample(1, (0.2, -0.05, 0.43))
+    over = {"SENS_BOARD_ROT": 2, "CAL_GYRO0_XOFF": 0.01, "CAL_ACC0_YOFF": 0.05, "CAL_ACC0_ZSCALE": 1.01,
+            "CAL_MAG0_XOFF": 0.02, "CAL_MAG0_YSCALE": 1.1}
+    ap, imu, mag = _one_tick(Hal(imu=_Fixed(s), mag=_Fixed(m)), over)
+    assert imu.gyro_frd_rad_s == pytest.approx(sensor_to_body(2, (0.09, -0.2, 0.3)))
+    assert imu.accel_frd_m_s2 == pytest.approx(sensor_to_body(2, (0.5, 0.2, -9.7 * 1.01)))
+    assert mag.field_frd_gauss == pytest.approx(sensor_to_body(2, (0.18, -0.055, 0.43)))  # internal: board rot
+    ap.params.set("CAL_MAG0_ROT", 4)  # external mag, yaw 180, whatever the board does
+    ap.params.set("SENS_BOARD_X_OFF", 1.0)
+    ap.clock.advance_us(10_000)
+    ap.tick()
+    got = ap.bus.latest("sensor_mag").field_frd_gauss
+    assert got == pytest.approx(sensor_to_body(4, (0.18, -0.055, 0.43)))
+    level = board_matrix(2, (1.0, 0.0, 0.0))
+    want = tuple(sum(level[i][j] * v for j, v in enumerate((0.09, -0.2, 0.3))) for i in range(3))
+    assert ap.bus.latest("sensor_imu").gyro_frd_rad_s == pytest.approx(want)
