@@ -15,7 +15,8 @@ msb, lsb, xlsb; 20 bits each), trim 0x88..0x9F little-endian.
 
 ``read()`` polls no faster than the chip converts (measurement time plus standby, from the
 datasheet's maximum timings), so a 100 Hz sensors module neither re-reads stale registers nor
-wastes bus time.
+wastes bus time. Samples are stamped with the time the pressure describes, not the read time
+(see ``sample_age_us``): in normal mode with the IIR on, that is over 100 ms earlier.
 """
 
 from __future__ import annotations
@@ -160,8 +161,13 @@ class Bmp280:
         self.ctrl_meas = (OVERSAMPLING_CODES[temperature_oversampling] << 5) | \
             (OVERSAMPLING_CODES[pressure_oversampling] << 2) | MODE_NORMAL
         self.config = (STANDBY_CODES[float(standby_ms)] << 5) | (IIR_CODES[iir_coefficient] << 2)
-        self.period_us = measurement_time_us(temperature_oversampling, pressure_oversampling) + \
-            int(standby_ms * 1000)
+        t_meas = measurement_time_us(temperature_oversampling, pressure_oversampling)
+        self.period_us = t_meas + int(standby_ms * 1000)
+        # How old the pressure is, on average, when read: half a conversion, half a period (the read
+        # falls anywhere after the last conversion ended) and the IIR filter's group delay of
+        # (coefficient - 1) conversions. The sample is stamped that much earlier, so the estimator
+        # (which fuses the baro at its sample time) sees a ramp where it really was.
+        self.sample_age_us = t_meas // 2 + self.period_us // 2 + max(iir_coefficient - 1, 0) * self.period_us
         self.trim: Trim | None = None
         self._next_us = 0
         try:
@@ -224,7 +230,7 @@ class Bmp280:
         temp, p_q24_8, _ = compensate_int(self.trim, adc_t, adc_p)
         if p_q24_8 == 0:
             return None
-        return BaroSample(now, p_q24_8 / 256.0, temp / 100.0)
+        return BaroSample(now - self.sample_age_us, p_q24_8 / 256.0, temp / 100.0)
 
     def health(self) -> DeviceHealth:
         return self.dev.health()

@@ -15,9 +15,11 @@ for real:
   reach the host as garbage. Output drains at ``baud / 10`` bytes per second on ``clock_us``, so
   a fast rate at 9600 baud overruns as it would.
 
-``feed()`` is called once per navigation epoch and returns the simulator's current GPS solution
-(:class:`mavfc.hal.base.GpsSample`), or ``None`` when the receiver has no fix. Messages are
-generated with pyubx2 and pynmea2, not by hand.
+``feed()`` returns the simulator's current GPS solution (:class:`mavfc.hal.base.GpsSample`, as the
+GPS model delivers it, latency included), or ``None`` when the receiver has no fix. It is polled
+on every port access (keep it cheap): a solution with a new ``timestamp_sample_us`` goes out at
+the next due epoch, and the epochs lock onto the model's, so the receiver adds only the line's
+time to the model's latency. Messages are generated with pyubx2 and pynmea2, not by hand.
 """
 
 from __future__ import annotations
@@ -61,6 +63,9 @@ class EmulatedGpsSerial:
         self._last_us = clock_us()
         self._next_epoch_us = self._last_us + self.period_ms * 1000
         self._rng = random.Random(f"emulated-gps:{seed}")
+        self._last_fix_stamp: int | None = None
+        self._seen_stamp: int | None = None  # newest solution the feed has shown, and since when
+        self._seen_us = self._last_us
         self.garbage_in = 0  # bytes written at the wrong baud
         self.tx_overruns = 0  # messages dropped because the line is too slow for the output
         self.epochs = 0
@@ -104,9 +109,10 @@ class EmulatedGpsSerial:
     # ------------------------------------------------------------------ time
     def _pump(self) -> None:
         now = self.clock_us()
-        while now >= self._next_epoch_us:
-            self._epoch(self._next_epoch_us)
-            self._next_epoch_us += self.period_ms * 1000
+        if now >= self._next_epoch_us:
+            self._epoch(now)
+        else:
+            self._watch_feed(now)
         elapsed = now - self._last_us
         self._last_us = now
         self._tx_credit = min(self._tx_credit + elapsed * 1e-6 * self.receiver_baud / 10.0, 4096.0)
@@ -125,6 +131,13 @@ class EmulatedGpsSerial:
                 self._tx.pop(0)
         if len(self._host) > 65536:  # the host's kernel buffer overflows: oldest bytes lost
             del self._host[:-65536]
+
+    def _watch_feed(self, now: int) -> None:
+        """Between epochs: note when the model's next solution appears (for the epoch phase)."""
+        fix = self.feed()
+        stamp = None if fix is None else fix.timestamp_sample_us
+        if stamp != self._seen_stamp:
+            self._seen_stamp, self._seen_us = stamp, now
 
     def _send(self, data: bytes) -> None:
         if sum(len(c) for _, c in self._tx) + len(data) > TX_BUFFER:
@@ -211,8 +224,22 @@ class EmulatedGpsSerial:
 
     # ------------------------------------------------------------------ output
     def _epoch(self, t_us: int) -> None:
-        self.epochs += 1
+        """An epoch is due. The solution goes out when the simulator's GPS model has a new one, and
+        the next epoch is scheduled one period after that solution *appeared* (so the output locks
+        onto the model's own epochs and the receiver adds only the line's time to the model's
+        latency, which is what the estimator is told). No new solution within a period: the last
+        one is repeated, as a receiver coasts."""
         fix = self.feed()
+        period = self.period_ms * 1000
+        stamp = None if fix is None else fix.timestamp_sample_us
+        if stamp != self._seen_stamp:
+            self._seen_stamp, self._seen_us = stamp, t_us
+        if fix is not None and stamp == self._last_fix_stamp and t_us - self._next_epoch_us < period:
+            return  # nothing new yet: wait for it
+        self._last_fix_stamp = stamp
+        waited = t_us - self._seen_us if fix is not None else 0
+        self._next_epoch_us = t_us + period - min(waited, period // 2)
+        self.epochs += 1
         utc = EPOCH + dt.timedelta(microseconds=t_us)
         if self.out_ubx and self.nav_pvt:
             self._send(self._nav_pvt(fix, utc))
