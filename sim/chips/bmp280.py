@@ -88,6 +88,7 @@ class Bmp280Chip(RegisterFile):
         self._filtered: tuple[float, float] | None = None  # IIR state (adc_P, adc_T)
         self._next_us: int | None = None  # next conversion end in normal mode
         self._forced_due_us: int | None = None
+        self._last_feed: tuple[int, float, float] | None = None  # (time, pressure, temperature)
 
     # ------------------------------------------------------------------ timing
     def _fields(self) -> tuple[int, int, int, int, int]:
@@ -95,25 +96,40 @@ class Bmp280Chip(RegisterFile):
         return _OSRS[meas >> 5], _OSRS[(meas >> 2) & 7], meas & 3, _IIR[(cfg >> 2) & 7], _STANDBY_US[cfg >> 5]
 
     def _advance(self) -> None:
-        """Run every conversion that has finished by now."""
+        """Run every conversion that has finished by now, each on the fed value at its midpoint
+        (interpolated between the previous bus access and this one: the emulator is only woken by
+        the driver, but a real chip converts on its own schedule, and its IIR steps once per
+        conversion)."""
         now = self.clock_us()
         osrs_t, osrs_p, mode, _, standby = self._fields()
+        t_meas = measurement_time_us(osrs_t, osrs_p)
+        due: list[int] = []
         if self._forced_due_us is not None and now >= self._forced_due_us:
+            due.append(self._forced_due_us)
             self._forced_due_us = None
-            self._convert()
             self.regs[REG_CTRL_MEAS] &= 0xFC  # back to sleep after a forced conversion
         if mode == 3:
-            period = measurement_time_us(osrs_t, osrs_p) + standby
+            period = t_meas + standby
             if self._next_us is None:
-                self._next_us = now + measurement_time_us(osrs_t, osrs_p)
-            if now >= self._next_us:
-                self._convert()
-                self._next_us = now + period if now - self._next_us > period else self._next_us + period
+                self._next_us = now + t_meas
+            if now - self._next_us > 64 * period:  # long unpolled: only the last few matter
+                self._next_us = now - 8 * period
+            while self._next_us <= now:
+                due.append(self._next_us)
+                self._next_us += period
+        if not due:
+            return
+        p_now, t_now = self.feed()
+        t0, p0, temp0 = self._last_feed if self._last_feed is not None else (now, p_now, t_now)
+        for end in due:
+            mid = end - t_meas // 2
+            w = 1.0 if now <= t0 else min(1.0, max(0.0, (mid - t0) / (now - t0)))
+            self._convert(p0 + w * (p_now - p0), temp0 + w * (t_now - temp0))
+        self._last_feed = (now, p_now, t_now)
 
-    def _convert(self) -> None:
+    def _convert(self, pressure_pa: float, temp_c: float) -> None:
         self.conversions += 1
         osrs_t, osrs_p, _, coeff, _ = self._fields()
-        pressure_pa, temp_c = self.feed()
         adc_t = raw_temperature(self.trim, temp_c)
         t_int = int(round(adc_t))
         adc_p = raw_pressure(self.trim, t_int, pressure_pa)
