@@ -36,6 +36,7 @@ UBX_SYNC = b"\xb5\x62"
 MAX_UBX_PAYLOAD = 1024
 MAX_NMEA_LEN = 100  # 82 by the standard; some receivers' proprietary sentences are longer
 MAX_BUFFER = 8192
+SWITCH_PAUSE_US = 20_000  # the receiver applies a port change after the message; give it time
 KNOTS_TO_M_S = 1852.0 / 3600.0
 NMEA_UERE_M = 2.5  # HDOP -> eph: NMEA has no accuracy estimate (GST aside); a typical UERE
 CANDIDATE_BAUDS = (9600, 38400, 57600, 115200, 230400)
@@ -90,6 +91,7 @@ class GpsReceiver:
         self.configured = False
         self._candidate = -1
         self._deadline_us = 0
+        self._config_due_us: int | None = None
         self._pending_acks: set[tuple[int, int]] = set()
         self._last_fix_us: int | None = None
         self._last_msg_us = clock.now_us()
@@ -108,23 +110,39 @@ class GpsReceiver:
             self.io_errors += 1
 
     def _start_attempt(self) -> None:
+        """Step 1 of an attempt: the port change, sent at the candidate rate. The rest follows in
+        :meth:`_send_config` once the receiver has had ``SWITCH_PAUSE_US`` to change its rate."""
         self._candidate = (self._candidate + 1) % len(self._bauds)
         self.config_attempts += 1
         self.configured = False
-        try:
-            self.port.baudrate = self._bauds[self._candidate]
-        except (OSError, ValueError):
-            self.io_errors += 1
+        self._set_baud(self._bauds[self._candidate])
         if self.protocol == "ubx":
             self._write(UBXMessage("CFG", "CFG-PRT", SET, portID=1, charLen=3, parity=4, nStopBits=0,
                                    baudRate=self.baud, inUBX=1, inNMEA=1, outUBX=1, outNMEA=0).serialize())
         else:
             self._write(nmea_sentence(f"PMTK251,{self.baud}"))
+        flush = getattr(self.port, "flush", None)  # pyserial: wait until the bytes are on the wire
+        if flush is not None:
+            try:
+                flush()
+            except OSError:
+                self.io_errors += 1
+        self._set_baud(self.baud)
+        self._drain_input()  # whatever arrived at the old rate is noise at the new one
+        now = self.clock.now_us()
+        self._config_due_us = now + SWITCH_PAUSE_US
+        self._pending_acks = set()
+        self._deadline_us = now + SWITCH_PAUSE_US + self._ack_timeout_us
+
+    def _set_baud(self, baud: int) -> None:
         try:
-            self.port.baudrate = self.baud
+            self.port.baudrate = baud
         except (OSError, ValueError):
             self.io_errors += 1
-        self._drain_input()  # whatever arrived at the old rate is noise at the new one
+
+    def _send_config(self) -> None:
+        """Step 2, at the new rate: navigation rate and message selection, then wait for the ACKs."""
+        self._config_due_us = None
         period_ms = int(round(1000.0 / self.rate_hz))
         if self.protocol == "ubx":
             self._write(UBXMessage("CFG", "CFG-RATE", SET, measRate=period_ms, navRate=1, timeRef=1).serialize())
@@ -134,7 +152,6 @@ class GpsReceiver:
             self._write(nmea_sentence(f"PMTK220,{period_ms}"))
             self._write(nmea_sentence(f"PMTK314,{PMTK_OUTPUT}"))
             self._pending_acks = {(220, 0), (314, 0)}
-        self._deadline_us = self.clock.now_us() + self._ack_timeout_us
 
     def _drain_input(self) -> None:
         try:
@@ -164,10 +181,12 @@ class GpsReceiver:
             self.io_errors += 1
             data = b""
         newest: GpsSample | None = None
+        if self._config_due_us is not None and now >= self._config_due_us:
+            self._send_config()
         if data:
             self._buf += data
             newest = self._parse(now)
-        if not self.configured and now >= self._deadline_us:
+        if not self.configured and self._config_due_us is None and now >= self._deadline_us:
             if self._last_fix_us is not None and now - self._last_fix_us < self._stale_us:
                 self.configured = True  # fixes flow although nothing was acknowledged (NMEA-only receiver)
             else:
@@ -214,7 +233,11 @@ class GpsReceiver:
                     i += 2
                     continue
                 i = end
-                sample = self._on_ubx(msg, now)
+                try:
+                    sample = self._on_ubx(msg, now)
+                except (ValueError, TypeError, AttributeError):  # a field missing or of the wrong type
+                    self.parse_errors += 1
+                    sample = None
             elif b == 0x24:  # '$'
                 nl = buf.find(b"\n", i, i + MAX_NMEA_LEN)
                 if nl < 0:
@@ -249,7 +272,7 @@ class GpsReceiver:
         if ident != "NAV-PVT":
             return None
         fix = ubx_fix_type(msg.fixType, msg.gnssFixOk, msg.diffSoln, msg.carrSoln)
-        if msg.invalidLlh:
+        if getattr(msg, "invalidLlh", 0):
             fix = 1
         sample = GpsSample(now, float(msg.lat), float(msg.lon), msg.hMSL * 1e-3,
                            (msg.velN * 1e-3, msg.velE * 1e-3, msg.velD * 1e-3), fix, int(msg.numSV),

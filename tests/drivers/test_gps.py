@@ -11,10 +11,14 @@ from mavfc.hal.base import GpsSample
 from sim.chips.gps import EmulatedGpsSerial
 
 
-def truth(clock):
-    t = clock.now_us() * 1e-6
-    return GpsSample(clock.now_us(), 47.397742 + 2e-6 * t, 8.545594 - 1e-6 * t, 488.0 + 0.5 * t,
+def truth_at(t_us):
+    t = t_us * 1e-6
+    return GpsSample(t_us, 47.397742 + 2e-6 * t, 8.545594 - 1e-6 * t, 488.0 + 0.5 * t,
                      (0.25, -0.4, -0.5), 3, 14, 0.7, 1.1)
+
+
+def truth(clock):
+    return truth_at(clock.now_us())
 
 
 def make(protocol="ubx", feed=None, **kw):
@@ -49,16 +53,16 @@ def test_boot_configures_baud_rate_and_messages(protocol):
 def test_fix_decoded_as_fed(protocol):
     clock, _, drv = make(protocol)
     s = run(clock, drv, 2.0)[-1]
-    want = truth(clock)  # the epoch and this poll are on the same 10 ms step
+    want = truth_at(s.timestamp_sample_us)  # stamped on arrival: the epoch plus the line's time
     assert s.lat_deg == pytest.approx(want.lat_deg, abs=2e-7) and s.lon_deg == pytest.approx(want.lon_deg, abs=2e-7)
-    assert s.alt_amsl_m == pytest.approx(want.alt_amsl_m, abs=2e-3)
+    assert s.alt_amsl_m == pytest.approx(want.alt_amsl_m, abs=0.01)  # 10 ms at 0.5 m/s, at most
     assert s.fix_type == 3 and s.satellites == 14
     vn, ve, vd = s.vel_ned_m_s
     assert (vn, ve) == pytest.approx((0.25, -0.4), abs=2e-3)
     # UBX carries vertical velocity; NMEA has none and the driver differences the altitude
     assert vd == pytest.approx(-0.5, abs=1e-3 if protocol == "ubx" else 0.03)
     assert s.eph_m == pytest.approx(0.7, abs=0.02) and s.epv_m == pytest.approx(1.1, abs=0.02)
-    assert s.timestamp_sample_us == clock.now_us()  # stamped on arrival, like the simulator's GPS
+    assert clock.now_us() - 200_000 < s.timestamp_sample_us <= clock.now_us()
 
 
 def test_restart_with_receiver_already_switched_to_the_fast_baud():
@@ -212,3 +216,21 @@ def test_too_much_output_for_9600_baud_overruns_the_receiver_buffer():
     drv = GpsReceiver(port, clock=clock, protocol="nmea", rate_hz=10.0, baud=9600)  # ~3 kB/s into 960 B/s
     samples = run(clock, drv, 10.0)
     assert port.tx_overruns > 0 and len(samples) < 60  # far fewer than the 100 fixes asked for
+
+
+def test_port_change_first_then_the_rest_after_a_pause_at_the_new_baud():
+    bauds = []
+
+    class Recording(_Scripted):
+        baudrate = property(lambda self: bauds[-1] if bauds else 9600, lambda self, b: bauds.append(b))
+
+    clock, port = LockstepClock(), Recording(b"")
+    bauds.clear()  # the constructor's own setting
+    drv = GpsReceiver(port, clock=clock, baud=115200, boot_baud=9600)
+    assert [w[2:4] for w in port.written] == [b"\x06\x00"] and bauds == [9600, 115200]  # CFG-PRT at 9600
+    clock.advance_us(10_000)
+    drv.read()
+    assert len(port.written) == 1  # the receiver is still switching
+    clock.advance_us(15_000)
+    drv.read()
+    assert [w[2:4] for w in port.written[1:]] == [b"\x06\x08", b"\x06\x01"]  # CFG-RATE, CFG-MSG at 115200
