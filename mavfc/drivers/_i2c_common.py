@@ -44,7 +44,11 @@ class I2cDevice:
         self.failed = False  # fail_after consecutive errors seen; cleared by a successful re-init
         self.failures = 0  # how many times the device was declared failed
         self.present = False  # identified at least once
+        self.started_us = 0
+        self._reinit_us = -(1 << 62)
+        self.reinits = 0  # configurations after boot (after a failure or a silence)
         self.reason = ""
+        self.last_sample_us: int | None = None  # when the last good sample was read
         self._last_raw: Sequence[int] | None = None
         self._same_count = 0
         self.stuck = False
@@ -60,6 +64,23 @@ class I2cDevice:
         self.bus.write_byte_data(self.address, register, value & 0xFF)
 
     # ------------------------------------------------------------------ bookkeeping
+    def start(self, now_us: int) -> None:
+        """The chip was identified and configured."""
+        self.present = True
+        self.started_us = now_us
+
+    def needs_reinit(self, now_us: int, timeout_us: int) -> bool:
+        """Failed (every poll retries), or silent for ``timeout_us`` (a brown-out leaves a chip
+        answering but idle; retried at most once per ``timeout_us``): configure it again."""
+        if self.failed:
+            return True
+        silent = now_us - (self.last_sample_us or self.started_us) > timeout_us
+        if not silent or now_us - self._reinit_us < timeout_us:
+            return False
+        self._reinit_us = now_us
+        self.reinits += 1
+        return True
+
     def count_error(self, exc: OSError) -> None:
         self.errors += 1
         self.consecutive_errors += 1
@@ -76,7 +97,9 @@ class I2cDevice:
         self.failed = False
         self.reason = ""
 
-    def check_stuck(self, raw: Sequence[int]) -> None:
+    def check_stuck(self, raw: Sequence[int], now_us: int) -> None:
+        """A new sample arrived (its raw words): note the time and whether it is frozen."""
+        self.last_sample_us = now_us
         if raw == self._last_raw:
             self._same_count += 1
             if self._same_count >= self.stuck_after and not self.stuck:
@@ -86,10 +109,18 @@ class I2cDevice:
             self.stuck = False
             self._last_raw = raw
 
-    def health(self, extra_reason: str = "") -> DeviceHealth:
-        healthy = self.present and not self.failed and not self.stuck and not extra_reason
-        reason = self.reason or (f"{self.chip}: stuck, {self._same_count} identical samples" if self.stuck
-                                 else extra_reason)
+    def health(self, now_us: int, timeout_us: int) -> DeviceHealth:
+        """Failed, stuck, or silent for ``timeout_us`` (a chip that stopped converting raises no
+        bus error: only the missing samples show it)."""
+        if self.reason:
+            reason = self.reason
+        elif self.stuck:
+            reason = f"{self.chip}: stuck, {self._same_count} identical samples"
+        elif self.present and now_us - (self.last_sample_us or self.started_us) > timeout_us:
+            reason = f"{self.chip}: no data for {timeout_us / 1e6:.1f} s"
+        else:
+            reason = ""
+        healthy = self.present and not self.failed and not reason
         return DeviceHealth(self.name, self.chip, self.present, True, healthy, self.errors, "" if healthy else reason)
 
 

@@ -157,6 +157,7 @@ class Bmp280:
             raise ValueError("BMP280 pressure_oversampling 0 would skip the pressure measurement")
         self.dev = I2cDevice(bus, address, name, "bmp280", fail_after=fail_after, stuck_after=stuck_after)
         self.clock = clock
+        self.data_timeout_us = 500_000  # no sample for this long: unhealthy
         self._sleep = sleep
         self.ctrl_meas = (OVERSAMPLING_CODES[temperature_oversampling] << 5) | \
             (OVERSAMPLING_CODES[pressure_oversampling] << 2) | MODE_NORMAL
@@ -175,7 +176,7 @@ class Bmp280:
         except OSError as exc:
             self.dev.count_error(exc)
             raise DriverError(f"BMP280 at 0x{address:02x} on the I2C bus does not answer: {exc}") from exc
-        self.dev.present = True
+        self.dev.start(clock.now_us())
 
     def _configure(self) -> None:
         """Identify, reset, read the trim, configure (config first: the datasheet says writes to
@@ -209,7 +210,7 @@ class Bmp280:
             return None
         self._next_us = now + self.period_us
         dev = self.dev
-        if dev.failed:  # try to bring it back: it may have lost its configuration
+        if dev.needs_reinit(now, self.data_timeout_us):  # failed or silent: re-configure
             try:
                 self._configure()
             except (OSError, DriverError) as exc:
@@ -225,7 +226,7 @@ class Bmp280:
         adc_t = (raw[3] << 12) | (raw[4] << 4) | (raw[5] >> 4)
         if adc_p == SKIPPED or adc_t == SKIPPED:  # no conversion yet
             return None
-        dev.check_stuck((adc_p, adc_t))
+        dev.check_stuck((adc_p, adc_t), now)
         assert self.trim is not None
         temp, p_q24_8, _ = compensate_int(self.trim, adc_t, adc_p)
         if p_q24_8 == 0:
@@ -233,4 +234,4 @@ class Bmp280:
         return BaroSample(now - self.sample_age_us, p_q24_8 / 256.0, temp / 100.0)
 
     def health(self) -> DeviceHealth:
-        return self.dev.health()
+        return self.dev.health(self.clock.now_us(), self.data_timeout_us)

@@ -48,13 +48,14 @@ class Hmc5883l:
         self.crb = gain << 5
         self.dev = I2cDevice(bus, address, name, "hmc5883l", fail_after=fail_after, stuck_after=stuck_after)
         self.clock = clock
+        self.data_timeout_us = 500_000  # no sample for this long: unhealthy
         self.overflows = 0
         try:
             self._configure()
         except OSError as exc:
             self.dev.count_error(exc)
             raise DriverError(f"HMC5883L at 0x{address:02x} on the I2C bus does not answer: {exc}") from exc
-        self.dev.present = True
+        self.dev.start(clock.now_us())
 
     def _configure(self) -> None:
         ident = bytes(self.dev.read_block(REG_ID, 3))
@@ -70,7 +71,7 @@ class Hmc5883l:
 
     def read(self) -> MagSample | None:
         dev = self.dev
-        if dev.failed:
+        if dev.needs_reinit(self.clock.now_us(), self.data_timeout_us):  # failed or silent: re-configure
             try:
                 self._configure()
             except (OSError, DriverError) as exc:
@@ -89,9 +90,9 @@ class Hmc5883l:
         if OVERFLOW in (x, y, z):
             self.overflows += 1
             return None
-        dev.check_stuck((x, y, z))
+        dev.check_stuck((x, y, z), self.clock.now_us())
         k = 1.0 / self.lsb_per_gauss
         return MagSample(self.clock.now_us(), (x * k, y * k, z * k))
 
     def health(self) -> DeviceHealth:
-        return self.dev.health()
+        return self.dev.health(self.clock.now_us(), self.data_timeout_us)

@@ -51,6 +51,7 @@ class Qmc5883l:
         self.cntl1 = (OSRS[oversampling] << 6) | (rng << 4) | (ODRS[odr_hz] << 2) | MODE_CONTINUOUS
         self.dev = I2cDevice(bus, address, name, "qmc5883l", fail_after=fail_after, stuck_after=stuck_after)
         self.clock = clock
+        self.data_timeout_us = 500_000  # no sample for this long: unhealthy
         self._sleep = sleep
         self.overflows = 0  # samples dropped because an axis saturated (OVL)
         self.data_overruns = 0  # DOR: the chip overwrote data we had not read (polling too slowly)
@@ -59,7 +60,7 @@ class Qmc5883l:
         except OSError as exc:
             self.dev.count_error(exc)
             raise DriverError(f"QMC5883L at 0x{address:02x} on the I2C bus does not answer: {exc}") from exc
-        self.dev.present = True
+        self.dev.start(clock.now_us())
 
     def _configure(self) -> None:
         chip_id = self.dev.read_byte(REG_CHIP_ID)
@@ -77,7 +78,7 @@ class Qmc5883l:
 
     def read(self) -> MagSample | None:
         dev = self.dev
-        if dev.failed:
+        if dev.needs_reinit(self.clock.now_us(), self.data_timeout_us):  # failed or silent: re-configure
             try:
                 self._configure()
             except (OSError, DriverError) as exc:
@@ -98,9 +99,9 @@ class Qmc5883l:
             self.overflows += 1
             return None
         x, y, z = s16_le(raw[0], raw[1]), s16_le(raw[2], raw[3]), s16_le(raw[4], raw[5])
-        dev.check_stuck((x, y, z))
+        dev.check_stuck((x, y, z), self.clock.now_us())
         k = 1.0 / self.lsb_per_gauss
         return MagSample(self.clock.now_us(), (x * k, y * k, z * k))
 
     def health(self) -> DeviceHealth:
-        return self.dev.health()
+        return self.dev.health(self.clock.now_us(), self.data_timeout_us)

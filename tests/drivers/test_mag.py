@@ -161,3 +161,17 @@ def test_stuck_mag_declared():
     chip.feed = lambda: (0.3, 0.0, 0.4)
     run(clock, drv, 0.1)
     assert drv.health().healthy
+
+
+@pytest.mark.parametrize("kind", ["qmc", "hmc"])
+def test_chip_that_stops_converting_is_declared_silent_then_reconfigured(kind):
+    clock, bus, chip, drv = make(kind)
+    run(clock, drv, 0.3)
+    assert drv.health().healthy
+    chip.regs[0x09 if kind == "qmc" else 0x02] = 0x00 if kind == "qmc" else 0x03  # standby / idle (a brown-out)
+    reasons = []
+    for _ in range(80):
+        run(clock, drv, 0.01)
+        reasons.append(drv.health().reason)
+    assert any("no data for 0.5 s" in r for r in reasons)  # silent: no bus error shows it, the clock does
+    assert drv.health().healthy and drv.dev.reinits == 1 and drv.health().errors == 0  # configured again
