@@ -1,6 +1,8 @@
 """GPS receiver driver against the emulated u-blox / MTK receiver: boot configuration and baud
 switch, UBX NAV-PVT and NMEA decoding, garbage and checksum errors, silence and reconfiguration."""
 
+import math
+
 import pynmea2
 import pytest
 from pyubx2 import GET, UBXMessage
@@ -234,3 +236,79 @@ def test_port_change_first_then_the_rest_after_a_pause_at_the_new_baud():
     clock.advance_us(15_000)
     drv.read()
     assert [w[2:4] for w in port.written[1:]] == [b"\x06\x08", b"\x06\x01"]  # CFG-RATE, CFG-MSG at 115200
+
+
+# --------------------------------------------------------------------------- in the loop
+
+
+class _Latest:
+    """Feed for an emulator: the simulator's newest sample of one sensor, held between samples."""
+
+    def __init__(self, source, convert):
+        self.source, self.convert, self.last = source, convert, None
+
+    def __call__(self):
+        s = self.source.read()
+        if s is not None:
+            self.last = s
+        return None if self.last is None else self.convert(self.last)
+
+
+def _fly_estimator(protocol):
+    """The estimator SIL flight (takeoff to 2 m, a 2 m x 2 m step), with or without the slow sensors
+    going through these drivers and their emulators; returns the estimate's horizontal and vertical
+    error RMS over the second half."""
+    from mavfc.drivers.bmp280 import Bmp280
+    from mavfc.drivers.qmc5883l import Qmc5883l
+    from mavfc.msgs import NavState
+    from sim.chips.bmp280 import Bmp280Chip
+    from sim.chips.i2c import EmulatedI2CBus
+    from sim.chips.qmc5883l import Qmc5883lChip
+    from sim.experiments import Pilot
+    from sim.sil import Sil, SilConfig
+
+    sil = Sil(SilConfig(feedback="estimator", seed=0))
+    sim, hal, clock = sil.sim, sil.sim.hal(), sil.clock
+    drivers = ()
+    if protocol is not None:
+        bus = EmulatedI2CBus()
+        bus.attach(0x76, Bmp280Chip(_Latest(sim._baro_src, lambda b: (b.pressure_pa, b.temperature_c)), clock.now_us))
+        bus.attach(0x0D, Qmc5883lChip(_Latest(sim._mag_src, lambda m: m.field_frd_gauss), clock.now_us))
+        port = EmulatedGpsSerial(_Latest(sim._gps_src, lambda g: g), clock.now_us, protocol)
+        hal.baro = Bmp280(bus, clock=clock, sleep=lambda s: None)
+        hal.mag = Qmc5883l(bus, clock=clock, sleep=lambda s: None)
+        hal.gps = GpsReceiver(port, clock=clock, protocol=protocol, rate_hz=10.0)
+        drivers = (hal.baro, hal.mag, hal.gps)
+    pilot = Pilot(sil)
+    lpos = sil.bus.subscription("vehicle_local_position")
+    errors = []
+
+    def run(seconds):
+        for k in range(int(seconds * 250)):
+            sil.step()
+            if k % 25 == 0:
+                pilot.refresh()
+            m = lpos.update()
+            if m is not None and sil.t_s > 9.0:
+                p = sim.state.position_ned
+                errors.append((math.hypot(p[0] - m.position_ned_m[0], p[1] - m.position_ned_m[1]),
+                               p[2] - m.position_ned_m[2]))
+
+    run(0.5)
+    pilot.set(position_ned_m=(0.0, 0.0, -2.0), yaw_rad=0.0)
+    pilot.mode(NavState.POSCTL)
+    pilot.arm()
+    run(8.0)
+    pilot.set(position_ned_m=(2.0, 2.0, -2.0))
+    run(10.0)
+    rms = [math.sqrt(sum(e[i] ** 2 for e in errors) / len(errors)) for i in (0, 1)]
+    return rms, [d.health() for d in drivers]
+
+
+def test_estimator_flies_on_these_drivers_nearly_as_on_the_simulator_hal():
+    """Stamping matters: a baro stamped at the read (175 ms late with the IIR) or a GPS epoch
+    drifting behind the model's tripled the horizontal error before they were fixed."""
+    (h0, v0), _ = _fly_estimator(None)
+    (h, v), health = _fly_estimator("ubx")
+    assert all(d.healthy for d in health), health
+    assert h < h0 + 0.015 and v < v0 + 0.01, ((h, v), (h0, v0))
