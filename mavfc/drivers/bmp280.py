@@ -178,19 +178,22 @@ class Bmp280:
             raise DriverError(f"BMP280 at 0x{address:02x} on the I2C bus does not answer: {exc}") from exc
         self.dev.start(clock.now_us())
 
-    def _configure(self) -> None:
+    def _configure(self, reset: bool = True) -> None:
         """Identify, reset, read the trim, configure (config first: the datasheet says writes to
-        ``config`` in normal mode may be ignored), then check what the chip holds."""
+        ``config`` in normal mode may be ignored), then check what the chip holds. In flight
+        (``reset=False``) the reset and its wait are skipped: a chip that browned out is already
+        at its power-on state, and the loop must not stall."""
         chip_id = self.dev.read_byte(REG_ID)
         if chip_id != CHIP_ID:
             extra = " (a BME280: same barometer, but this driver is for the BMP280)" if chip_id == BME280_ID else ""
             raise DriverError(f"BMP280 at 0x{self.dev.address:02x}: chip id 0x{chip_id:02x}, expected "
                               f"0x{CHIP_ID:02x}{extra}")
-        self.dev.write_byte(REG_RESET, RESET_WORD)
-        for _ in range(20):  # NVM copy after reset takes about 2 ms (status.im_update)
-            self._sleep(0.001)
-            if not self.dev.read_byte(REG_STATUS) & 0x01:
-                break
+        if reset:
+            self.dev.write_byte(REG_RESET, RESET_WORD)
+            for _ in range(20):  # NVM copy after reset takes about 2 ms (status.im_update)
+                self._sleep(0.001)
+                if not self.dev.read_byte(REG_STATUS) & 0x01:
+                    break
         trim = parse_trim(self.dev.read_block(REG_CALIB, 24))
         if trim.T1 == 0 or trim.P1 == 0:
             raise DriverError(f"BMP280 at 0x{self.dev.address:02x}: blank trim (dig_T1={trim.T1}, dig_P1={trim.P1})")
@@ -212,7 +215,7 @@ class Bmp280:
         dev = self.dev
         if dev.needs_reinit(now, self.data_timeout_us):  # failed or silent: re-configure
             try:
-                self._configure()
+                self._configure(reset=False)
             except (OSError, DriverError) as exc:
                 if isinstance(exc, OSError):
                     dev.count_error(exc)

@@ -62,13 +62,16 @@ class Qmc5883l:
             raise DriverError(f"QMC5883L at 0x{address:02x} on the I2C bus does not answer: {exc}") from exc
         self.dev.start(clock.now_us())
 
-    def _configure(self) -> None:
+    def _configure(self, reset: bool = True) -> None:
+        """Identify, soft-reset (at boot only: its 10 ms wait must not stall the loop in flight,
+        and a chip that browned out is at its power-on state anyway), configure, check."""
         chip_id = self.dev.read_byte(REG_CHIP_ID)
         if chip_id != CHIP_ID:
             raise DriverError(f"QMC5883L at 0x{self.dev.address:02x}: chip id 0x{chip_id:02x}, "
                               f"expected 0x{CHIP_ID:02x}")
-        self.dev.write_byte(REG_CNTL2, SOFT_RST)
-        self._sleep(0.01)  # power-on reset after SOFT_RST
+        if reset:
+            self.dev.write_byte(REG_CNTL2, SOFT_RST)
+            self._sleep(0.01)  # power-on reset after SOFT_RST
         self.dev.write_byte(REG_SET_RESET, 0x01)
         self.dev.write_byte(REG_CNTL1, self.cntl1)
         got = self.dev.read_byte(REG_CNTL1)
@@ -80,7 +83,7 @@ class Qmc5883l:
         dev = self.dev
         if dev.needs_reinit(self.clock.now_us(), self.data_timeout_us):  # failed or silent: re-configure
             try:
-                self._configure()
+                self._configure(reset=False)
             except (OSError, DriverError) as exc:
                 if isinstance(exc, OSError):
                     dev.count_error(exc)

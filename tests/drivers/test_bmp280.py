@@ -160,3 +160,18 @@ def test_samples_are_stamped_when_the_pressure_was_true(iir):
     at_stamp = [s.pressure_pa - ramp(s.timestamp_sample_us) for s in samples]
     # Pa: 20 ms of this ramp, 8 cm (stamping at the read would be off by 2 Pa without IIR, 35 with x16)
     assert abs(sum(at_stamp) / len(at_stamp)) < 1.0
+
+
+def test_in_flight_reconfiguration_never_sleeps():
+    sleeps = []
+    clock, bus = LockstepClock(), EmulatedI2CBus()
+    chip = Bmp280Chip(lambda: (99000.0, 20.0), clock.now_us)
+    bus.attach(0x76, chip)
+    drv = Bmp280(bus, clock=clock, sleep=sleeps.append)
+    at_boot = len(sleeps)
+    assert at_boot >= 1  # the reset's NVM copy is waited for at boot
+    bus.inject_errors(0x76, 5)
+    run(clock, drv, 0.3)
+    chip.on_write(REG_RESET, 0xB6)
+    run(clock, drv, 0.5)
+    assert drv.dev.failures == 1 and drv.health().healthy and len(sleeps) == at_boot
