@@ -92,6 +92,7 @@ class GpsReceiver:
         self._candidate = -1
         self._deadline_us = 0
         self._config_due_us: int | None = None
+        self._switch_due_us: int | None = None
         self._pending_acks: set[tuple[int, int]] = set()
         self._last_fix_us: int | None = None
         self._last_msg_us = clock.now_us()
@@ -110,29 +111,33 @@ class GpsReceiver:
             self.io_errors += 1
 
     def _start_attempt(self) -> None:
-        """Step 1 of an attempt: the port change, sent at the candidate rate. The rest follows in
-        :meth:`_send_config` once the receiver has had ``SWITCH_PAUSE_US`` to change its rate."""
+        """Step 1 of an attempt: the port change, sent at the candidate rate. Step 2 (our own
+        switch to ``baud``) waits until those bytes are on the wire, step 3 (:meth:`_send_config`)
+        another ``SWITCH_PAUSE_US`` for the receiver to change its rate: timed on the injected
+        clock, never by blocking (``flush()`` at 9600 baud would stall the loop for 30 ms)."""
         self._candidate = (self._candidate + 1) % len(self._bauds)
         self.config_attempts += 1
         self.configured = False
-        self._set_baud(self._bauds[self._candidate])
+        candidate = self._bauds[self._candidate]
+        self._set_baud(candidate)
         if self.protocol == "ubx":
-            self._write(UBXMessage("CFG", "CFG-PRT", SET, portID=1, charLen=3, parity=4, nStopBits=0,
-                                   baudRate=self.baud, inUBX=1, inNMEA=1, outUBX=1, outNMEA=0).serialize())
+            msg = UBXMessage("CFG", "CFG-PRT", SET, portID=1, charLen=3, parity=4, nStopBits=0,
+                             baudRate=self.baud, inUBX=1, inNMEA=1, outUBX=1, outNMEA=0).serialize()
         else:
-            self._write(nmea_sentence(f"PMTK251,{self.baud}"))
-        flush = getattr(self.port, "flush", None)  # pyserial: wait until the bytes are on the wire
-        if flush is not None:
-            try:
-                flush()
-            except OSError:
-                self.io_errors += 1
-        self._set_baud(self.baud)
-        self._drain_input()  # whatever arrived at the old rate is noise at the new one
+            msg = nmea_sentence(f"PMTK251,{self.baud}")
+        self._write(msg)
         now = self.clock.now_us()
-        self._config_due_us = now + SWITCH_PAUSE_US
+        self._switch_due_us = now + len(msg) * 10 * 1_000_000 // candidate + 2_000
+        self._config_due_us = None
         self._pending_acks = set()
-        self._deadline_us = now + SWITCH_PAUSE_US + self._ack_timeout_us
+        self._deadline_us = self._switch_due_us + SWITCH_PAUSE_US + self._ack_timeout_us
+
+    def _switch(self, now: int) -> None:
+        """Step 2: our side to the new rate; what arrived at the old one is noise now."""
+        self._switch_due_us = None
+        self._set_baud(self.baud)
+        self._drain_input()
+        self._config_due_us = now + SWITCH_PAUSE_US
 
     def _set_baud(self, baud: int) -> None:
         try:
@@ -141,7 +146,7 @@ class GpsReceiver:
             self.io_errors += 1
 
     def _send_config(self) -> None:
-        """Step 2, at the new rate: navigation rate and message selection, then wait for the ACKs."""
+        """Step 3, at the new rate: navigation rate and message selection, then wait for the ACKs."""
         self._config_due_us = None
         period_ms = int(round(1000.0 / self.rate_hz))
         if self.protocol == "ubx":
@@ -181,12 +186,15 @@ class GpsReceiver:
             self.io_errors += 1
             data = b""
         newest: GpsSample | None = None
+        if self._switch_due_us is not None and now >= self._switch_due_us:
+            self._switch(now)
         if self._config_due_us is not None and now >= self._config_due_us:
             self._send_config()
         if data:
             self._buf += data
             newest = self._parse(now)
-        if not self.configured and self._config_due_us is None and now >= self._deadline_us:
+        if not self.configured and self._switch_due_us is None and self._config_due_us is None \
+                and now >= self._deadline_us:
             if self._last_fix_us is not None and now - self._last_fix_us < self._stale_us:
                 self.configured = True  # fixes flow although nothing was acknowledged (NMEA-only receiver)
             else:

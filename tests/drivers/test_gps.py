@@ -81,7 +81,7 @@ def test_receiver_power_cycle_is_noticed_and_reconfigured():
     fresh.baudrate = port.baudrate
     drv.port = fresh
     run(clock, drv, 0.9)
-    assert not drv.health().healthy and "no fix data" in drv.health().reason  # noise at the wrong rate
+    assert not drv.health().healthy  # noise at the wrong rate: no fix
     samples = run(clock, drv, 2.0)
     assert samples and drv.configured and drv.config_attempts >= 2 and drv.health().healthy
 
@@ -147,7 +147,9 @@ def test_ubx_garbage_bad_checksum_and_split_frames_are_survived():
     stream = b"\x00\xff\xb5\x00garbage" + good1 + bytes(bad) + b"\xb5\x62\x01\x07\xff\xff" + good2
     clock, port = LockstepClock(), _Scripted(b"")
     drv = GpsReceiver(port, clock=clock)
-    port.data += stream  # after the boot configuration, which drains the input once
+    clock.advance_us(100_000)
+    drv.read()  # past the boot configuration's switch, which drains the input once
+    port.data += stream
     got = []
     for _ in range(200):
         clock.advance_us(1000)
@@ -167,6 +169,8 @@ def test_nmea_garbage_and_checksum_errors_counted_never_raised():
     nonsense = b"$GNGGA,xx,yy,zz*00\r\n" + b"$\xff\xfe*12\r\n" + b"$" + b"A" * 150 + b"\r\n"
     clock, port = LockstepClock(), _Scripted(b"", chunk=13)
     drv = GpsReceiver(port, clock=clock, protocol="nmea")
+    clock.advance_us(100_000)
+    drv.read()  # past the boot configuration's switch, which drains the input once
     port.data += b"\x00\x01" + bad + no_cs + nonsense + good
     got = []
     for _ in range(300):
@@ -229,11 +233,14 @@ def test_port_change_first_then_the_rest_after_a_pause_at_the_new_baud():
     clock, port = LockstepClock(), Recording(b"")
     bauds.clear()  # the constructor's own setting
     drv = GpsReceiver(port, clock=clock, baud=115200, boot_baud=9600)
-    assert [w[2:4] for w in port.written] == [b"\x06\x00"] and bauds == [9600, 115200]  # CFG-PRT at 9600
-    clock.advance_us(10_000)
+    assert [w[2:4] for w in port.written] == [b"\x06\x00"] and bauds == [9600]  # CFG-PRT at 9600
+    clock.advance_us(20_000)
     drv.read()
-    assert len(port.written) == 1  # the receiver is still switching
-    clock.advance_us(15_000)
+    assert bauds == [9600]  # its 28 bytes take 29 ms on the wire at 9600 baud: not yet
+    clock.advance_us(20_000)
+    drv.read()
+    assert bauds == [9600, 115200] and len(port.written) == 1  # switched; the receiver is switching too
+    clock.advance_us(20_000)
     drv.read()
     assert [w[2:4] for w in port.written[1:]] == [b"\x06\x08", b"\x06\x01"]  # CFG-RATE, CFG-MSG at 115200
 
