@@ -52,6 +52,7 @@ STILL_STD_M_S2 = 0.25
 MAG_SIDE_SAMPLES = 30  # distinct directions per side
 MAG_MIN_STEP_GAUSS = 0.03  # a sample counts only if the field moved this much since the last one
 TIMEOUT_S = 90.0
+SENSOR_TIMEOUT_S = 2.0  # no sample from the sensor being calibrated for this long: PX4's "reading sensor"
 
 
 class CalibrationModule(Module):
@@ -85,6 +86,7 @@ class CalibrationModule(Module):
         self._progress = -1
         self._started_us = 0
         self._retries = 0
+        self._imu_seen_us = self._mag_seen_us = 0
 
     # ------------------------------------------------------------------ messages
     def _text(self, text: str, severity: int = INFO) -> None:
@@ -122,8 +124,17 @@ class CalibrationModule(Module):
         if self.clock.now_us() - self._started_us > TIMEOUT_S * 1e6:
             self._fail("timeout")
             return
+        now = self.clock.now_us()
         imu = self._imu_sub.update()
         mag = self._mag_sub.update()
+        if imu is not None:
+            self._imu_seen_us = now
+        if mag is not None:
+            self._mag_seen_us = now
+        needed = self._mag_seen_us if self.kind == "mag" else self._imu_seen_us
+        if now - max(needed, self._started_us) > SENSOR_TIMEOUT_S * 1e6:
+            self._fail("reading sensor")
+            return
         try:
             if imu is not None:
                 gyro_c, acc_c = board_corrections(self.p)

@@ -308,3 +308,14 @@ def test_board_rotation_offsets_scales_and_level_trim_applied():
     level = board_matrix(2, (1.0, 0.0, 0.0))
     want = tuple(sum(level[i][j] * v for j, v in enumerate((0.09, -0.2, 0.3))) for i in range(3))
     assert ap.bus.latest("sensor_imu").gyro_frd_rad_s == pytest.approx(want)
+
+
+def test_calibration_without_the_sensor_fails_reading_sensor():
+    held = HeldVehicle(LockstepClock())
+    held.hal.mag = None  # no magnetometer fitted
+    ap, texts, cal = make(held)
+    command(ap, param2=1)
+    fly(ap, 2.5)
+    out = words(texts)
+    assert out[0] == "[cal] calibration started: 2 mag" and out[-1] == "[cal] calibration failed: reading sensor"
+    assert cal.kind is None and ap.params.get("CAL_MAG0_XOFF") == 0.0
