@@ -21,7 +21,8 @@ modules need no second, raw output):
 * level horizon: the tilt the accelerometer reports while the vehicle sits level, composed into
   the existing trim;
 * magnetometer: an axis-aligned ellipsoid fit (hard iron = centre, soft iron = per-axis scale,
-  normalised so the mean radius is kept). numpy is used here only: it is not on the hot path.
+  normalised so the mean radius is kept), least squares in plain Python (a 6x6 solve: no numpy,
+  which a Pi install does not carry).
 """
 
 from __future__ import annotations
@@ -179,18 +180,45 @@ def level_offsets(accel_body: Vec3, old_offsets_deg: Vec3) -> Vec3:
     return (math.degrees(r), math.degrees(p), math.degrees(y))
 
 
+def solve_linear(a: list[list[float]], b: list[float]) -> list[float]:
+    """``a x = b`` by Gaussian elimination with partial pivoting (small dense systems: the 6x6
+    normal equations of the ellipsoid fit; no numpy on the vehicle)."""
+    n = len(b)
+    m = [row[:] + [b[i]] for i, row in enumerate(a)]
+    for col in range(n):
+        piv = max(range(col, n), key=lambda r: abs(m[r][col]))
+        if abs(m[piv][col]) < 1e-12:
+            raise CalibrationError("singular fit (rotate through more orientations)")
+        m[col], m[piv] = m[piv], m[col]
+        for r in range(col + 1, n):
+            f = m[r][col] / m[col][col]
+            if f:
+                for c in range(col, n + 1):
+                    m[r][c] -= f * m[col][c]
+    x = [0.0] * n
+    for r in range(n - 1, -1, -1):
+        x[r] = (m[r][n] - sum(m[r][c] * x[c] for c in range(r + 1, n))) / m[r][r]
+    return x
+
+
 def ellipsoid_fit(points_chip: Sequence[Vec3]) -> tuple[Vec3, Vec3]:
     """Hard-iron offsets and soft-iron scales from an axis-aligned ellipsoid
-    ``A x^2 + B y^2 + C z^2 + D x + E y + F z = 1`` fitted by least squares."""
-    import numpy as np
-
+    ``A x^2 + B y^2 + C z^2 + D x + E y + F z = 1`` fitted by least squares (normal equations)."""
     if len(points_chip) < 12:
         raise CalibrationError("not enough magnetometer samples")
-    p = np.asarray(points_chip, dtype=float)
-    x, y, z = p[:, 0], p[:, 1], p[:, 2]
-    design = np.column_stack((x * x, y * y, z * z, x, y, z))
-    coef, *_ = np.linalg.lstsq(design, np.ones(len(p)), rcond=None)
-    a, b, c, d, e, f = coef
+    ata = [[0.0] * 6 for _ in range(6)]
+    atb = [0.0] * 6
+    for x, y, z in points_chip:
+        row = (x * x, y * y, z * z, x, y, z)
+        for i in range(6):
+            ri = row[i]
+            atb[i] += ri
+            for j in range(i, 6):
+                ata[i][j] += ri * row[j]
+    for i in range(6):
+        for j in range(i):
+            ata[i][j] = ata[j][i]
+    a, b, c, d, e, f = solve_linear(ata, atb)
     if min(a, b, c) <= 0.0:
         raise CalibrationError("magnetometer fit is not an ellipsoid (rotate through more orientations)")
     centre = (-d / (2 * a), -e / (2 * b), -f / (2 * c))
@@ -199,4 +227,4 @@ def ellipsoid_fit(points_chip: Sequence[Vec3]) -> tuple[Vec3, Vec3]:
     mean_r = sum(radii) / 3.0
     if not all(0.2 < r / mean_r < 5.0 for r in radii):
         raise CalibrationError("magnetometer fit degenerate")
-    return (float(centre[0]), float(centre[1]), float(centre[2])), tuple(mean_r / r for r in radii)  # type: ignore
+    return centre, (mean_r / radii[0], mean_r / radii[1], mean_r / radii[2])

@@ -114,3 +114,14 @@ def test_ellipsoid_fit_recovers_hard_and_soft_iron():
     assert max(products) / min(products) == pytest.approx(1.0, abs=0.01)  # soft iron up to a common factor
     with pytest.raises(CalibrationError):
         ellipsoid_fit(pts[:5])
+
+
+def test_solve_linear_against_a_known_system():
+    from mavfc.lib.calibration import solve_linear
+
+    a = [[4.0, 1.0, 2.0], [1.0, 5.0, -1.0], [2.0, -1.0, 6.0]]
+    x = [1.5, -2.0, 0.25]
+    b = [sum(a[i][j] * x[j] for j in range(3)) for i in range(3)]
+    assert solve_linear(a, b) == pytest.approx(x)
+    with pytest.raises(CalibrationError, match="singular"):
+        solve_linear([[1.0, 2.0], [2.0, 4.0]], [1.0, 2.0])
