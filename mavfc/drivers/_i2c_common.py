@@ -1,9 +1,10 @@
 """What the slow I2C sensor drivers (BMP280, QMC5883L, HMC5883L) share: an error-counting register
 accessor and a health record.
 
-Why a private file: engineer "drivers" owns ``mavfc/drivers/base.py`` (``DriverError`` and its
-own error-counting helper) on another branch; these drivers use this small copy with the same
-names so the integrator can point the imports at ``base.py`` without touching the logic.
+Why a private file next to ``mavfc/drivers/base.py``: ``base.I2CDevice`` retries inside each
+transfer and raises after the last retry (right for the IMU, whose driver decides per transfer);
+these slow sensors want "count, give up this poll, try again next poll" and a silence watchdog.
+``DriverError`` is the shared one from ``base.py``.
 
 The policy, one place for all three chips:
 
@@ -21,11 +22,10 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from mavfc.drivers.base import DriverError
 from mavfc.msgs import DeviceHealth
 
-
-class DriverError(Exception):
-    """A device that cannot be used: absent, wrong identity, or configuration refused."""
+__all__ = ["DriverError", "I2cDevice", "guarded", "s16_be", "s16_le"]
 
 
 class I2cDevice:

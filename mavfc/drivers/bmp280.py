@@ -175,7 +175,7 @@ class Bmp280:
             self._configure()
         except OSError as exc:
             self.dev.count_error(exc)
-            raise DriverError(f"BMP280 at 0x{address:02x} on the I2C bus does not answer: {exc}") from exc
+            raise DriverError("bmp280", bus, address, f"does not answer ({exc})") from exc
         self.dev.start(clock.now_us())
 
     def _configure(self, reset: bool = True) -> None:
@@ -185,9 +185,9 @@ class Bmp280:
         at its power-on state, and the loop must not stall."""
         chip_id = self.dev.read_byte(REG_ID)
         if chip_id != CHIP_ID:
-            extra = " (a BME280: same barometer, but this driver is for the BMP280)" if chip_id == BME280_ID else ""
-            raise DriverError(f"BMP280 at 0x{self.dev.address:02x}: chip id 0x{chip_id:02x}, expected "
-                              f"0x{CHIP_ID:02x}{extra}")
+            extra = ": a BME280 (same barometer, but this driver is for the BMP280)" if chip_id == BME280_ID else ""
+            raise DriverError("bmp280", self.dev.bus, self.dev.address, f"wrong chip id{extra}", seen=chip_id,
+                              expected=CHIP_ID)
         if reset:
             self.dev.write_byte(REG_RESET, RESET_WORD)
             for _ in range(20):  # NVM copy after reset takes about 2 ms (status.im_update)
@@ -196,15 +196,16 @@ class Bmp280:
                     break
         trim = parse_trim(self.dev.read_block(REG_CALIB, 24))
         if trim.T1 == 0 or trim.P1 == 0:
-            raise DriverError(f"BMP280 at 0x{self.dev.address:02x}: blank trim (dig_T1={trim.T1}, dig_P1={trim.P1})")
+            raise DriverError("bmp280", self.dev.bus, self.dev.address,
+                              f"blank trim (dig_T1={trim.T1}, dig_P1={trim.P1})")
         self.trim = trim
         self.dev.write_byte(REG_CTRL_MEAS, 0x00)  # sleep while configuring
         self.dev.write_byte(REG_CONFIG, self.config)
         self.dev.write_byte(REG_CTRL_MEAS, self.ctrl_meas)
         got = (self.dev.read_byte(REG_CTRL_MEAS), self.dev.read_byte(REG_CONFIG) & 0xFC)
         if got != (self.ctrl_meas, self.config & 0xFC):
-            raise DriverError(f"BMP280 at 0x{self.dev.address:02x}: configuration not taken "
-                              f"(ctrl_meas 0x{got[0]:02x}, config 0x{got[1]:02x})")
+            raise DriverError("bmp280", self.dev.bus, self.dev.address, "configuration not taken (ctrl_meas, config)",
+                              seen=got, expected=(self.ctrl_meas, self.config & 0xFC))
         self._next_us = self.clock.now_us() + self.period_us
 
     def read(self) -> BaroSample | None:

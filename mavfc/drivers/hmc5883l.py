@@ -54,20 +54,21 @@ class Hmc5883l:
             self._configure()
         except OSError as exc:
             self.dev.count_error(exc)
-            raise DriverError(f"HMC5883L at 0x{address:02x} on the I2C bus does not answer: {exc}") from exc
+            raise DriverError("hmc5883l", bus, address, f"does not answer ({exc})") from exc
         self.dev.start(clock.now_us())
 
     def _configure(self) -> None:
         ident = bytes(self.dev.read_block(REG_ID, 3))
         if ident != IDENT:
-            raise DriverError(f"HMC5883L at 0x{self.dev.address:02x}: identification {ident!r}, expected {IDENT!r}"
-                              " (a QMC5883L answers at 0x0D instead)")
+            raise DriverError("hmc5883l", self.dev.bus, self.dev.address,
+                              "wrong identification (a QMC5883L answers at 0x0D instead)", seen=ident, expected=IDENT)
         self.dev.write_byte(REG_CRA, self.cra)
         self.dev.write_byte(REG_CRB, self.crb)
         self.dev.write_byte(REG_MODE, 0x00)
         got = bytes(self.dev.read_block(REG_CRA, 3))
         if got != bytes([self.cra, self.crb, 0x00]):
-            raise DriverError(f"HMC5883L at 0x{self.dev.address:02x}: configuration reads {got.hex()}")
+            raise DriverError("hmc5883l", self.dev.bus, self.dev.address, "configuration not taken (CRA, CRB, MODE)",
+                              seen=tuple(got), expected=(self.cra, self.crb, 0x00))
 
     def read(self) -> MagSample | None:
         dev = self.dev

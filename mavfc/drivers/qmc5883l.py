@@ -59,7 +59,7 @@ class Qmc5883l:
             self._configure()
         except OSError as exc:
             self.dev.count_error(exc)
-            raise DriverError(f"QMC5883L at 0x{address:02x} on the I2C bus does not answer: {exc}") from exc
+            raise DriverError("qmc5883l", bus, address, f"does not answer ({exc})") from exc
         self.dev.start(clock.now_us())
 
     def _configure(self, reset: bool = True) -> None:
@@ -67,8 +67,8 @@ class Qmc5883l:
         and a chip that browned out is at its power-on state anyway), configure, check."""
         chip_id = self.dev.read_byte(REG_CHIP_ID)
         if chip_id != CHIP_ID:
-            raise DriverError(f"QMC5883L at 0x{self.dev.address:02x}: chip id 0x{chip_id:02x}, "
-                              f"expected 0x{CHIP_ID:02x}")
+            raise DriverError("qmc5883l", self.dev.bus, self.dev.address, "wrong chip id", seen=chip_id,
+                              expected=CHIP_ID)
         if reset:
             self.dev.write_byte(REG_CNTL2, SOFT_RST)
             self._sleep(0.01)  # power-on reset after SOFT_RST
@@ -76,8 +76,8 @@ class Qmc5883l:
         self.dev.write_byte(REG_CNTL1, self.cntl1)
         got = self.dev.read_byte(REG_CNTL1)
         if got != self.cntl1:
-            raise DriverError(f"QMC5883L at 0x{self.dev.address:02x}: CNTL1 reads 0x{got:02x}, "
-                              f"wrote 0x{self.cntl1:02x}")
+            raise DriverError("qmc5883l", self.dev.bus, self.dev.address, "CNTL1 not taken", seen=got,
+                              expected=self.cntl1)
 
     def read(self) -> MagSample | None:
         dev = self.dev

@@ -3,7 +3,7 @@
 import pytest
 
 from mavfc.clock import LockstepClock
-from mavfc.drivers._i2c_common import DriverError
+from mavfc.drivers.base import DriverError
 from mavfc.drivers.bmp280 import (
     REG_CONFIG,
     REG_CTRL_MEAS,
@@ -108,7 +108,7 @@ def test_low_oversampling_quantises_to_16_bits():
 def test_id_mismatch_and_absent_chip_raise_driver_error():
     clock, bus = LockstepClock(), EmulatedI2CBus()
     bus.attach(0x76, Bmp280Chip(lambda: (1e5, 20.0), clock.now_us, chip_id=0x60))
-    with pytest.raises(DriverError, match="0x60.*BME280"):
+    with pytest.raises(DriverError, match=r"BME280.*seen 0x60, expected 0x58"):
         Bmp280(bus, clock=clock, **NO_SLEEP)
     with pytest.raises(DriverError, match="does not answer"):
         Bmp280(bus, 0x77, clock=clock, **NO_SLEEP)

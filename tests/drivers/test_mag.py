@@ -3,7 +3,7 @@
 import pytest
 
 from mavfc.clock import LockstepClock
-from mavfc.drivers._i2c_common import DriverError
+from mavfc.drivers.base import DriverError
 from mavfc.drivers.hmc5883l import Hmc5883l
 from mavfc.drivers.qmc5883l import Qmc5883l
 from mavfc.lib.board_rotation import sensor_to_body
@@ -129,7 +129,7 @@ def test_identity_mismatch():
     clock, bus = LockstepClock(), EmulatedI2CBus()
     bus.attach(0x0D, Qmc5883lChip(lambda: FIELD, clock.now_us, chip_id=0x00))
     bus.attach(0x1E, Hmc5883lChip(lambda: FIELD, clock.now_us, ident=b"H44"))
-    with pytest.raises(DriverError, match="chip id 0x00"):
+    with pytest.raises(DriverError, match=r"chip id \(seen 0x00, expected 0xff\)"):
         Qmc5883l(bus, clock=clock, sleep=lambda s: None)
     with pytest.raises(DriverError, match="identification"):
         Hmc5883l(bus, clock=clock)
