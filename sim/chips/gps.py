@@ -30,7 +30,7 @@ import random
 from collections.abc import Callable
 
 import pynmea2
-from pyubx2 import GET, SET, UBXMessage, UBXParseError, UBXReader
+from pyubx2 import GET, SET, UBXMessage, UBXReader
 
 from mavfc.drivers.gps import KNOTS_TO_M_S, NMEA_UERE_M, nmea_sentence
 from mavfc.hal.base import GpsSample
@@ -178,7 +178,7 @@ class EmulatedGpsSerial:
             return
         try:
             msg = UBXReader.parse(frame, msgmode=SET)
-        except (UBXParseError, Exception):  # noqa: BLE001 - a bad frame is ignored, as the receiver does
+        except Exception:  # noqa: BLE001 - a bad frame is ignored, as the receiver does
             return
         cls_id, msg_id = frame[2], frame[3]
         if cls_id != 0x06:

@@ -319,3 +319,13 @@ def test_estimator_flies_on_these_drivers_nearly_as_on_the_simulator_hal():
     (h, v), health = _fly_estimator("ubx")
     assert all(d.healthy for d in health), health
     assert h < h0 + 0.015 and v < v0 + 0.01, ((h, v), (h0, v0))
+
+
+def test_nmea_2d_fix_and_dgps_quality_map_to_mavlink_fix_types():
+    clock = LockstepClock()
+    fix = {"t": 2}
+    port = EmulatedGpsSerial(lambda: truth(clock)._replace(fix_type=fix["t"]), clock.now_us, "nmea")
+    drv = GpsReceiver(port, clock=clock, protocol="nmea")
+    assert {s.fix_type for s in run(clock, drv, 2.0)[3:]} == {2}  # GSA mode 2 -> 2D
+    fix["t"] = 4
+    assert run(clock, drv, 1.0)[-1].fix_type == 4  # GGA quality 2 (DGPS) -> GPS_FIX_TYPE_DGPS
