@@ -22,9 +22,7 @@ DISTS = {  # source folder -> (pyproject, its own top-level package)
 }
 # Declared ahead of the code that imports it: excused from "unused" only while that code's folder
 # is absent, so the excuse ends by itself when the code lands (and fails if it still does not use it).
-PENDING_USE = {
-    "mavfc": {"smbus2": ("mavfc/drivers", "the Pi I2C drivers (branch drivers) open the bus with it")},
-}
+PENDING_USE: dict[str, dict[str, tuple[str, str]]] = {}
 # Test requirements used as commands, not imports.
 TEST_TOOLS = {"ruff": ".ci/run runs `ruff check`"}
 
