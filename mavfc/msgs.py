@@ -101,6 +101,40 @@ class CommandResult(IntEnum):
     IN_PROGRESS = 5
 
 
+class FailureUnit(IntEnum):
+    """INJECT_FAILURE param1 (mirrors MAVLink FAILURE_UNIT, as :class:`CommandResult` mirrors
+    MAV_RESULT, so the injectors need no MAVLink import)."""
+
+    SENSOR_GYRO = 0
+    SENSOR_ACCEL = 1
+    SENSOR_MAG = 2
+    SENSOR_BARO = 3
+    SENSOR_GPS = 4
+    SENSOR_OPTICAL_FLOW = 5
+    SENSOR_VIO = 6
+    SENSOR_DISTANCE_SENSOR = 7
+    SENSOR_AIRSPEED = 8
+    SYSTEM_BATTERY = 100
+    SYSTEM_MOTOR = 101
+    SYSTEM_SERVO = 102
+    SYSTEM_AVOIDANCE = 103
+    SYSTEM_RC_SIGNAL = 104
+    SYSTEM_MAVLINK_SIGNAL = 105
+
+
+class FailureType(IntEnum):
+    """INJECT_FAILURE param2 (mirrors MAVLink FAILURE_TYPE)."""
+
+    OK = 0
+    OFF = 1
+    STUCK = 2
+    GARBAGE = 3
+    WRONG = 4
+    SLOW = 5
+    DELAYED = 6
+    INTERMITTENT = 7
+
+
 # --------------------------------------------------------------------------- sensors
 
 
@@ -206,33 +240,42 @@ class VehicleControlMode(NamedTuple):
 
 
 class VehicleCommand(NamedTuple):
-    """A command for the commander (MAV_CMD numbering), from MAVLink, the CLI or an experiment."""
+    """A request for the commander, from MAVLink, the CLI, an experiment or another module (the
+    navigator at the end of a mission, the mission protocol's set-current). Typed: ``command`` is our
+    :class:`CommandId` and a mode is a :class:`NavState` in ``nav_state``; the MAVLink module has
+    already turned wire numbers (MAV_CMD ids, custom-mode bytes, COMMAND_INT frames, relative
+    altitudes) into these, so positions are degrees and altitudes AMSL metres. Only the commander
+    reads this topic; everyone else acts on ``vehicle_command_accepted``."""
 
     timestamp_us: int
     timestamp_sample_us: int
-    command: int
+    command: CommandId
     param1: float = NAN
     param2: float = NAN
     param3: float = NAN
     param4: float = NAN
-    param5: float = NAN
-    param6: float = NAN
-    param7: float = NAN
-    frame: int = 0
+    param5: float = NAN  # latitude (deg) where the command has a location
+    param6: float = NAN  # longitude (deg)
+    param7: float = NAN  # altitude AMSL (m)
     source_system: int = 0
     source_component: int = 0
     link_id: int = -1  # which MAVLink link it came in on (-1 = internal)
+    request_id: int = 0  # the requester's tag, copied into the ack (0 = nobody waits for it)
+    nav_state: NavState | None = None  # SET_MODE: the mode asked for (None = not given)
 
 
 class VehicleCommandAck(NamedTuple):
+    """The commander's one answer to one :class:`VehicleCommand` (``request_id`` copied)."""
+
     timestamp_us: int
     timestamp_sample_us: int
-    command: int
+    command: CommandId
     result: CommandResult
     target_system: int = 0
     target_component: int = 0
     link_id: int = -1
     reason: str = ""
+    request_id: int = 0
 
 
 class VehicleCommandAccepted(NamedTuple):
@@ -252,6 +295,7 @@ class VehicleCommandAccepted(NamedTuple):
     param7: float = NAN
     source_system: int = 0
     source_component: int = 0
+    nav_state: NavState | None = None  # SET_MODE: the mode now selected
 
 
 class DeviceHealth(NamedTuple):

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mavfc.frames import euler_from_q
-from mavfc.msgs import Mission, MissionItem, NavState, PilotSetpoint, VehicleCommand
+from mavfc.msgs import CommandId, Mission, MissionItem, NavState, PilotSetpoint, VehicleCommand
 
 from .sil import Sil, SilConfig
 
@@ -89,19 +89,16 @@ class Pilot:
         self._mission = sil.bus.publication("mission")
         self.setpoint = PilotSetpoint(0, 0)
 
-    def command(self, command: int, *params: float) -> None:
+    def command(self, command: CommandId, *params: float, nav_state: NavState | None = None) -> None:
         now = self.sil.clock.now_us()
         p = list(params) + [math.nan] * (7 - len(params))
-        self._cmd.publish(VehicleCommand(now, now, command, *p))
+        self._cmd.publish(VehicleCommand(now, now, command, *p, nav_state=nav_state))
 
     def arm(self) -> None:
-        self.command(400, 1.0)
+        self.command(CommandId.ARM_DISARM, 1.0)
 
     def mode(self, nav: NavState) -> None:
-        from mavfc.modules.commander import NAV_TO_PX4
-
-        main, sub = NAV_TO_PX4[nav]
-        self.command(176, 1.0, float(main), float(sub))
+        self.command(CommandId.SET_MODE, nav_state=nav)
 
     def set(self, **fields: object) -> None:
         now = self.sil.clock.now_us()

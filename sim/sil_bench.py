@@ -17,7 +17,7 @@ from __future__ import annotations
 import statistics
 import time
 
-from mavfc.msgs import NavState, PilotSetpoint, VehicleCommand
+from mavfc.msgs import CommandId, NavState, PilotSetpoint, VehicleCommand
 
 from .sil import Sil, SilConfig
 
@@ -26,11 +26,8 @@ def _hover(sil: Sil) -> None:
     now = sil.clock.now_us()
     sil.bus.publication("pilot_setpoint").publish(PilotSetpoint(now, now, position_ned_m=(0.0, 0.0, -2.0)))
     cmd = sil.bus.publication("vehicle_command")
-    from mavfc.modules.commander import NAV_TO_PX4
-
-    main, sub = NAV_TO_PX4[NavState.POSCTL]
-    cmd.publish(VehicleCommand(now, now, 176, 1.0, float(main), float(sub)))
-    cmd.publish(VehicleCommand(now, now, 400, 1.0))
+    cmd.publish(VehicleCommand(now, now, CommandId.SET_MODE, nav_state=NavState.POSCTL))
+    cmd.publish(VehicleCommand(now, now, CommandId.ARM_DISARM, 1.0))
 
 
 def _keep_pilot(sil: Sil) -> None:

@@ -27,7 +27,7 @@ from mavfc.frames import euler_from_q, local_ned_to_global, q_rotate_inv
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.mission_proto import MissionProtocol
 from mavfc.modules.mavlink.module import MavlinkConfig, SerialLinkSpec, make_mavlink_module, sitl_links
-from mavfc.msgs import CommandResult
+from mavfc.msgs import CommandId
 from mavfc.params import ParamRegistry
 from mavfc.stack import FEEDBACKS, flight_modules
 
@@ -133,7 +133,7 @@ class SilServer:
     def _after_boot(self) -> None:
         self.sil.ap.params.autosave_path = self.param_file
         self.mav = self.sil.ap.module("mavlink")
-        self._acks = self.sil.bus.subscription("vehicle_command_ack")
+        self._acks = self.sil.bus.subscription("vehicle_command_accepted")
         self._reboot_at_us = -1
 
     def reboot(self) -> None:
@@ -149,7 +149,7 @@ class SilServer:
             self._next_sim_state = now_wall + int(1e6 / SIM_STATE_HZ)
             self.mav.send_from(SIM_COMPID, sim_state_message(self.sil))
         for ack in self._acks.drain():
-            if ack.command == 246 and ack.result == CommandResult.ACCEPTED:
+            if ack.command == CommandId.REBOOT_SHUTDOWN:
                 self._reboot_at_us = now_wall + 300_000  # let the ACK go out first
         if 0 <= self._reboot_at_us <= now_wall:
             self.reboot()

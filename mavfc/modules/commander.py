@@ -1,9 +1,16 @@
-"""Commander: the one owner of arming and the flight mode (PX4 commander).
+"""Commander: the one owner of arming, the flight mode and every vehicle command (PX4 commander).
 
-It drains ``vehicle_command``, answers each with exactly one ``vehicle_command_ack``, and
-publishes ``vehicle_status`` and the ``vehicle_control_mode`` flags that every controller obeys.
-Controllers never decide the mode; the navigator asks for mode changes through
-``vehicle_command`` like any other client.
+It drains ``vehicle_command`` (typed :class:`CommandId`, from the MAVLink module, the navigator,
+the mission protocol, scripts), decides each one and answers it with exactly one
+``vehicle_command_ack``. Only a command answered ACCEPTED is published on
+``vehicle_command_accepted``; every other module acts on that topic alone, so a refused command
+changes nothing anywhere. Deciding is two gates: the arguments (:mod:`mavfc.lib.command_checks`:
+NaN where not optional, infinity, out of range, contradictory), then the vehicle's state (armed,
+in the air, position valid, enabled by a parameter). A handler changes state only after both.
+
+It publishes ``vehicle_status`` and the ``vehicle_control_mode`` flags that every controller obeys.
+Controllers never decide the mode; the navigator asks for mode changes through ``vehicle_command``
+like any other client.
 
 Commands are idempotent (MAVSDK resends up to four times): arming an armed vehicle or selecting
 the current mode is ACCEPTED again. NaN parameters mean "default" and are never compared with
@@ -15,42 +22,26 @@ from __future__ import annotations
 import math
 
 from mavfc.frames import global_to_local_ned, local_ned_to_global
+from mavfc.lib.command_checks import Limits, Verdict, check_arguments
 from mavfc.modules.base import Module, ModuleContext
+from mavfc.modules.navigator import CRUISE_SPEED_PARAM, TAKEOFF_ALT_PARAM
 from mavfc.msgs import (
+    CommandId,
     CommandResult,
     HomePosition,
     NavState,
     OffboardLevel,
     StatusText,
+    VehicleCommand,
+    VehicleCommandAccepted,
     VehicleCommandAck,
     VehicleControlMode,
     VehicleStatus,
 )
 from mavfc.params import Param
 
-# MAV_CMD ids the commander understands.
-CMD_NAV_WAYPOINT = 16
-CMD_NAV_RTL = 20
-CMD_NAV_LAND = 21
-CMD_NAV_TAKEOFF = 22
-CMD_DO_SET_MODE = 176
-CMD_DO_CHANGE_SPEED = 178
-CMD_DO_SET_HOME = 179
-CMD_DO_REPOSITION = 192
-CMD_DO_SET_MISSION_CURRENT = 224
-CMD_PREFLIGHT_REBOOT_SHUTDOWN = 246
-CMD_MISSION_START = 300
-CMD_COMPONENT_ARM_DISARM = 400
-FORCE_MAGIC = 21196.0
-
-# PX4 (main_mode, sub_mode) <-> NavState (see mavlink-contract section 3).
-PX4_MODES: dict[tuple[int, int], NavState] = {
-    (1, 0): NavState.MANUAL, (2, 0): NavState.ALTCTL, (3, 0): NavState.POSCTL,
-    (4, 2): NavState.AUTO_TAKEOFF, (4, 3): NavState.AUTO_LOITER, (4, 4): NavState.AUTO_MISSION,
-    (4, 5): NavState.AUTO_RTL, (4, 6): NavState.AUTO_LAND, (5, 0): NavState.ACRO,
-    (6, 0): NavState.OFFBOARD, (7, 0): NavState.STABILIZED,
-}
-NAV_TO_PX4 = {v: k for k, v in PX4_MODES.items()}
+FORCE_MAGIC = 21196.0  # param2 of ARM_DISARM: force (MAVSDK kill / arm_force)
+FORCE_ARM_QGC = 2989.0  # QGC's force-arm param2
 
 _POSITION_MODES = {NavState.POSCTL, NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER, NavState.AUTO_MISSION,
                    NavState.AUTO_RTL, NavState.AUTO_LAND}
@@ -79,7 +70,8 @@ class CommanderModule(Module):
     RATE_HZ = 50.0
     SUBSCRIBES = ("vehicle_command", "vehicle_attitude", "vehicle_local_position", "vehicle_land_detected",
                   "offboard_setpoint", "mission", "battery_status", "telemetry_status")
-    PUBLISHES = ("vehicle_status", "vehicle_control_mode", "vehicle_command_ack", "home_position", "statustext")
+    PUBLISHES = ("vehicle_status", "vehicle_control_mode", "vehicle_command_ack", "vehicle_command_accepted",
+                 "home_position", "statustext")
     PARAMS = (
         Param("COM_ACRO_ALTH", 0, 0, 1, "int", "", "Altitude hold inside ACRO (the paper's rate mode + alt hold)"),
         Param("COM_DISARM_LAND", 2.0, -1.0, 20.0, unit="s", description="Auto-disarm after landing (-1 = off)"),
@@ -94,6 +86,10 @@ class CommanderModule(Module):
         Param("BAT_LOW_THR", 0.15, 0.05, 0.5, unit="", description="Low battery: warning below this charge"),
         Param("BAT_CRIT_THR", 0.07, 0.02, 0.5, unit="", description="Critical battery charge"),
         Param("BAT_EMERGEN_THR", 0.05, 0.01, 0.5, unit="", description="Emergency battery charge"),
+        Param("COM_MOT_TEST_EN", 1, 0, 1, "int", "", "Allow motor and actuator tests (only while disarmed "
+              "and landed)"),
+        Param("SYS_FAILURE_EN", 0, 0, 1, "int", "", "Allow MAV_CMD_INJECT_FAILURE (simulated failures, "
+              "for testing failsafes)"),
     )
 
     _ACTIONS = {1: NavState.AUTO_LOITER, 2: NavState.AUTO_RTL, 3: NavState.AUTO_LAND}
@@ -113,6 +109,7 @@ class CommanderModule(Module):
         self._status_pub = self.pub("vehicle_status")
         self._mode_pub = self.pub("vehicle_control_mode")
         self._ack_pub = self.pub("vehicle_command_ack")
+        self._accepted_pub = self.pub("vehicle_command_accepted")
         self._home_pub = self.pub("home_position")
         self._text_pub = self.pub("statustext")
         self.armed = False
@@ -132,12 +129,17 @@ class CommanderModule(Module):
         now = self.clock.now_us()
         self._text_pub.publish(StatusText(now, now, severity, text))
 
-    def _ack(self, cmd, result: CommandResult, reason: str = "") -> None:  # type: ignore[no-untyped-def]
+    def _ack(self, cmd: VehicleCommand, result: CommandResult, reason: str = "") -> None:
         now = self.clock.now_us()
         self._ack_pub.publish(VehicleCommandAck(now, now, cmd.command, result, cmd.source_system,
-                                                cmd.source_component, cmd.link_id, reason))
+                                                cmd.source_component, cmd.link_id, reason, cmd.request_id))
         if reason and result != CommandResult.ACCEPTED:
             self._text(4, reason)
+        if result in (CommandResult.ACCEPTED, CommandResult.IN_PROGRESS):
+            self._accepted_pub.publish(VehicleCommandAccepted(
+                now, now, cmd.command, cmd.param1, cmd.param2, cmd.param3, cmd.param4, cmd.param5, cmd.param6,
+                cmd.param7, cmd.source_system, cmd.source_component,
+                self.nav if cmd.command == CommandId.SET_MODE else None))
 
     def _position_valid(self) -> bool:
         lpos = self._lpos_sub.latest()
@@ -201,119 +203,123 @@ class CommanderModule(Module):
         return ""
 
     # ------------------------------------------------------------------ command handlers
-    def _cmd_arm(self, cmd) -> None:  # type: ignore[no-untyped-def]
-        force = cmd.param2 == FORCE_MAGIC  # NaN compares False: never a force by accident
-        if not math.isfinite(cmd.param1) or cmd.param1 not in (0.0, 1.0):
-            self._ack(cmd, CommandResult.DENIED, "Arm: param1 must be 0 or 1")
-            return
+    # Each returns None (accepted: the change is made) or the refusal, having changed nothing.
+    def _limits(self) -> Limits:
+        lpos = self._lpos_sub.latest()
+        origin = None
+        if lpos is not None and lpos.xy_valid and math.isfinite(lpos.ref_lat_deg):
+            origin = (lpos.ref_lat_deg, lpos.ref_lon_deg, lpos.ref_alt_amsl_m)
+        home_alt = self._home.alt_amsl_m if self._home is not None else math.nan
+        m = self._mission_sub.latest()
+        return Limits(CRUISE_SPEED_PARAM.min, CRUISE_SPEED_PARAM.max, TAKEOFF_ALT_PARAM.min,
+                      TAKEOFF_ALT_PARAM.max, home_alt, origin, len(m.items) if m is not None else 0)
+
+    @staticmethod
+    def _refuse(why: str) -> Verdict | None:
+        return Verdict(CommandResult.DENIED, why) if why else None
+
+    def _in_air(self) -> bool:
+        land = self._land_sub.latest()
+        return land is not None and not land.landed
+
+    def _cmd_arm(self, cmd: VehicleCommand) -> Verdict | None:
+        force = cmd.param2 == FORCE_MAGIC or (cmd.param1 == 1.0 and cmd.param2 == FORCE_ARM_QGC)
         if cmd.param1 == 1.0:
             if not self.armed and not force and self.p("COM_ARM_CHK"):
                 why = self.prearm_failure()
                 if why:
-                    self._ack(cmd, CommandResult.DENIED, why)
-                    return
+                    return Verdict(CommandResult.DENIED, why)
             self.set_armed(True, "command")
         else:
-            land = self._land_sub.latest()
-            if self.armed and not force and land is not None and not land.landed:
-                self._ack(cmd, CommandResult.DENIED, "Disarm refused: vehicle in air")
-                return
+            if self.armed and not force and self._in_air():
+                return Verdict(CommandResult.DENIED, "Disarm refused: vehicle in air")
             self.set_armed(False, "command")
-        self._ack(cmd, CommandResult.ACCEPTED)
+        return None
 
-    def _cmd_set_mode(self, cmd) -> None:  # type: ignore[no-untyped-def]
-        p1, p2, p3 = cmd.param1, cmd.param2, cmd.param3
-        if not (math.isfinite(p1) and math.isfinite(p2)):
-            self._ack(cmd, CommandResult.DENIED, "Set mode: missing mode")
-            return
-        if p2 > 255:  # the full 32-bit custom_mode (what QGC sends to APM-style autopilots)
-            cm = int(p2)
-            main, sub = (cm >> 16) & 0xFF, (cm >> 24) & 0xFF
-        else:
-            if not (int(p1) & 1):
-                self._ack(cmd, CommandResult.UNSUPPORTED, "Set mode: only custom (PX4) modes")
-                return
-            main, sub = int(p2), int(p3) if math.isfinite(p3) else 0
-        if main == 4 and sub == 1:  # AUTO/READY: treat as Hold
-            sub = 3
-        nav = PX4_MODES.get((main, sub))
-        if nav is None:
-            self._ack(cmd, CommandResult.UNSUPPORTED, f"Set mode: unknown mode {main}/{sub}")
-            return
-        why = self.set_nav(nav)
-        self._ack(cmd, CommandResult.DENIED if why else CommandResult.ACCEPTED, why)
+    def _cmd_set_mode(self, cmd: VehicleCommand) -> Verdict | None:
+        assert cmd.nav_state is not None  # the argument check refuses a missing mode
+        return self._refuse(self.set_nav(cmd.nav_state))
 
     def _cmd_nav(self, nav: NavState, need_armed: bool):  # type: ignore[no-untyped-def]
-        def handler(cmd) -> None:  # type: ignore[no-untyped-def]
+        def handler(cmd: VehicleCommand) -> Verdict | None:
             if need_armed and not self.armed:
-                self._ack(cmd, CommandResult.DENIED, f"{nav.name}: arm first")
-                return
-            why = self.set_nav(nav)
-            self._ack(cmd, CommandResult.DENIED if why else CommandResult.ACCEPTED, why)
+                return Verdict(CommandResult.DENIED, f"{nav.name}: arm first")
+            return self._refuse(self.set_nav(nav))
         return handler
 
-    def _cmd_accept(self, cmd) -> None:  # type: ignore[no-untyped-def]
-        self._ack(cmd, CommandResult.ACCEPTED)
+    def _cmd_accept(self, cmd: VehicleCommand) -> Verdict | None:
+        return None
 
-    def _cmd_set_home(self, cmd) -> None:  # type: ignore[no-untyped-def]
+    def _cmd_set_home(self, cmd: VehicleCommand) -> Verdict | None:
         if cmd.param1 == 1.0:
             self._set_home()
-        elif math.isfinite(cmd.param5) and math.isfinite(cmd.param6) and abs(cmd.param5) <= 90 \
-                and abs(cmd.param6) <= 180:
-            self._set_home(cmd.param5, cmd.param6, cmd.param7)
         else:
-            self._ack(cmd, CommandResult.DENIED, "Set home: invalid location")
-            return
-        self._ack(cmd, CommandResult.ACCEPTED)
+            self._set_home(cmd.param5, cmd.param6, cmd.param7)
+        return None
 
-    def _cmd_reposition(self, cmd) -> None:  # type: ignore[no-untyped-def]
+    def _cmd_reposition(self, cmd: VehicleCommand) -> Verdict | None:
         if not self.armed:
-            self._ack(cmd, CommandResult.DENIED, "Reposition: arm first")
-            return
-        if (math.isfinite(cmd.param5) and abs(cmd.param5) > 90) or (math.isfinite(cmd.param6)
-                                                                    and abs(cmd.param6) > 180):
-            self._ack(cmd, CommandResult.DENIED, "Reposition: invalid location")
-            return
-        why = self.set_nav(NavState.AUTO_LOITER)
-        self._ack(cmd, CommandResult.DENIED if why else CommandResult.ACCEPTED, why)
+            return Verdict(CommandResult.DENIED, "Reposition: arm first")
+        return self._refuse(self.set_nav(NavState.AUTO_LOITER))
 
-    def _cmd_change_speed(self, cmd) -> None:  # type: ignore[no-untyped-def]
-        if not math.isfinite(cmd.param2) or cmd.param2 < -2 or cmd.param2 > 50:
-            self._ack(cmd, CommandResult.DENIED, "Change speed: invalid speed")
-            return
-        self._ack(cmd, CommandResult.ACCEPTED)
+    def _cmd_reboot(self, cmd: VehicleCommand) -> Verdict | None:
+        return Verdict(CommandResult.DENIED, "Reboot refused: armed") if self.armed else None
 
-    def _cmd_reboot(self, cmd) -> None:  # type: ignore[no-untyped-def]
-        if self.armed:
-            self._ack(cmd, CommandResult.DENIED, "Reboot refused: armed")
-            return
-        self._ack(cmd, CommandResult.ACCEPTED)
+    def _cmd_actuator_test(self, cmd: VehicleCommand) -> Verdict | None:
+        what = "Motor test" if cmd.command == CommandId.MOTOR_TEST else "Actuator test"
+        if self.armed or self._in_air():
+            return Verdict(CommandResult.DENIED, f"{what} refused: {'armed' if self.armed else 'in flight'}")
+        if not self.p("COM_MOT_TEST_EN"):
+            return Verdict(CommandResult.DENIED, f"{what} disabled (COM_MOT_TEST_EN)")
+        return None
+
+    def _cmd_calibration(self, cmd: VehicleCommand) -> Verdict | None:
+        if self.armed or self._in_air():  # PX4: TEMPORARILY_REJECTED while armed
+            return Verdict(CommandResult.TEMPORARILY_REJECTED, "Calibration refused: armed")
+        return None
+
+    def _cmd_inject_failure(self, cmd: VehicleCommand) -> Verdict | None:
+        if not self.p("SYS_FAILURE_EN"):
+            return Verdict(CommandResult.DENIED, "Failure injection disabled (SYS_FAILURE_EN = 0)")
+        return None
 
     def _handlers(self):  # type: ignore[no-untyped-def]
         return {
-            CMD_COMPONENT_ARM_DISARM: self._cmd_arm,
-            CMD_DO_SET_MODE: self._cmd_set_mode,
-            CMD_NAV_TAKEOFF: self._cmd_nav(NavState.AUTO_TAKEOFF, True),
-            CMD_NAV_LAND: self._cmd_nav(NavState.AUTO_LAND, True),
-            CMD_NAV_RTL: self._cmd_nav(NavState.AUTO_RTL, True),
-            CMD_MISSION_START: self._cmd_nav(NavState.AUTO_MISSION, False),
-            CMD_DO_REPOSITION: self._cmd_reposition,
-            CMD_DO_CHANGE_SPEED: self._cmd_change_speed,
-            CMD_DO_SET_HOME: self._cmd_set_home,
-            CMD_DO_SET_MISSION_CURRENT: self._cmd_accept,
-            CMD_PREFLIGHT_REBOOT_SHUTDOWN: self._cmd_reboot,
+            CommandId.ARM_DISARM: self._cmd_arm,
+            CommandId.SET_MODE: self._cmd_set_mode,
+            CommandId.TAKEOFF: self._cmd_nav(NavState.AUTO_TAKEOFF, True),
+            CommandId.LAND: self._cmd_nav(NavState.AUTO_LAND, True),
+            CommandId.RETURN: self._cmd_nav(NavState.AUTO_RTL, True),
+            CommandId.MISSION_START: self._cmd_nav(NavState.AUTO_MISSION, False),
+            CommandId.REPOSITION: self._cmd_reposition,
+            CommandId.CHANGE_SPEED: self._cmd_accept,
+            CommandId.SET_HOME: self._cmd_set_home,
+            CommandId.SET_MISSION_CURRENT: self._cmd_accept,
+            CommandId.REBOOT_SHUTDOWN: self._cmd_reboot,
+            CommandId.MOTOR_TEST: self._cmd_actuator_test,
+            CommandId.ACTUATOR_TEST: self._cmd_actuator_test,
+            CommandId.PREFLIGHT_CALIBRATION: self._cmd_calibration,
+            CommandId.INJECT_FAILURE: self._cmd_inject_failure,
         }
+
+    def decide(self, cmd: VehicleCommand) -> CommandResult:
+        """Answer one command (exactly one ack); publish it as accepted only if it was."""
+        handler = self._handler_table.get(cmd.command)
+        verdict = check_arguments(cmd, self._limits()) if handler is not None else \
+            Verdict(CommandResult.UNSUPPORTED, "")
+        if verdict is None:
+            verdict = handler(cmd)
+        if verdict is None:
+            self._ack(cmd, CommandResult.ACCEPTED)
+            return CommandResult.ACCEPTED
+        self._ack(cmd, verdict.result, verdict.reason)
+        return verdict.result
 
     # ------------------------------------------------------------------ run
     def run(self) -> None:
-        handlers = self._handler_table
         self._note_offboard()  # before commands: a setpoint sent just before "start offboard" counts
         for cmd in self._cmd_sub.drain():
-            h = handlers.get(cmd.command)
-            if h is None:
-                self._ack(cmd, CommandResult.UNSUPPORTED)
-            else:
-                h(cmd)
+            self.decide(cmd)
         if self._home is None and not self.armed:
             lpos = self._lpos_sub.latest()
             if lpos is not None and lpos.xy_valid and math.isfinite(lpos.ref_lat_deg):

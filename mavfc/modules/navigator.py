@@ -3,9 +3,12 @@
 Each mode has ``on_activation`` (latch targets) and ``on_active`` (return the position target for
 this step). The navigator publishes ``trajectory_setpoint`` for the position controller, reports
 mission progress, and asks the commander for mode changes through ``vehicle_command`` (takeoff
-done -> Hold, mission done -> Hold, RTL/mission LAND item -> Land) exactly as any other client
-would. The mission mode flies the paper's trajectory algorithm (:mod:`mavfc.lib.trajectory`) with
-its end-point bug fixed, acceptance radius per item and a hold after the last point.
+done -> Hold, mission item RTL -> Return) exactly as any other client would. It acts only on
+commands the commander accepted (``vehicle_command_accepted``: takeoff altitude, reposition, speed,
+mission current item), already validated, so it checks none of their arguments again.
+
+The mission mode flies the paper's trajectory algorithm (:mod:`mavfc.lib.trajectory`) with its
+end-point bug fixed, acceptance radius per item and a hold after the last point.
 """
 
 from __future__ import annotations
@@ -16,18 +19,24 @@ from mavfc.frames import global_to_local_ned
 from mavfc.lib.trajectory import LineTrajectory
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.msgs import (
+    CommandId,
     MissionItem,
     MissionProgress,
     NavState,
     TrajectorySetpoint,
     Vec3,
     VehicleCommand,
+    VehicleCommandAccepted,
 )
 from mavfc.params import Param
 
 NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
 _POSITION_KINDS = {NAV_WAYPOINT, NAV_LOITER_TIME, NAV_TAKEOFF}
 NAN3 = (math.nan, math.nan, math.nan)
+
+# Declared here (the navigator owns them); the commander checks command arguments against their range.
+TAKEOFF_ALT_PARAM = Param("MIS_TAKEOFF_ALT", 2.5, 0.5, 100.0, unit="m", description="Takeoff altitude above home")
+CRUISE_SPEED_PARAM = Param("MPC_XY_CRUISE", 1.0, 0.1, 20.0, unit="m/s", description="Mission cruise speed")
 
 
 class _Mode:
@@ -49,7 +58,7 @@ class _Takeoff(_Mode):
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
         if abs(pos[2] - self.target[2]) < 0.15:
-            self.nav.request_mode(4, 3)  # done: Hold (AUTO.LOITER) at the takeoff point
+            self.nav.request_mode(NavState.AUTO_LOITER)  # done: Hold (AUTO.LOITER) at the takeoff point
         return self.target, NAN3
 
 
@@ -166,7 +175,7 @@ class _Mission(_Mode):
             elif kind == NAV_RTL:
                 self.reached = nxt
                 self.finished = True  # the mission's last act: the RTL mode takes over
-                nav.request_mode(4, 5)
+                nav.request_mode(NavState.AUTO_RTL)
             else:  # unknown kind: skip it
                 self.index = nxt + 1
                 self._load_run(pos)
@@ -178,13 +187,13 @@ class _Mission(_Mode):
 class NavigatorModule(Module):
     NAME = "navigator"
     TRIGGER = "vehicle_local_position"
-    SUBSCRIBES = ("vehicle_status", "mission", "vehicle_command", "home_position")
+    SUBSCRIBES = ("vehicle_status", "mission", "vehicle_command_accepted", "home_position")
     PUBLISHES = ("trajectory_setpoint", "mission_progress", "vehicle_command")
     PARAMS = (
-        Param("MIS_TAKEOFF_ALT", 2.5, 0.5, 100.0, unit="m", description="Takeoff altitude above home"),
+        TAKEOFF_ALT_PARAM,
         Param("RTL_RETURN_ALT", 10.0, 0.0, 150.0, unit="m", description="RTL: climb to at least this above home"),
         Param("MPC_LAND_SPEED", 0.7, 0.2, 3.0, unit="m/s", description="Landing descent speed"),
-        Param("MPC_XY_CRUISE", 1.0, 0.1, 20.0, unit="m/s", description="Mission cruise speed"),
+        CRUISE_SPEED_PARAM,
         Param("NAV_ACC_RAD", 0.3, 0.05, 10.0, unit="m", description="Default waypoint acceptance radius"),
         Param("MPC_ACC_HOR", 1.0, 0.0, 10.0, unit="m/s^2", description="Mission: carrot acceleration and "
               "braking along each leg (0 = constant speed)"),
@@ -197,7 +206,7 @@ class NavigatorModule(Module):
         self._lpos_sub = self.sub("vehicle_local_position")
         self._status_sub = self.sub("vehicle_status")
         self._mission_sub = self.sub("mission")
-        self._cmd_sub = self.sub("vehicle_command")
+        self._cmd_sub = self.sub("vehicle_command_accepted")
         self._home_sub = self.sub("home_position")
         self._traj_pub = self.pub("trajectory_setpoint")
         self._progress_pub = self.pub("mission_progress")
@@ -216,8 +225,13 @@ class NavigatorModule(Module):
         self._reposition: Vec3 | None = None
         self._last_progress: tuple[int, int, int, bool] | None = None
         self._lpos = None
-        self._requested: tuple[int, int] | None = None
+        self._requested: NavState | None = None
         self.acc_ff: Vec3 = NAN3
+        self._on_accepted = {
+            CommandId.CHANGE_SPEED: self._on_change_speed, CommandId.TAKEOFF: self._on_takeoff,
+            CommandId.REPOSITION: self._on_reposition, CommandId.SET_MISSION_CURRENT: self._on_mission_current,
+            CommandId.MISSION_START: self._on_mission_current,
+        }
 
     def on_params(self) -> None:
         self.cruise_speed = self.p("MPC_XY_CRUISE")
@@ -232,12 +246,13 @@ class NavigatorModule(Module):
     def home_z(self) -> float:
         return self.home_ned[2]
 
-    def request_mode(self, main: int, sub: int) -> None:
-        if self._requested == (main, sub):
+    def request_mode(self, nav: NavState) -> None:
+        """Ask the commander for a mode, once per activation (it decides, as for any client)."""
+        if self._requested == nav:
             return
-        self._requested = (main, sub)
+        self._requested = nav
         now = self.clock.now_us()
-        self._cmd_pub.publish(VehicleCommand(now, now, 176, 1.0, float(main), float(sub)))
+        self._cmd_pub.publish(VehicleCommand(now, now, CommandId.SET_MODE, nav_state=nav))
 
     def _global_to_local(self, lat: float, lon: float, alt: float, pos: Vec3) -> Vec3 | None:
         lp = self._lpos
@@ -247,35 +262,42 @@ class NavigatorModule(Module):
                                       lp.ref_lat_deg, lp.ref_lon_deg, lp.ref_alt_amsl_m)
         return (n, e, d if math.isfinite(alt) else pos[2])
 
-    def _commands(self, pos: Vec3, status) -> None:  # type: ignore[no-untyped-def]
+    def _commands(self, pos: Vec3) -> None:
         for cmd in self._cmd_sub.drain():
-            c = cmd.command
-            if c == 178 and math.isfinite(cmd.param2):  # DO_CHANGE_SPEED
-                self.cruise_speed = cmd.param2 if cmd.param2 > 0 else self.p("MPC_XY_CRUISE")
-            elif c == 22:  # NAV_TAKEOFF: param7 = AMSL altitude (NaN = MIS_TAKEOFF_ALT)
-                lp = self._lpos
-                if math.isfinite(cmd.param7) and lp is not None and math.isfinite(lp.ref_alt_amsl_m):
-                    home_alt = lp.ref_alt_amsl_m - self.home_z
-                    self.takeoff_alt_m = max(0.5, cmd.param7 - home_alt)
-                else:
-                    self.takeoff_alt_m = self.p("MIS_TAKEOFF_ALT")
-            elif c == 192 and status.armed:  # DO_REPOSITION
-                if math.isfinite(cmd.param5) and math.isfinite(cmd.param6) and abs(cmd.param5) <= 90:
-                    tgt = self._global_to_local(cmd.param5, cmd.param6, cmd.param7, pos)
-                    if tgt is not None:
-                        self._reposition = tgt
-                elif math.isfinite(cmd.param7):  # altitude only (QGC "change altitude"): keep x, y
-                    lp = self._lpos
-                    if lp is not None and math.isfinite(lp.ref_alt_amsl_m):
-                        x, y, _ = self.last_target if self.last_target is not None else pos
-                        self._reposition = (x, y, -(cmd.param7 - lp.ref_alt_amsl_m))
-                if math.isfinite(cmd.param1) and cmd.param1 > 0:  # param1 = ground speed (-1 = default)
-                    self.cruise_speed = cmd.param1
-            elif c == 224 and math.isfinite(cmd.param1):  # DO_SET_MISSION_CURRENT
-                self.start_index = int(cmd.param1)
-                m = self._modes[NavState.AUTO_MISSION]
-                if self._active == NavState.AUTO_MISSION:
-                    m.on_activation(pos)
+            handler = self._on_accepted.get(cmd.command)
+            if handler is not None:
+                handler(cmd, pos)
+
+    def _on_change_speed(self, cmd: VehicleCommandAccepted, pos: Vec3) -> None:
+        self.cruise_speed = cmd.param2 if cmd.param2 > 0 else self.p("MPC_XY_CRUISE")  # -1/-2: default
+
+    def _on_takeoff(self, cmd: VehicleCommandAccepted, pos: Vec3) -> None:
+        """param7 = AMSL altitude (NaN = MIS_TAKEOFF_ALT); the commander checked it against home."""
+        home = self._home_sub.latest()
+        if math.isfinite(cmd.param7) and home is not None:
+            self.takeoff_alt_m = cmd.param7 - home.alt_amsl_m
+        else:
+            self.takeoff_alt_m = self.p("MIS_TAKEOFF_ALT")
+
+    def _on_reposition(self, cmd: VehicleCommandAccepted, pos: Vec3) -> None:
+        if math.isfinite(cmd.param5):
+            tgt = self._global_to_local(cmd.param5, cmd.param6, cmd.param7, pos)
+            if tgt is not None:
+                self._reposition = tgt
+        elif math.isfinite(cmd.param7):  # altitude only (QGC "change altitude"): keep x, y
+            lp = self._lpos
+            if lp is not None and math.isfinite(lp.ref_alt_amsl_m):
+                x, y, _ = self.last_target if self.last_target is not None else pos
+                self._reposition = (x, y, -(cmd.param7 - lp.ref_alt_amsl_m))
+        if cmd.param1 > 0:  # param1 = ground speed (-1 / NaN = unchanged)
+            self.cruise_speed = cmd.param1
+
+    def _on_mission_current(self, cmd: VehicleCommandAccepted, pos: Vec3) -> None:
+        if not math.isfinite(cmd.param1):
+            return  # MISSION_START without a first item: from where the mission is
+        self.start_index = int(cmd.param1)
+        if self._active == NavState.AUTO_MISSION:
+            self._modes[NavState.AUTO_MISSION].on_activation(pos)
 
     def run(self) -> None:
         lpos = self._lpos_sub.update()
@@ -289,7 +311,7 @@ class NavigatorModule(Module):
             if self.mission is None or m.mission_id != self.mission.mission_id:
                 self.start_index = m.start_index
             self.mission = m
-        self._commands(pos, status)
+        self._commands(pos)
         nav = status.nav_state
         mode = self._modes.get(nav) if status.armed else None
         if mode is None:

@@ -8,18 +8,17 @@ import math
 from mavlink_harness import GCS_COMPID, GCS_SYSID, Gcs, Vehicle, of_type
 
 from mavfc.mavlink_dialect import mavlink as M
-from mavfc.msgs import CommandResult, HomePosition, VehicleCommandAck
+from mavfc.msgs import CommandId, CommandResult, HomePosition, NavState, VehicleCommandAck
 
 NAN = float("nan")
 
 
-def _ack(v: Vehicle, cmd, result: CommandResult = CommandResult.ACCEPTED, copy_source: bool = True) -> None:
+def _ack(v: Vehicle, cmd, result: CommandResult = CommandResult.ACCEPTED, request_id: int | None = None) -> None:
+    """Answer as the commander does: the request id copied from the command."""
     t = v.now()
-    if copy_source:
-        v.publish("vehicle_command_ack", VehicleCommandAck(t, t, cmd.command, result, cmd.source_system,
-                                                           cmd.source_component, cmd.link_id))
-    else:
-        v.publish("vehicle_command_ack", VehicleCommandAck(t, t, cmd.command, result))
+    rid = cmd.request_id if request_id is None else request_id
+    v.publish("vehicle_command_ack", VehicleCommandAck(t, t, cmd.command, result, cmd.source_system,
+                                                       cmd.source_component, cmd.link_id, "", rid))
 
 
 def test_command_long_to_bus_and_exactly_one_ack(vehicle: Vehicle, gcs: Gcs) -> None:
@@ -29,7 +28,8 @@ def test_command_long_to_bus_and_exactly_one_ack(vehicle: Vehicle, gcs: Gcs) -> 
     got = cmds.drain()
     assert len(got) == 1
     c = got[0]
-    assert c.command == 400 and c.param1 == 1 and all(math.isnan(p) for p in c[4:10])
+    assert c.command == CommandId.ARM_DISARM and c.param1 == 1 and all(math.isnan(p) for p in c[4:10])
+    assert c.request_id > 0
     assert (c.source_system, c.source_component, c.link_id) == (GCS_SYSID, GCS_COMPID, 0)
     assert not of_type(gcs.collect(vehicle, 3), "COMMAND_ACK")  # nothing until the commander answers
     _ack(vehicle, c)
@@ -65,7 +65,7 @@ def test_different_params_are_a_new_command(vehicle: Vehicle, gcs: Gcs) -> None:
     gcs.command_long(M.MAV_CMD_DO_SET_MODE, 1, 4, 4)
     vehicle.step()
     got = cmds.drain()
-    assert [c.param3 for c in got] == [3, 4]
+    assert [c.nav_state for c in got] == [NavState.AUTO_LOITER, NavState.AUTO_MISSION]
     for c in got:
         _ack(vehicle, c)
     assert len(of_type(gcs.collect(vehicle, 5), "COMMAND_ACK")) == 2
@@ -83,15 +83,18 @@ def test_in_progress_then_final(vehicle: Vehicle, gcs: Gcs) -> None:
     assert [a.result for a in acks] == [M.MAV_RESULT_IN_PROGRESS, M.MAV_RESULT_ACCEPTED]
 
 
-def test_ack_without_source_fields_still_answers(vehicle: Vehicle, gcs: Gcs) -> None:
+def test_ack_is_matched_by_request_id_only(vehicle: Vehicle, gcs: Gcs) -> None:
     cmds = vehicle.bus.subscription("vehicle_command")
     gcs.command_long(M.MAV_CMD_NAV_LAND)
     vehicle.step()
-    _ack(vehicle, cmds.drain()[0], CommandResult.DENIED, copy_source=False)
+    c = cmds.drain()[0]
+    _ack(vehicle, c, CommandResult.DENIED, request_id=0)  # an internal command's ack: not this one
+    assert not of_type(gcs.collect(vehicle, 5), "COMMAND_ACK")
+    _ack(vehicle, c, CommandResult.DENIED)
     acks = of_type(gcs.collect(vehicle, 5), "COMMAND_ACK")
-    assert len(acks) == 1 and acks[0].result == M.MAV_RESULT_DENIED
+    assert len(acks) == 1 and acks[0].result == M.MAV_RESULT_DENIED and acks[0].command == M.MAV_CMD_NAV_LAND
     assert (acks[0].target_system, acks[0].target_component) == (GCS_SYSID, GCS_COMPID)
-    _ack(vehicle, cmds.latest(), copy_source=False)  # a second, stray ack: nothing pending, nothing sent
+    _ack(vehicle, c)  # a second, stray ack: nothing pending, nothing sent
     assert not of_type(gcs.collect(vehicle, 5), "COMMAND_ACK")
 
 
@@ -108,7 +111,10 @@ def test_targeting(vehicle: Vehicle, gcs: Gcs) -> None:
 
 
 def test_command_int_conversion(vehicle: Vehicle, gcs: Gcs) -> None:
+    """Degrees and AMSL metres on the bus, whatever the frame; frames we cannot place are refused."""
     cmds = vehicle.bus.subscription("vehicle_command")
+    t = vehicle.now()
+    vehicle.publish("home_position", HomePosition(t, t, 47.39, 8.54, 400.0))
     lat, lon = 473977418, 85455939
     for frame in (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT):
         gcs.send(M.MAVLink_command_int_message(1, 1, frame, M.MAV_CMD_DO_REPOSITION, 0, 0, NAN, 1, NAN, 0.5,
@@ -119,12 +125,19 @@ def test_command_int_conversion(vehicle: Vehicle, gcs: Gcs) -> None:
     vehicle.step()
     got = cmds.drain()
     assert len(got) == 5
-    for c, frame in zip(got[:3], (0, 5, 6), strict=True):
-        assert c.command == 192 and c.frame == frame
+    for c, alt in zip(got[:3], (512.5, 512.5, 912.5), strict=True):  # relative altitude + home's
+        assert c.command == CommandId.REPOSITION
         assert math.isclose(c.param5, 47.3977418, abs_tol=1e-9) and math.isclose(c.param6, 8.5455939, abs_tol=1e-9)
-        assert c.param7 == 512.5 and c.param2 == 1 and math.isnan(c.param1) and c.param4 == 0.5
+        assert c.param7 == alt and c.param2 == 1 and math.isnan(c.param1) and c.param4 == 0.5
+    assert got[3].command == CommandId.MISSION_START
+    assert got[3].param1 == -1  # seq 1 of an empty mission: an index the commander refuses
     assert (got[3].param5, got[3].param6, got[3].param7) == (7, 8, 9)  # MISSION frame: raw
     assert math.isnan(got[4].param5) and math.isnan(got[4].param6)  # INT32_MAX = not set
+    gcs.send(M.MAVLink_command_int_message(1, 1, M.MAV_FRAME_LOCAL_NED, 192, 0, 0, NAN, 1, NAN, NAN, 1, 2, 3))
+    gcs.command_long(31999)
+    acks = of_type(gcs.collect(vehicle, 3), "COMMAND_ACK")
+    assert [(a.command, a.result) for a in acks] == [(192, M.MAV_RESULT_UNSUPPORTED), (31999, M.MAV_RESULT_UNSUPPORTED)]
+    assert cmds.drain() == []  # nothing typed to hand on
 
 
 def test_set_mode_message_becomes_do_set_mode_without_ack(vehicle: Vehicle, gcs: Gcs) -> None:
@@ -133,7 +146,7 @@ def test_set_mode_message_becomes_do_set_mode_without_ack(vehicle: Vehicle, gcs:
     gcs.send(M.MAVLink_set_mode_message(1, 1 | 128 | 28, 0x04040000))
     vehicle.step()
     c = cmds.drain()[0]
-    assert (c.command, c.param1, c.param2, c.param3) == (176, 1, 4, 4)
+    assert (c.command, c.nav_state) == (CommandId.SET_MODE, NavState.AUTO_MISSION)
     assert (c.source_system, c.link_id) == (GCS_SYSID, 0)
     _ack(vehicle, c)
     assert not of_type(gcs.collect(vehicle, 10), "COMMAND_ACK")  # SET_MODE has no ACK

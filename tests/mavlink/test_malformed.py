@@ -8,7 +8,7 @@ import random
 from mavlink_harness import Gcs, Vehicle, of_type
 
 from mavfc.mavlink_dialect import mavlink as M
-from mavfc.msgs import VehicleCommandAck
+from mavfc.msgs import CommandId, CommandResult, VehicleCommandAck
 
 NAN = float("nan")
 
@@ -29,10 +29,11 @@ def _assert_command_still_works(v: Vehicle, g: Gcs) -> None:
     g.command_long(M.MAV_CMD_NAV_LAND)
     v.step()
     got = cmds.drain()
-    assert len(got) == 1 and got[0].command == M.MAV_CMD_NAV_LAND
+    assert len(got) == 1 and got[0].command == CommandId.LAND
     t = v.now()
-    v.publish("vehicle_command_ack", VehicleCommandAck(t, t, 21, 0, got[0].source_system,
-                                                       got[0].source_component, got[0].link_id))
+    v.publish("vehicle_command_ack", VehicleCommandAck(t, t, CommandId.LAND, CommandResult.ACCEPTED,
+                                                       got[0].source_system, got[0].source_component,
+                                                       got[0].link_id, "", got[0].request_id))
     assert len(of_type(g.collect(v, 2), "COMMAND_ACK")) == 1
 
 

@@ -21,6 +21,7 @@ from mavfc.hal.base import Hal
 from mavfc.loop import Autopilot
 from mavfc.modules.mavlink import MavlinkConfig, UdpLinkSpec, make_mavlink_module
 from mavfc.msgs import (
+    CommandId,
     CommandResult,
     HomePosition,
     NavState,
@@ -80,11 +81,11 @@ class RealtimeVehicle:
         while not self._stop.is_set():
             for c in cmds.drain():  # the fake commander
                 result = CommandResult.UNSUPPORTED
-                if c.command == 400:
+                if c.command == CommandId.ARM_DISARM:
                     self.armed, result = c.param1 == 1.0, CommandResult.ACCEPTED
                 t = self.clock.now_us()
                 acks.publish(VehicleCommandAck(t, t, c.command, result, c.source_system, c.source_component,
-                                               c.link_id))
+                                               c.link_id, "", c.request_id))
             if n % 10 == 0:
                 self._publish()
             self.ap.tick()

@@ -27,6 +27,7 @@ from mavfc.lib import mission_items as mi
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.mission_proto import MissionProtocol
 from mavfc.msgs import (
+    CommandId,
     HomePosition,
     Mission,
     MissionItem,
@@ -462,7 +463,7 @@ def test_set_current_publishes_do_set_mission_current_with_the_local_index(env: 
     cur = env.peer.one(M.MAVLink_mission_set_current_message(1, 1, 3))
     assert (cur.get_type(), cur.seq, cur.total) == ("MISSION_CURRENT", 3, 6)  # what MAVSDK waits for
     (cmd,) = env.cmds.drain()
-    assert (cmd.command, cmd.param1) == (224, 2.0)  # local index of seq 3
+    assert (cmd.command, cmd.param1) == (CommandId.SET_MISSION_CURRENT, 2.0)  # local index of seq 3
     cur = env.peer.one(M.MAVLink_mission_set_current_message(1, 1, 2))  # the speed item: next nav item
     assert cur.seq == 2 and env.cmds.drain()[0].param1 == 2.0
     out = env.poll()
@@ -759,7 +760,7 @@ def test_mavsdk_native_41_mission_fence_rally(rt: tuple[_RealtimeVehicle, int]) 
         deadline = time.monotonic() + 1.0
         while not v.commands and time.monotonic() < deadline:
             time.sleep(0.02)
-        assert [(c.command, c.param1) for c in v.commands] == [(224, 2.0)]
+        assert [(c.command, c.param1) for c in v.commands] == [(CommandId.SET_MISSION_CURRENT, 2.0)]
 
         def vertex(seq: int, n: float, e: float) -> Any:
             lat, lon = _lat_lon(n, e)

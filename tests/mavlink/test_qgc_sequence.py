@@ -8,6 +8,8 @@ from mavlink_harness import GCS_COMPID, GCS_SYSID, Gcs, Vehicle, of_type
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.msgs import (
     BatteryStatus,
+    CommandId,
+    CommandResult,
     HomePosition,
     NavState,
     SensorGps,
@@ -95,10 +97,11 @@ def test_mode_change_by_set_mode_shows_in_heartbeat(vehicle: Vehicle, gcs: Gcs) 
     g.send(M.MAVLink_set_mode_message(1, hb.base_mode | 1, 0x03040000))  # Hold
     v.step()
     c = cmds.drain()[0]
-    assert (c.command, c.param2, c.param3) == (176, 4, 3)
+    assert (c.command, c.nav_state) == (CommandId.SET_MODE, NavState.AUTO_LOITER)
     t = v.now()  # the commander accepts: new status and a (silently consumed) ack
     v.status(False, NavState.AUTO_LOITER)
-    v.publish("vehicle_command_ack", VehicleCommandAck(t, t, 176, 0, c.source_system, c.source_component, c.link_id))
+    v.publish("vehicle_command_ack", VehicleCommandAck(t, t, c.command, CommandResult.ACCEPTED, c.source_system,
+                                                       c.source_component, c.link_id, "", c.request_id))
     msgs = g.collect(v, 2)
     assert of_type(msgs, "HEARTBEAT")[-1].custom_mode == 0x03040000
     assert not of_type(msgs, "COMMAND_ACK")

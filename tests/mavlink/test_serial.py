@@ -21,7 +21,7 @@ from mavlink_harness import Vehicle
 
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink import SerialLinkSpec
-from mavfc.msgs import NavState
+from mavfc.msgs import CommandId, NavState
 
 BAUD = 57600
 BUDGET = 0.8 * BAUD / 10
@@ -153,7 +153,7 @@ def test_serial_link(pty_pair: tuple[str, int]) -> None:
         time.sleep(0.05)
         _settle(peer, v, 5)
         got_cmds = [c.command for c in cmds.drain()]
-        assert M.MAV_CMD_NAV_LAND in got_cmds
+        assert CommandId.LAND in got_cmds
         assert link.stats.rx_errors > 0 and link.stats.rx_garbage_bytes > 100
         # PARAM download over the radio completes too, paced by the budget
         peer.send(M.MAVLink_param_request_list_message(1, 1))

@@ -7,6 +7,7 @@ from mavfc.loop import Autopilot
 from mavfc.modules.commander import CommanderModule
 from mavfc.msgs import (
     BatteryStatus,
+    CommandId,
     NavState,
     OffboardLevel,
     OffboardSetpoint,
@@ -26,7 +27,7 @@ def _flying(params=None):  # type: ignore[no-untyped-def]
     bus.publication("vehicle_local_position").publish(VehicleLocalPosition(
         0, 0, (0.0, 0.0, -5.0), (0.0, 0.0, 0.0), ref_lat_deg=47.0, ref_lon_deg=8.0, ref_alt_amsl_m=400.0))
     bus.publication("vehicle_land_detected").publish(VehicleLandDetected(0, 0, False))
-    bus.publication("vehicle_command").publish(VehicleCommand(0, 0, 400, 1.0))
+    bus.publication("vehicle_command").publish(VehicleCommand(0, 0, CommandId.ARM_DISARM, 1.0))
     ap.tick()
     assert bus.latest("vehicle_status").armed
     texts = bus.subscription("statustext")
@@ -65,7 +66,7 @@ def test_offboard_loss_holds_position():
     ap, peer, texts = _flying()
     ob = ap.bus.publication("offboard_setpoint")
     ob.publish(OffboardSetpoint(0, 0, OffboardLevel.POSITION, (1.0, 0.0, -5.0)))
-    ap.bus.publication("vehicle_command").publish(VehicleCommand(0, 0, 176, 1.0, 6.0, 0.0))
+    ap.bus.publication("vehicle_command").publish(VehicleCommand(0, 0, CommandId.SET_MODE, nav_state=NavState.OFFBOARD))
     _step(ap, peer)
     assert ap.bus.latest("vehicle_status").nav_state == NavState.OFFBOARD
     for _ in range(60):  # 1.2 s of wall time without a new setpoint (COM_OF_LOSS_T = 1 s)

@@ -15,6 +15,7 @@ from mavfc.modules.mixer import MixerModule
 from mavfc.modules.rate_control import RateControlModule
 from mavfc.msgs import (
     ActuatorControls,
+    CommandId,
     CommandResult,
     NavState,
     VehicleAngularVelocity,
@@ -126,8 +127,8 @@ def _commander():
 
 def test_commander_refuses_arm_without_attitude_and_acks_once_each():
     ap, cmd, acks = _commander()
-    cmd.publish(VehicleCommand(0, 0, 400, 1.0))
-    cmd.publish(VehicleCommand(0, 0, 12345))
+    cmd.publish(VehicleCommand(0, 0, CommandId.ARM_DISARM, 1.0))
+    cmd.publish(VehicleCommand(0, 0, CommandId.ORBIT))
     ap.tick()
     got = acks.drain()
     assert [a.result for a in got] == [CommandResult.DENIED, CommandResult.UNSUPPORTED]
@@ -140,11 +141,11 @@ def test_commander_arm_is_idempotent_and_nan_never_forces():
     ap.bus.publication("vehicle_local_position").publish(
         VehicleLocalPosition(0, 0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
     for _ in range(4):  # MAVSDK retries: every copy is ACCEPTED
-        cmd.publish(VehicleCommand(0, 0, 400, 1.0, math.nan, math.nan))
+        cmd.publish(VehicleCommand(0, 0, CommandId.ARM_DISARM, 1.0, math.nan, math.nan))
     ap.tick()
     assert [a.result for a in acks.drain()] == [CommandResult.ACCEPTED] * 4
     assert ap.bus.latest("vehicle_status").armed
-    cmd.publish(VehicleCommand(0, 0, 400, math.nan))
+    cmd.publish(VehicleCommand(0, 0, CommandId.ARM_DISARM, math.nan))
     ap.clock.advance_us(20_000)  # the commander runs at 50 Hz
     ap.tick()
     assert acks.drain()[0].result == CommandResult.DENIED
@@ -155,10 +156,10 @@ def test_commander_mode_change_and_unknown_mode():
     ap, cmd, acks = _commander()
     ap.bus.publication("vehicle_local_position").publish(
         VehicleLocalPosition(0, 0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
-    cmd.publish(VehicleCommand(0, 0, 176, 1.0, 5.0, 0.0))  # ACRO
-    cmd.publish(VehicleCommand(0, 0, 176, 1.0, 99.0, 0.0))
+    cmd.publish(VehicleCommand(0, 0, CommandId.SET_MODE, nav_state=NavState.ACRO))
+    cmd.publish(VehicleCommand(0, 0, CommandId.SET_MODE))  # no mode
     ap.tick()
-    assert [a.result for a in acks.drain()] == [CommandResult.ACCEPTED, CommandResult.UNSUPPORTED]
+    assert [a.result for a in acks.drain()] == [CommandResult.ACCEPTED, CommandResult.DENIED]
     st = ap.bus.latest("vehicle_status")
     assert st.nav_state == NavState.ACRO
     mode = ap.bus.latest("vehicle_control_mode")

@@ -14,6 +14,7 @@ from mavfc.modules.sensors import SensorsModule
 from mavfc.modules.truth_estimator import TruthEstimatorModule
 from mavfc.msgs import (
     ActuatorControls,
+    CommandId,
     Mission,
     MissionItem,
     NavState,
@@ -128,7 +129,7 @@ def test_navigator_takeoff_climbs_to_mis_takeoff_alt_then_asks_for_hold():
     assert bus.latest("trajectory_setpoint").position_ned_m == (1.0, 1.0, -3.0)
     _lpos(bus, 2000, pos=(1.0, 1.0, -2.95))
     c = cmds.drain()
-    assert c and c[-1].command == 176 and (c[-1].param2, c[-1].param3) == (4.0, 3.0)
+    assert c and c[-1].command == CommandId.SET_MODE and c[-1].nav_state == NavState.AUTO_LOITER
 
 
 def test_land_detector_landed_after_low_thrust_and_no_motion():
@@ -197,19 +198,20 @@ def test_sticks_fly_acro_and_stabilized_with_the_stick_limits():
 
 def test_navigator_reposition_goto_and_altitude_only():
     from mavfc.frames import local_ned_to_global
-    from mavfc.msgs import VehicleCommand
+    from mavfc.msgs import VehicleCommandAccepted
 
     ap = _ap([NavigatorModule])
     bus = ap.bus
     _status(bus, NavState.AUTO_LOITER)
     _lpos(bus, 1000)
     lat, lon, alt = local_ned_to_global((10.0, -5.0, -4.0), 47.0, 8.0, 400.0)
-    cmd = bus.publication("vehicle_command")
-    cmd.publish(VehicleCommand(0, 0, 192, -1.0, 1.0, 0.0, math.nan, lat, lon, alt))
+    cmd = bus.publication("vehicle_command_accepted")  # what the commander publishes once it accepted
+    cmd.publish(VehicleCommandAccepted(0, 0, CommandId.REPOSITION, -1.0, 1.0, 0.0, math.nan, lat, lon, alt))
     _lpos(bus, 2000)
     tgt = bus.latest("trajectory_setpoint").position_ned_m
     assert all(abs(a - b) < 0.01 for a, b in zip(tgt, (10.0, -5.0, -4.0)))
-    cmd.publish(VehicleCommand(0, 0, 192, -1.0, 1.0, 0.0, math.nan, math.nan, math.nan, 410.0))
+    cmd.publish(VehicleCommandAccepted(0, 0, CommandId.REPOSITION, -1.0, 1.0, 0.0, math.nan, math.nan, math.nan,
+                                       410.0))
     _lpos(bus, 3000)
     tgt = bus.latest("trajectory_setpoint").position_ned_m
     assert all(abs(a - b) < 0.01 for a, b in zip(tgt, (10.0, -5.0, -10.0)))

@@ -20,20 +20,19 @@ from dataclasses import dataclass
 
 from mavfc.msgs import CommandResult, VehicleCommand, VehicleCommandAck
 
-Key = tuple[int, int, int, int]  # link_id, source system, source component, command
+Key = tuple[int, int, int, int]  # link_id, source system, source component, wire command id
+WireParams = tuple[float, ...]  # the seven params and the frame as they arrived
 
 
-def _same_params(a: VehicleCommand, b: VehicleCommand) -> bool:
-    for x, y in ((a.param1, b.param1), (a.param2, b.param2), (a.param3, b.param3), (a.param4, b.param4),
-                 (a.param5, b.param5), (a.param6, b.param6), (a.param7, b.param7)):
-        if x != y and not (math.isnan(x) and math.isnan(y)):
-            return False
-    return a.frame == b.frame
+def _same_params(a: WireParams, b: WireParams) -> bool:
+    return all(x == y or (math.isnan(x) and math.isnan(y)) for x, y in zip(a, b, strict=True))
 
 
 @dataclass(slots=True)
 class Pending:
-    cmd: VehicleCommand
+    key: Key
+    wire: WireParams
+    request_id: int
     t_us: int  # wall time it was published (or last IN_PROGRESS)
     silent: bool  # came from a message without an ACK (SET_MODE): consume the answer quietly
 
@@ -43,72 +42,71 @@ SendAck = Callable[[int, int, int, int, int, int, int], None]
 
 
 class CommandTracker:
+    """Pending commands keyed by their sender and wire id; each carries a ``request_id`` that the
+    commander copies into its ack, so the answer finds its COMMAND_ACK without the bus ever seeing
+    a wire number."""
+
     def __init__(self, publish: Callable[[VehicleCommand], None], send_ack: SendAck,
                  timeout_s: float = 5.0) -> None:
         self._publish = publish
         self._send_ack = send_ack
         self.timeout_us = int(timeout_s * 1e6)
         self._pending: dict[Key, deque[Pending]] = {}
+        self._by_request: dict[int, Pending] = {}
+        self._next_request = 1
         self.duplicates = 0  # re-sends absorbed while pending
         self.expired = 0  # commands the commander never answered
         self.unmatched_acks = 0  # acks with nothing pending (internal commands, late answers)
 
-    @staticmethod
-    def key(cmd: VehicleCommand) -> Key:
-        return (cmd.link_id, cmd.source_system, cmd.source_component, cmd.command)
-
-    def submit(self, cmd: VehicleCommand, now_us: int, silent: bool = False) -> bool:
+    def submit(self, wire_command: int, wire: WireParams, cmd: VehicleCommand, now_us: int,
+               silent: bool = False) -> bool:
         """Publish ``cmd`` unless an identical copy is already waiting for its answer."""
-        q = self._pending.setdefault(self.key(cmd), deque())
+        key = (cmd.link_id, cmd.source_system, cmd.source_component, wire_command)
+        q = self._pending.setdefault(key, deque())
         for p in q:
-            if _same_params(p.cmd, cmd):
+            if _same_params(p.wire, wire):
                 self.duplicates += 1
                 return False
-        q.append(Pending(cmd, now_us, silent))
-        self._publish(cmd)
+        rid = self._next_request
+        self._next_request += 1
+        p = Pending(key, wire, rid, now_us, silent)
+        q.append(p)
+        self._by_request[rid] = p
+        self._publish(cmd._replace(request_id=rid))
         return True
 
     def pending_count(self) -> int:
-        return sum(len(q) for q in self._pending.values())
+        return len(self._by_request)
 
-    def _match(self, ack: VehicleCommandAck) -> tuple[Key, deque[Pending]] | None:
-        k = (ack.link_id, ack.target_system, ack.target_component, ack.command)
-        q = self._pending.get(k)
-        if q:
-            return k, q
-        # Lenient fallback: an ack that did not copy the source fields still answers the oldest
-        # pending command with that id (a commander bug must not leave MAVSDK without an ACK).
-        best: tuple[Key, deque[Pending]] | None = None
-        for k2, q2 in self._pending.items():
-            if k2[3] == ack.command and q2 and (best is None or q2[0].t_us < best[1][0].t_us):
-                best = (k2, q2)
-        return best
+    def _drop(self, p: Pending) -> None:
+        self._by_request.pop(p.request_id, None)
+        q = self._pending.get(p.key)
+        if q is not None:
+            try:
+                q.remove(p)
+            except ValueError:
+                pass
+            if not q:
+                del self._pending[p.key]
 
     def on_ack(self, ack: VehicleCommandAck, now_us: int) -> bool:
         """Forward one commander answer. Returns True if a COMMAND_ACK went out."""
-        m = self._match(ack)
-        if m is None:
+        p = self._by_request.get(ack.request_id)
+        if p is None:
             self.unmatched_acks += 1
             return False
-        k, q = m
-        p = q[0]
         result = int(ack.result)
         if result == CommandResult.IN_PROGRESS:
             p.t_us = now_us
         else:
-            q.popleft()
-            if not q:
-                del self._pending[k]
+            self._drop(p)
         if p.silent:
             return False
-        self._send_ack(k[0], k[3], result, k[1], k[2], 0, 0)
+        link_id, sysid, compid, wire_command = p.key
+        self._send_ack(link_id, wire_command, result, sysid, compid, 0, 0)
         return True
 
     def expire(self, now_us: int) -> None:
-        for k in [k for k, q in self._pending.items() if q and now_us - q[0].t_us > self.timeout_us]:
-            q = self._pending[k]
-            while q and now_us - q[0].t_us > self.timeout_us:
-                q.popleft()
-                self.expired += 1
-            if not q:
-                del self._pending[k]
+        for p in [p for p in self._by_request.values() if now_us - p.t_us > self.timeout_us]:
+            self._drop(p)
+            self.expired += 1

@@ -12,19 +12,34 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink import offboard
+from mavfc.modules.mavlink.command_map import translate
 from mavfc.modules.mavlink.commands import CommandTracker
 from mavfc.modules.mavlink.links import Link
-from mavfc.modules.mavlink.modes import split_custom_mode
+from mavfc.modules.mavlink.modes import nav_state_from_px4, split_custom_mode
 from mavfc.modules.mavlink.params_proto import ParamProtocol
-from mavfc.msgs import NAN, ManualControlSetpoint, VehicleCommand
+from mavfc.msgs import NAN, CommandId, ManualControlSetpoint, VehicleCommand
 
 Handler = Callable[[Link, Any], None]
 
-CMD_DO_SET_MODE = M.MAV_CMD_DO_SET_MODE
+
+class _LocalCommand(NamedTuple):
+    """A command the MAVLink module answers itself (link business), in wire form."""
+
+    command: int
+    param1: float
+    param2: float
+    param3: float
+    param4: float
+    param5: float
+    param6: float
+    param7: float
+    source_system: int
+    source_component: int
+
 # Commands the MAVLink module answers itself: they concern the link, not the vehicle.
 CMD_SET_MESSAGE_INTERVAL = M.MAV_CMD_SET_MESSAGE_INTERVAL  # 511
 CMD_GET_MESSAGE_INTERVAL = M.MAV_CMD_GET_MESSAGE_INTERVAL  # 510
@@ -90,7 +105,7 @@ class Incoming:
         }
         for mid in _mission_ids():
             self.table[mid] = self.on_mission
-        self.local_commands: dict[int, Callable[[Link, VehicleCommand], int | None]] = {
+        self.local_commands: dict[int, Callable[[Link, _LocalCommand], int | None]] = {
             CMD_SET_MESSAGE_INTERVAL: self.cmd_set_message_interval,
             CMD_GET_MESSAGE_INTERVAL: self.cmd_get_message_interval,
             CMD_REQUEST_MESSAGE: self.cmd_request_message,
@@ -128,27 +143,43 @@ class Incoming:
             link.send(M.MAVLink_timesync_message(self.h.now_us() * 1000, msg.ts1))
 
     # ------------------------------------------------------------------ commands
-    def _command(self, link: Link, msg: Any, cmd: VehicleCommand) -> None:
-        local = self.local_commands.get(cmd.command)
+    def _index_for_seq(self, seq: int) -> int:
+        """Navigator index for MAVLink mission seq ``seq``; -1 when the stored mission has no such item."""
+        mission = self.h.mission
+        if seq >= len(mission.items()):
+            return -1
+        return int(mission.index_for_seq(seq))
+
+    def _command(self, link: Link, wire_command: int, params: tuple[float, ...], frame: int | None,
+                 src: tuple[int, int]) -> None:
+        local = self.local_commands.get(wire_command)
         if local is not None:
+            cmd = _LocalCommand(wire_command, *params, src[0], src[1])
             result = local(link, cmd)
             if result is not None:
-                self.h.send_ack(link.link_id, cmd.command, result, cmd.source_system, cmd.source_component)
+                self.h.send_ack(link.link_id, wire_command, result, src[0], src[1])
             return
-        if cmd.command == 224 and cmd.param1 == cmd.param1:  # DO_SET_MISSION_CURRENT: seq -> local index
-            to_index = getattr(self.h.mission, "index_for_seq", None)  # (speed items fold, jumps unroll)
-            if to_index is not None:
-                cmd = cmd._replace(param1=float(to_index(int(cmd.param1))))
-        self.h.tracker.submit(cmd, self.h.wall_us())
+        home = self.h.latest("home_position")
+        home_alt = home.alt_amsl_m if home is not None and home.valid else NAN
+        has_store = callable(getattr(self.h.mission, "index_for_seq", None))
+        t = translate(wire_command, params, frame, home_alt, self._index_for_seq if has_store else None)
+        if t.command is None:
+            if t.reason:
+                self.h.reject(f"cmd{wire_command}", t.reason)
+            self.h.send_ack(link.link_id, wire_command, t.result, src[0], src[1])
+            return
+        now = self.h.now_us()
+        cmd = VehicleCommand(now, now, t.command, *t.params, source_system=src[0], source_component=src[1],
+                             link_id=link.link_id, nav_state=t.nav_state)
+        wire = (*params, float(-1 if frame is None else frame))
+        self.h.tracker.submit(wire_command, wire, cmd, self.h.wall_us())
 
     def on_command_long(self, link: Link, msg: Any) -> None:
         if not self._for_us(msg.target_system, msg.target_component):
             return
-        now = self.h.now_us()
-        cmd = VehicleCommand(now, now, int(msg.command), float(msg.param1), float(msg.param2), float(msg.param3),
-                             float(msg.param4), float(msg.param5), float(msg.param6), float(msg.param7), 0,
-                             msg.get_srcSystem(), msg.get_srcComponent(), link.link_id)
-        self._command(link, msg, cmd)
+        params = (float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4), float(msg.param5),
+                  float(msg.param6), float(msg.param7))
+        self._command(link, int(msg.command), params, None, (msg.get_srcSystem(), msg.get_srcComponent()))
 
     def on_command_int(self, link: Link, msg: Any) -> None:
         if not self._for_us(msg.target_system, msg.target_component):
@@ -162,11 +193,8 @@ class Incoming:
             scale = 1e-7
         x = NAN if msg.x == INT32_MAX else msg.x * scale
         y = NAN if msg.y == INT32_MAX else msg.y * scale
-        now = self.h.now_us()
-        cmd = VehicleCommand(now, now, int(msg.command), float(msg.param1), float(msg.param2), float(msg.param3),
-                             float(msg.param4), x, y, float(msg.z), frame,
-                             msg.get_srcSystem(), msg.get_srcComponent(), link.link_id)
-        self._command(link, msg, cmd)
+        params = (float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4), x, y, float(msg.z))
+        self._command(link, int(msg.command), params, frame, (msg.get_srcSystem(), msg.get_srcComponent()))
 
     def on_set_mode(self, link: Link, msg: Any) -> None:
         """QGC's PX4 mode change: SET_MODE carries the full custom_mode and *our* base_mode echoed
@@ -175,14 +203,18 @@ class Incoming:
         if not self._for_us(msg.target_system):
             return
         main, sub = split_custom_mode(msg.custom_mode)
+        nav = nav_state_from_px4(main, sub) if msg.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED else None
+        if nav is None:
+            self.h.reject("set_mode", f"SET_MODE: unknown mode {main}/{sub}")
+            return
         now = self.h.now_us()
-        base = float(msg.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
-        cmd = VehicleCommand(now, now, CMD_DO_SET_MODE, base, float(main), float(sub), NAN, NAN, NAN, NAN, 0,
-                             msg.get_srcSystem(), msg.get_srcComponent(), link.link_id)
-        self.h.tracker.submit(cmd, self.h.wall_us(), silent=True)
+        cmd = VehicleCommand(now, now, CommandId.SET_MODE, source_system=msg.get_srcSystem(),
+                             source_component=msg.get_srcComponent(), link_id=link.link_id, nav_state=nav)
+        wire = (float(msg.custom_mode), float(msg.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED))
+        self.h.tracker.submit(M.MAVLINK_MSG_ID_SET_MODE << 16, wire, cmd, self.h.wall_us(), silent=True)
 
     # 511
-    def cmd_set_message_interval(self, link: Link, cmd: VehicleCommand) -> int:
+    def cmd_set_message_interval(self, link: Link, cmd: _LocalCommand) -> int:
         if not math.isfinite(cmd.param1) or cmd.param1 != int(cmd.param1) or cmd.param1 < 0:
             return M.MAV_RESULT_DENIED
         mid = int(cmd.param1)
@@ -199,7 +231,7 @@ class Incoming:
         return M.MAV_RESULT_ACCEPTED
 
     # 510
-    def cmd_get_message_interval(self, link: Link, cmd: VehicleCommand) -> int | None:
+    def cmd_get_message_interval(self, link: Link, cmd: _LocalCommand) -> int | None:
         if not math.isfinite(cmd.param1) or not self.h.can_supply(int(cmd.param1)):
             return M.MAV_RESULT_UNSUPPORTED
         mid = int(cmd.param1)
@@ -207,7 +239,7 @@ class Incoming:
         link.send(M.MAVLink_message_interval_message(mid, self.h.stream_interval(link, mid)))
         return None  # the ack went out first, before the reply
 
-    def _reply_with(self, link: Link, cmd: VehicleCommand, msg_id: int) -> int | None:
+    def _reply_with(self, link: Link, cmd: _LocalCommand, msg_id: int) -> int | None:
         """ACK ACCEPTED then the message (contract: ack first, message within 1 s)."""
         if not self.h.can_supply(msg_id):
             return M.MAV_RESULT_UNSUPPORTED
@@ -219,19 +251,19 @@ class Incoming:
         return None
 
     # 512
-    def cmd_request_message(self, link: Link, cmd: VehicleCommand) -> int | None:
+    def cmd_request_message(self, link: Link, cmd: _LocalCommand) -> int | None:
         if not math.isfinite(cmd.param1) or cmd.param1 < 0 or cmd.param1 != int(cmd.param1):
             return M.MAV_RESULT_DENIED
         return self._reply_with(link, cmd, int(cmd.param1))
 
     # 520
-    def cmd_request_autopilot_capabilities(self, link: Link, cmd: VehicleCommand) -> int | None:
+    def cmd_request_autopilot_capabilities(self, link: Link, cmd: _LocalCommand) -> int | None:
         if cmd.param1 == 0:
             return M.MAV_RESULT_ACCEPTED  # "do not send" is a valid, if odd, request
         return self._reply_with(link, cmd, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
 
     # 519
-    def cmd_request_protocol_version(self, link: Link, cmd: VehicleCommand) -> int | None:
+    def cmd_request_protocol_version(self, link: Link, cmd: _LocalCommand) -> int | None:
         return self._reply_with(link, cmd, M.MAVLINK_MSG_ID_PROTOCOL_VERSION)
 
     # ------------------------------------------------------------------ pilot and offboard

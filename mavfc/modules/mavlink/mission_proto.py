@@ -22,7 +22,8 @@ What a client sees (contract section 7; MAVSDK 4.1, ``mavsdk_server`` 4.0.5 and 
   upload finishing meanwhile cannot mix two missions. Params come back as stored (NaN included);
   the frame comes back as 5/6 in ITEM_INT and 0/3 in ITEM.
 * **MISSION_CLEAR_ALL** per type, 255 = all three. **MISSION_SET_CURRENT** publishes
-  ``VehicleCommand(224, param1=local index)`` on ``vehicle_command`` (the navigator indexes its
+  ``VehicleCommand(SET_MISSION_CURRENT, param1=local index)`` on ``vehicle_command`` for the
+  commander to decide (the navigator indexes its
   local list, which differs from MAVLink seqs once DO items fold in or DO_JUMP unrolls; see
   :meth:`index_for_seq`) and answers MISSION_CURRENT with the requested seq, as MAVSDK waits for.
 * **Progress**: this object has a ``mission_current()`` hook, so the MAVLink module streams our
@@ -65,7 +66,7 @@ from mavfc.lib import mission_items as mi
 from mavfc.lib.mission_items import MISSION_TYPES, RawItem, Result
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.streams import mission_state
-from mavfc.msgs import Mission, MissionItem, NavState, StatusText, VehicleCommand
+from mavfc.msgs import CommandId, Mission, MissionItem, NavState, StatusText, VehicleCommand
 from mavfc.params import Param
 
 Reply = Callable[[Any], None]
@@ -76,7 +77,6 @@ STORE_FORMAT = "mavfc-mission"
 STORE_VERSION = 1
 _TYPE_KEYS = {mi.MISSION: "mission", mi.FENCE: "fence", mi.RALLY: "rally"}
 _TYPE_NAMES = {mi.MISSION: "Mission", mi.FENCE: "Geofence", mi.RALLY: "Rally point"}
-CMD_DO_SET_MISSION_CURRENT = 224
 REPUBLISH_TOLERANCE_M = 0.05  # re-convert after a home/origin change moves an item by more than this
 _SEV_CRITICAL, _SEV_WARNING, _SEV_INFO = 2, 4, 6
 
@@ -425,7 +425,7 @@ class MissionProtocol:
             self._pending_start = index
         self._override = (seq, self._progress_key())
         now = self._now()
-        self._cmd_pub.publish(VehicleCommand(now, now, CMD_DO_SET_MISSION_CURRENT, float(index),
+        self._cmd_pub.publish(VehicleCommand(now, now, CommandId.SET_MISSION_CURRENT, float(index),
                                              source_system=partner[0], source_component=partner[1]))
         reply(self.mission_current())
 
