@@ -236,3 +236,22 @@ def test_request_message_other_ids(vehicle: Vehicle, gcs: Gcs) -> None:
     assert of_type(msgs, "COMMAND_ACK")[0].result == M.MAV_RESULT_ACCEPTED
     hp = of_type(msgs, "HOME_POSITION")[-1]
     assert (hp.latitude, hp.longitude, hp.altitude) == (470000000, 80000000, 500000)
+
+
+def test_wire_ids_live_only_in_the_mavlink_module() -> None:
+    """The typed enums mirror MAVLink's, and no module outside mavfc/modules/mavlink imports the dialect
+    or decodes a custom mode (mission item kinds are still MAV_CMD_NAV numbers: see lib/mission_items)."""
+    from pathlib import Path
+
+    from mavfc.modules.mavlink.command_map import WIRE_TO_COMMAND
+    from mavfc.msgs import FailureType, FailureUnit
+
+    for u in FailureUnit:
+        assert getattr(M, f"FAILURE_UNIT_{u.name}") == u
+    for f in FailureType:
+        assert getattr(M, f"FAILURE_TYPE_{f.name}") == f
+    assert len(set(WIRE_TO_COMMAND.values())) == len(WIRE_TO_COMMAND)
+    root = Path(__file__).resolve().parents[2] / "mavfc" / "modules"
+    for path in root.glob("*.py"):
+        text = path.read_text()
+        assert "mavlink_dialect" not in text and "custom_mode" not in text, path.name

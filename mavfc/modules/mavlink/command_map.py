@@ -13,7 +13,7 @@ Translation rules:
 
 * COMMAND_INT x/y arrive as degE7 (global frames); an altitude in a relative frame (3, 6) becomes
   AMSL by adding home's altitude, so the bus always carries degrees and AMSL metres.
-* DO_SET_MISSION_CURRENT and MISSION_START carry a MAVLink seq; the mission store maps it to the
+* DO_SET_MISSION_CURRENT and MISSION_START carry MAVLink seqs; the mission store maps them to the
   navigator's local index (speed items fold, jumps unroll). A seq outside the stored mission
   becomes -1, which the commander refuses.
 """
@@ -104,7 +104,9 @@ def translate(wire_command: int, params: tuple[float, ...], frame: int | None,
                 p[6] += home_alt_amsl_m
         elif frame not in _AMSL_FRAMES:
             return _refused(M.MAV_RESULT_UNSUPPORTED, f"Command {wire_command}: frame {frame} not supported")
-    if command in _SEQ_COMMANDS and math.isfinite(p[0]) and index_for_seq is not None:
-        seq = p[0]
-        p[0] = float(index_for_seq(int(seq))) if seq == int(seq) and seq >= 0 else -1.0
+    if command in _SEQ_COMMANDS and index_for_seq is not None:
+        for i in (0, 1) if command == CommandId.MISSION_START else (0,):  # first (and last) item
+            seq = p[i]
+            if math.isfinite(seq) and not (i == 1 and seq == 0):  # MISSION_START last = 0: not given
+                p[i] = float(index_for_seq(int(seq))) if seq == int(seq) and seq >= 0 else -1.0
     return Translated(command, tuple(p), nav)  # type: ignore[arg-type]

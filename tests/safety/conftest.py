@@ -1,0 +1,8 @@
+"""The safety tests drive the real commander and navigator through the MAVLink harness."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "mavlink"))  # mavlink_harness
