@@ -497,6 +497,26 @@ class HomePosition(NamedTuple):
     valid: bool = True
 
 
+class HoverThrustEstimate(NamedTuple):
+    """Collective thrust that holds altitude, from its one owner (the position controller's
+    ``MPC_THR_HOVER``), for the land detector and the stick mapping (PX4 hover_thrust_estimate)."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    hover_thrust_norm: float
+    valid: bool = True
+
+
+class NavigatorDefaults(NamedTuple):
+    """The navigator's own settings others need (mission conversion): takeoff altitude above home
+    and cruise speed, from ``MIS_TAKEOFF_ALT`` and ``MPC_XY_CRUISE``, which the navigator owns."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    takeoff_alt_m: float
+    cruise_speed_m_s: float
+
+
 class TelemetryStatus(NamedTuple):
     """Ground-station link health, published by the MAVLink module (ages on the wall clock)."""
 
@@ -551,6 +571,8 @@ TOPICS: dict[str, type] = {
     "home_position": HomePosition,
     "statustext": StatusText,
     "telemetry_status": TelemetryStatus,
+    "hover_thrust_estimate": HoverThrustEstimate,
+    "navigator_defaults": NavigatorDefaults,
 }
 
 # Topics whose every message matters (commands, acks, text): the bus keeps a queue for them.

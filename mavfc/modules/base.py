@@ -5,7 +5,10 @@ A module is one small class whose contract is visible at the top:
 * ``TRIGGER``: the topic whose publication runs :meth:`Module.run` (synchronously, on the bus), or
   ``None`` for a module the scheduler runs at ``RATE_HZ`` (IMU polling, commander, MAVLink I/O);
 * ``SUBSCRIBES``: topics it polls; ``PUBLISHES``: topics it writes;
-* ``PARAMS``: the parameters it owns, with metadata.
+* ``PARAMS``: the parameters it owns, with metadata. A module reads only these (:meth:`Module.p`
+  refuses any other name, as ``sub``/``pub`` refuse undeclared topics); a value several modules
+  need has one owner and reaches the others on the bus (``hover_thrust_estimate``,
+  ``navigator_defaults``). Values are copied in :meth:`Module.on_params`, not read every tick.
 
 A contract test reads these declarations to check the wiring and draw the module graph.
 Maths lives in :mod:`mavfc.lib`; a module only moves data between the bus and its lib object.
@@ -55,6 +58,8 @@ class Module:
         self.hal = ctx.hal
         self.peer_clock: Clock = ctx.peer_clock or ctx.clock
         self.errors = 0  # exceptions caught by the scheduler around run()
+        self._declared = frozenset(p.name for p in self.PARAMS)
+        self.cfg: dict[str, float] = {}  # declared values as of the last on_params (see copy_params)
 
     def sub(self, topic: str) -> Any:
         if topic != self.TRIGGER and topic not in self.SUBSCRIBES:
@@ -67,7 +72,14 @@ class Module:
         return self.bus.publication(topic)
 
     def p(self, name: str) -> float:
+        """A parameter this module declares (another module's is refused: it has one owner)."""
+        if name not in self._declared:
+            raise KeyError(f"{self.NAME}: reads undeclared parameter {name!r}")
         return self.params.get(name)
+
+    def copy_params(self) -> dict[str, float]:
+        """Every declared value now; ``on_params`` keeps the copy so ``run`` reads no registry."""
+        return {name: self.params.get(name) for name in self._declared}
 
     def on_params(self) -> None:
         """Copy parameter values into the lib object. Called at start and after every change."""

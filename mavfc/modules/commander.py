@@ -124,6 +124,9 @@ class CommanderModule(Module):
         self._home: HomePosition | None = None
         self._handler_table = self._handlers()
 
+    def on_params(self) -> None:
+        self.cfg = self.copy_params()
+
     # ------------------------------------------------------------------ helpers
     def _text(self, severity: int, text: str) -> None:
         now = self.clock.now_us()
@@ -146,7 +149,7 @@ class CommanderModule(Module):
         return lpos is not None and lpos.xy_valid and lpos.z_valid
 
     def _offboard_fresh(self) -> bool:
-        return (self.peer_clock.now_us() - self._ob_last_peer_us) <= self.p("COM_OF_LOSS_T") * 1e6
+        return (self.peer_clock.now_us() - self._ob_last_peer_us) <= self.cfg["COM_OF_LOSS_T"] * 1e6
 
     def prearm_failure(self) -> str:
         """Empty when the vehicle may arm; else the reason (shown to the user as STATUSTEXT)."""
@@ -225,7 +228,7 @@ class CommanderModule(Module):
     def _cmd_arm(self, cmd: VehicleCommand) -> Verdict | None:
         force = cmd.param2 == FORCE_MAGIC or (cmd.param1 == 1.0 and cmd.param2 == FORCE_ARM_QGC)
         if cmd.param1 == 1.0:
-            if not self.armed and not force and self.p("COM_ARM_CHK"):
+            if not self.armed and not force and self.cfg["COM_ARM_CHK"]:
                 why = self.prearm_failure()
                 if why:
                     return Verdict(CommandResult.DENIED, why)
@@ -269,7 +272,7 @@ class CommanderModule(Module):
         what = "Motor test" if cmd.command == CommandId.MOTOR_TEST else "Actuator test"
         if self.armed or self._in_air():
             return Verdict(CommandResult.DENIED, f"{what} refused: {'armed' if self.armed else 'in flight'}")
-        if not self.p("COM_MOT_TEST_EN"):
+        if not self.cfg["COM_MOT_TEST_EN"]:
             return Verdict(CommandResult.DENIED, f"{what} disabled (COM_MOT_TEST_EN)")
         return None
 
@@ -279,7 +282,7 @@ class CommanderModule(Module):
         return None
 
     def _cmd_inject_failure(self, cmd: VehicleCommand) -> Verdict | None:
-        if not self.p("SYS_FAILURE_EN"):
+        if not self.cfg["SYS_FAILURE_EN"]:
             return Verdict(CommandResult.DENIED, "Failure injection disabled (SYS_FAILURE_EN = 0)")
         return None
 
@@ -340,7 +343,7 @@ class CommanderModule(Module):
     def _track_offboard(self) -> None:
         self._note_offboard()
         if self.nav == NavState.OFFBOARD and not self._offboard_fresh():
-            action = NavState.AUTO_LAND if self.p("COM_OBL_RC_ACT") else NavState.AUTO_LOITER
+            action = NavState.AUTO_LAND if self.cfg["COM_OBL_RC_ACT"] else NavState.AUTO_LOITER
             what = "landing" if action == NavState.AUTO_LAND else "holding"
             self._text(4, f"Failsafe: offboard setpoints lost, {what}")
             if self.set_nav(action):
@@ -367,10 +370,10 @@ class CommanderModule(Module):
             return
         tel = self._tel_sub.latest()
         if tel is not None and tel.gcs_seen:
-            lost = tel.gcs_heartbeat_age_s > self.p("COM_DL_LOSS_T")
+            lost = tel.gcs_heartbeat_age_s > self.cfg["COM_DL_LOSS_T"]
             if lost and not self._dl_lost:
                 self._dl_lost = True
-                act = int(self.p("NAV_DLL_ACT"))
+                act = int(self.cfg["NAV_DLL_ACT"])
                 if act in self._ACTIONS:
                     self._failsafe(self._ACTIONS[act], "GCS link lost")
                 else:
@@ -382,12 +385,12 @@ class CommanderModule(Module):
         if bat is None:
             return
         r = bat.remaining_frac
-        level = 3 if r < self.p("BAT_EMERGEN_THR") else 2 if r < self.p("BAT_CRIT_THR") else \
-            1 if r < self.p("BAT_LOW_THR") else 0
+        level = 3 if r < self.cfg["BAT_EMERGEN_THR"] else 2 if r < self.cfg["BAT_CRIT_THR"] else \
+            1 if r < self.cfg["BAT_LOW_THR"] else 0
         if level <= self._bat_level:
             return
         self._bat_level = level
-        act = int(self.p("COM_LOW_BAT_ACT"))
+        act = int(self.cfg["COM_LOW_BAT_ACT"])
         pct = f"{100 * r:.0f}%"
         if level == 1 or act == 0:
             self._text(4 if level == 1 else 2, f"Battery {('low', 'critical', 'emergency')[level - 1]}: {pct}")
@@ -408,14 +411,14 @@ class CommanderModule(Module):
             return
         if self._landed_since_us < 0:
             self._landed_since_us = now
-        limit = self.p("COM_DISARM_LAND") if self._took_off else self.p("COM_DISARM_PRFLT")
+        limit = self.cfg["COM_DISARM_LAND"] if self._took_off else self.cfg["COM_DISARM_PRFLT"]
         if limit >= 0 and now - self._landed_since_us >= limit * 1e6 and (
                 self._took_off or self.nav not in (NavState.AUTO_TAKEOFF,)):
             self.set_armed(False, "auto-disarm (landed)")
 
     def _publish(self) -> None:
         now = self.clock.now_us()
-        alt_acro = bool(self.p("COM_ACRO_ALTH"))
+        alt_acro = bool(self.cfg["COM_ACRO_ALTH"])
         rates, att, alt, pos = control_flags(self.nav, alt_acro, self._offboard_level)
         alt_hold = alt and not pos
         self._status_pub.publish(VehicleStatus(now, now, self.armed, self.nav, alt_hold, self.failsafe,

@@ -48,7 +48,7 @@ class FlightModeManagerModule(Module):
     NAME = "flight_mode_manager"
     TRIGGER = "vehicle_local_position"
     SUBSCRIBES = ("vehicle_status", "pilot_setpoint", "manual_control_setpoint", "offboard_setpoint",
-                  "vehicle_attitude")
+                  "vehicle_attitude", "hover_thrust_estimate")
     PUBLISHES = ("trajectory_setpoint", "vehicle_attitude_setpoint", "vehicle_rates_setpoint")
     PARAMS = (
         Param("FMM_PILOT_TOUT", 1.0, 0.05, 60.0, unit="s", description="Pilot/stick input is stale after this"),
@@ -69,6 +69,7 @@ class FlightModeManagerModule(Module):
         self._manual_sub = self.sub("manual_control_setpoint")
         self._ob_sub = self.sub("offboard_setpoint")
         self._att_sub = self.sub("vehicle_attitude")
+        self._hover_sub = self.sub("hover_thrust_estimate")
         self._traj_pub = self.pub("trajectory_setpoint")
         self._att_sp_pub = self.pub("vehicle_attitude_setpoint")
         self._rates_pub = self.pub("vehicle_rates_setpoint")
@@ -78,14 +79,19 @@ class FlightModeManagerModule(Module):
         self._hold_yaw = math.nan
         self._last_us = -1
 
+    def on_params(self) -> None:
+        self.cfg = self.copy_params()
+
     def _stick_thrust(self, throttle: float) -> float:
-        """Throttle stick -> collective thrust; no throttle axis (NaN) -> hover thrust, not a fall."""
+        """Throttle stick -> collective thrust; no throttle axis (NaN) -> hover thrust (from its owner,
+        the position controller), not a fall. With no estimate at all: NaN, i.e. "not set"."""
         if throttle == throttle:
             return throttle
-        return self.p("MPC_THR_HOVER") if "MPC_THR_HOVER" in self.params else 0.5
+        est = self._hover_sub.latest()
+        return est.hover_thrust_norm if est is not None and est.valid else math.nan
 
     def _fresh(self, msg, now: int) -> bool:  # type: ignore[no-untyped-def]
-        return msg is not None and now - msg.timestamp_us <= self.p("FMM_PILOT_TOUT") * 1e6
+        return msg is not None and now - msg.timestamp_us <= self.cfg["FMM_PILOT_TOUT"] * 1e6
 
     def run(self) -> None:
         lpos = self._lpos_sub.update()
@@ -130,9 +136,9 @@ class FlightModeManagerModule(Module):
             thrust = pilot.thrust_norm
         elif sticks is not None:
             # stick forward (pitch > 0) = nose down = negative pitch rate in FRD
-            rates = (math.radians(self.p("MC_ACRO_R_MAX")) * _dz(sticks.roll),
-                     -math.radians(self.p("MC_ACRO_P_MAX")) * _dz(sticks.pitch),
-                     math.radians(self.p("MC_ACRO_Y_MAX")) * _dz(sticks.yaw))
+            rates = (math.radians(self.cfg["MC_ACRO_R_MAX"]) * _dz(sticks.roll),
+                     -math.radians(self.cfg["MC_ACRO_P_MAX"]) * _dz(sticks.pitch),
+                     math.radians(self.cfg["MC_ACRO_Y_MAX"]) * _dz(sticks.yaw))
             thrust = self._stick_thrust(sticks.throttle)
         else:
             rates, thrust = (0.0, 0.0, 0.0), math.nan
@@ -143,9 +149,9 @@ class FlightModeManagerModule(Module):
             roll, pitch = _fin(pilot.roll_rad, 0.0), _fin(pilot.pitch_rad, 0.0)
             yaw_rate, thrust = _fin(pilot.yaw_rate_rad_s, 0.0), pilot.thrust_norm
         elif sticks is not None:
-            tilt = math.radians(self.p("MPC_MAN_TILT_MAX"))
+            tilt = math.radians(self.cfg["MPC_MAN_TILT_MAX"])
             roll, pitch = tilt * _dz(sticks.roll), -tilt * _dz(sticks.pitch)  # stick forward = nose down
-            yaw_rate = math.radians(self.p("MPC_MAN_Y_MAX")) * _dz(sticks.yaw)
+            yaw_rate = math.radians(self.cfg["MPC_MAN_Y_MAX"]) * _dz(sticks.yaw)
             thrust = self._stick_thrust(sticks.throttle)
         else:
             roll = pitch = yaw_rate = 0.0
@@ -159,7 +165,7 @@ class FlightModeManagerModule(Module):
         if pilot is not None and math.isfinite(pilot.altitude_m):
             z = -pilot.altitude_m
         elif sticks is not None and _dz(sticks.throttle - 0.5):
-            vz = -(sticks.throttle - 0.5) * 2.0 * self.p("MPC_Z_VEL_MAN")
+            vz = -(sticks.throttle - 0.5) * 2.0 * self.cfg["MPC_Z_VEL_MAN"]
             z += vz * dt
         self._hold_pos = (x, y, z)
         self._traj_pub.publish(TrajectorySetpoint(now, t, (math.nan, math.nan, z), (math.nan, math.nan, vz)))
@@ -175,15 +181,15 @@ class FlightModeManagerModule(Module):
                 z = -pilot.altitude_m
             yaw = _fin(pilot.yaw_rad, yaw)
         elif sticks is not None:
-            v = self.p("MPC_VEL_MANUAL")
+            v = self.cfg["MPC_VEL_MANUAL"]
             fwd, right = _dz(sticks.pitch) * v, _dz(sticks.roll) * v
             c, s = (math.cos(yaw), math.sin(yaw)) if math.isfinite(yaw) else (1.0, 0.0)
             vn, ve = fwd * c - right * s, fwd * s + right * c
-            vd = -_dz(sticks.throttle - 0.5) * 2.0 * self.p("MPC_Z_VEL_MAN")
+            vd = -_dz(sticks.throttle - 0.5) * 2.0 * self.cfg["MPC_Z_VEL_MAN"]
             x, y, z = x + vn * dt, y + ve * dt, z + vd * dt
             vel = (vn, ve, vd)
             if _dz(sticks.yaw) and math.isfinite(yaw):
-                yaw = yaw + math.radians(self.p("MPC_MAN_Y_MAX")) * sticks.yaw * dt
+                yaw = yaw + math.radians(self.cfg["MPC_MAN_Y_MAX"]) * sticks.yaw * dt
         self._hold_pos, self._hold_yaw = (x, y, z), yaw
         self._traj_pub.publish(TrajectorySetpoint(now, t, (x, y, z), vel, yaw, math.nan))
 

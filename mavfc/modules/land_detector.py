@@ -2,10 +2,14 @@
 
 Landed when disarmed, or when armed with low commanded thrust and no vertical or horizontal
 motion for ``LNDMC_TRIG_TIME``; airborne as soon as thrust rises toward hover or the vehicle
-climbs. The commander uses it for auto-disarm and to refuse disarming in the air.
+climbs. The commander uses it for auto-disarm and to refuse disarming in the air. Hover thrust
+comes from its owner on ``hover_thrust_estimate``; without one, only motion decides (no thrust
+test can pass against an unknown hover thrust).
 """
 
 from __future__ import annotations
+
+import math
 
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.msgs import VehicleLandDetected
@@ -16,7 +20,7 @@ class LandDetectorModule(Module):
     NAME = "land_detector"
     TRIGGER = None
     RATE_HZ = 50.0
-    SUBSCRIBES = ("vehicle_local_position", "vehicle_status", "actuator_controls")
+    SUBSCRIBES = ("vehicle_local_position", "vehicle_status", "actuator_controls", "hover_thrust_estimate")
     PUBLISHES = ("vehicle_land_detected",)
     PARAMS = (
         Param("LNDMC_TRIG_TIME", 1.0, 0.1, 10.0, unit="s", description="Time the landed conditions must hold"),
@@ -30,16 +34,22 @@ class LandDetectorModule(Module):
         self._lpos_sub = self.sub("vehicle_local_position")
         self._status_sub = self.sub("vehicle_status")
         self._ctl_sub = self.sub("actuator_controls")
+        self._hover_sub = self.sub("hover_thrust_estimate")
         self._pub = self.pub("vehicle_land_detected")
         self.landed = True
         self._cond_since_us = -1
+
+    def on_params(self) -> None:
+        self.cfg = self.copy_params()
 
     def run(self) -> None:
         now = self.clock.now_us()
         status = self._status_sub.latest()
         lpos = self._lpos_sub.latest()
         ctl = self._ctl_sub.latest()
-        hover = self.p("MPC_THR_HOVER") if "MPC_THR_HOVER" in self.params else 0.6
+        est = self._hover_sub.latest()
+        hover = est.hover_thrust_norm if est is not None and est.valid else math.nan
+        cfg = self.cfg
         if status is None or not status.armed or lpos is None or ctl is None:
             self.landed = True if (status is None or not status.armed) else self.landed
             self._cond_since_us = -1
@@ -51,11 +61,11 @@ class LandDetectorModule(Module):
                     self.landed = False
                     self._cond_since_us = -1
             else:
-                still = abs(vz) < self.p("LNDMC_Z_VEL_MAX") and vx * vx + vy * vy < self.p("LNDMC_XY_VEL_MAX") ** 2
-                if still and thrust < self.p("LNDMC_THR_FRAC") * hover:
+                still = abs(vz) < cfg["LNDMC_Z_VEL_MAX"] and vx * vx + vy * vy < cfg["LNDMC_XY_VEL_MAX"] ** 2
+                if still and thrust < cfg["LNDMC_THR_FRAC"] * hover:
                     if self._cond_since_us < 0:
                         self._cond_since_us = now
-                    elif now - self._cond_since_us >= self.p("LNDMC_TRIG_TIME") * 1e6:
+                    elif now - self._cond_since_us >= cfg["LNDMC_TRIG_TIME"] * 1e6:
                         self.landed = True
                 else:
                     self._cond_since_us = -1

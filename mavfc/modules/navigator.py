@@ -22,6 +22,7 @@ from mavfc.msgs import (
     CommandId,
     MissionItem,
     MissionProgress,
+    NavigatorDefaults,
     NavState,
     TrajectorySetpoint,
     Vec3,
@@ -75,13 +76,13 @@ class _Land(_Mode):
         self.xy = (pos[0], pos[1])
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
-        return (self.xy[0], self.xy[1], math.nan), (math.nan, math.nan, self.nav.p("MPC_LAND_SPEED"))
+        return (self.xy[0], self.xy[1], math.nan), (math.nan, math.nan, self.nav.cfg["MPC_LAND_SPEED"])
 
 
 class _Rtl(_Mode):
     def on_activation(self, pos: Vec3) -> None:
         home = self.nav.home_ned
-        self.alt_z = min(pos[2], home[2] - self.nav.p("RTL_RETURN_ALT"))
+        self.alt_z = min(pos[2], home[2] - self.nav.cfg["RTL_RETURN_ALT"])
         self.phase = "climb"
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
@@ -94,7 +95,7 @@ class _Rtl(_Mode):
             if math.hypot(pos[0] - home[0], pos[1] - home[1]) < 0.3:
                 self.phase = "land"
             return (home[0], home[1], self.alt_z), NAN3
-        return (home[0], home[1], math.nan), (math.nan, math.nan, self.nav.p("MPC_LAND_SPEED"))
+        return (home[0], home[1], math.nan), (math.nan, math.nan, self.nav.cfg["MPC_LAND_SPEED"])
 
 
 class _Mission(_Mode):
@@ -124,16 +125,16 @@ class _Mission(_Mode):
             p = it.position_ned_m
             if it.kind == NAV_TAKEOFF:
                 p = (pos[0], pos[1], p[2])  # climb straight up over the launch point
-            acc = it.acceptance_radius_m if it.acceptance_radius_m > 0 else self.nav.p("NAV_ACC_RAD")
+            acc = it.acceptance_radius_m if it.acceptance_radius_m > 0 else self.nav.cfg["NAV_ACC_RAD"]
             wps.append((p, acc, it.hold_time_s))
             i += 1
         self.run_end = i
         self._speed_leg = -1
-        self.traj = LineTrajectory(sample_spacing_m=self.nav.p("NAV_LINE_STEP"),
-                                   acceptance_radius_m=self.nav.p("NAV_ACC_RAD"),
-                                   lookahead_m=self.nav.p("NAV_LOOKAHEAD"))
+        self.traj = LineTrajectory(sample_spacing_m=self.nav.cfg["NAV_LINE_STEP"],
+                                   acceptance_radius_m=self.nav.cfg["NAV_ACC_RAD"],
+                                   lookahead_m=self.nav.cfg["NAV_LOOKAHEAD"])
         self.traj.set_cruise_speed(self.nav.cruise_speed)
-        self.traj.set_acceleration(self.nav.p("MPC_ACC_HOR"))
+        self.traj.set_acceleration(self.nav.cfg["MPC_ACC_HOR"])
         self.traj.set_waypoints(wps)
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
@@ -143,7 +144,7 @@ class _Mission(_Mode):
         if nav.mission is None or not self.items:
             return pos, NAN3
         if self.land_xy is not None:
-            return (self.land_xy[0], self.land_xy[1], math.nan), (math.nan, math.nan, nav.p("MPC_LAND_SPEED"))
+            return (self.land_xy[0], self.land_xy[1], math.nan), (math.nan, math.nan, nav.cfg["MPC_LAND_SPEED"])
         leg = self.traj.current_index
         if leg != self._speed_leg and self.run_start + leg < len(self.items):
             # DO_CHANGE_SPEED folded into this item: it applies from the start of the leg to it
@@ -188,7 +189,7 @@ class NavigatorModule(Module):
     NAME = "navigator"
     TRIGGER = "vehicle_local_position"
     SUBSCRIBES = ("vehicle_status", "mission", "vehicle_command_accepted", "home_position")
-    PUBLISHES = ("trajectory_setpoint", "mission_progress", "vehicle_command")
+    PUBLISHES = ("trajectory_setpoint", "mission_progress", "vehicle_command", "navigator_defaults")
     PARAMS = (
         TAKEOFF_ALT_PARAM,
         Param("RTL_RETURN_ALT", 10.0, 0.0, 150.0, unit="m", description="RTL: climb to at least this above home"),
@@ -211,6 +212,7 @@ class NavigatorModule(Module):
         self._traj_pub = self.pub("trajectory_setpoint")
         self._progress_pub = self.pub("mission_progress")
         self._cmd_pub = self.pub("vehicle_command")
+        self._defaults_pub = self.pub("navigator_defaults")
         self._modes: dict[NavState, _Mode] = {
             NavState.AUTO_TAKEOFF: _Takeoff(self), NavState.AUTO_LOITER: _Loiter(self),
             NavState.AUTO_LAND: _Land(self), NavState.AUTO_RTL: _Rtl(self), NavState.AUTO_MISSION: _Mission(self),
@@ -234,8 +236,11 @@ class NavigatorModule(Module):
         }
 
     def on_params(self) -> None:
-        self.cruise_speed = self.p("MPC_XY_CRUISE")
-        self.takeoff_alt_m = self.p("MIS_TAKEOFF_ALT")
+        self.cfg = self.copy_params()
+        self.cruise_speed = self.cfg["MPC_XY_CRUISE"]
+        self.takeoff_alt_m = self.cfg["MIS_TAKEOFF_ALT"]
+        now = self.clock.now_us()  # the mission store converts uploads with these (it owns neither)
+        self._defaults_pub.publish(NavigatorDefaults(now, now, self.takeoff_alt_m, self.cruise_speed))
 
     @property
     def home_ned(self) -> Vec3:
@@ -269,7 +274,7 @@ class NavigatorModule(Module):
                 handler(cmd, pos)
 
     def _on_change_speed(self, cmd: VehicleCommandAccepted, pos: Vec3) -> None:
-        self.cruise_speed = cmd.param2 if cmd.param2 > 0 else self.p("MPC_XY_CRUISE")  # -1/-2: default
+        self.cruise_speed = cmd.param2 if cmd.param2 > 0 else self.cfg["MPC_XY_CRUISE"]  # -1/-2: default
 
     def _on_takeoff(self, cmd: VehicleCommandAccepted, pos: Vec3) -> None:
         """param7 = AMSL altitude (NaN = MIS_TAKEOFF_ALT); the commander checked it against home."""
@@ -277,7 +282,7 @@ class NavigatorModule(Module):
         if math.isfinite(cmd.param7) and home is not None:
             self.takeoff_alt_m = cmd.param7 - home.alt_amsl_m
         else:
-            self.takeoff_alt_m = self.p("MIS_TAKEOFF_ALT")
+            self.takeoff_alt_m = self.cfg["MIS_TAKEOFF_ALT"]
 
     def _on_reposition(self, cmd: VehicleCommandAccepted, pos: Vec3) -> None:
         if math.isfinite(cmd.param5):

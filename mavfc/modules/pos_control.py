@@ -16,7 +16,7 @@ from mavfc.frames import euler_from_q
 from mavfc.lib.altitude_control import ALTITUDE_CONTROLLERS
 from mavfc.lib.position_control import POSITION_CONTROLLERS
 from mavfc.modules.base import Module, ModuleContext
-from mavfc.msgs import VehicleAttitudeSetpoint, VehicleThrustSetpoint
+from mavfc.msgs import HoverThrustEstimate, VehicleAttitudeSetpoint, VehicleThrustSetpoint
 from mavfc.params import Param
 
 _POS = tuple(POSITION_CONTROLLERS)
@@ -29,7 +29,7 @@ class PosControlModule(Module):
     TRIGGER = "vehicle_local_position"
     SUBSCRIBES = ("trajectory_setpoint", "vehicle_control_mode", "vehicle_attitude", "control_allocator_status",
                   "vehicle_land_detected")
-    PUBLISHES = ("vehicle_attitude_setpoint", "vehicle_thrust_setpoint")
+    PUBLISHES = ("vehicle_attitude_setpoint", "vehicle_thrust_setpoint", "hover_thrust_estimate")
     PARAMS = (
         Param("MPC_POS_CTRL", 1, 0, len(_POS) - 1, "int", "", "Horizontal position law: " +
               ", ".join(f"{i} = {n}" for i, n in enumerate(_POS))),
@@ -68,6 +68,8 @@ class PosControlModule(Module):
         self._land_sub = self.sub("vehicle_land_detected")
         self._att_sp_pub = self.pub("vehicle_attitude_setpoint")
         self._thr_pub = self.pub("vehicle_thrust_setpoint")
+        self._hover_pub = self.pub("hover_thrust_estimate")
+        self._hover_published = math.nan
         self._pos_kind = self._alt_kind = -1
         self._pos = self._alt = None
         self._last_us = -1
@@ -85,6 +87,10 @@ class PosControlModule(Module):
                 self._alt.reset(old.integ)  # bumpless: the same normalised-thrust integrator
         pos, alt = self._pos, self._alt
         hover = p("MPC_THR_HOVER")
+        if hover != self._hover_published:  # the one owner tells the others (land detector, sticks)
+            self._hover_published = hover
+            now = self.clock.now_us()
+            self._hover_pub.publish(HoverThrustEstimate(now, now, hover))
         pos.set_hover_thrust(hover)
         pos.set_tilt_limit(math.radians(p("MPC_TILTMAX_AIR")))
         pos.set_thrust_limits(p("MPC_THR_MIN"), p("MPC_THR_MAX"))

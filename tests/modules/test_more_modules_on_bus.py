@@ -15,6 +15,7 @@ from mavfc.modules.truth_estimator import TruthEstimatorModule
 from mavfc.msgs import (
     ActuatorControls,
     CommandId,
+    HoverThrustEstimate,
     Mission,
     MissionItem,
     NavState,
@@ -136,6 +137,7 @@ def test_land_detector_landed_after_low_thrust_and_no_motion():
     ap = _ap([LandDetectorModule])
     bus = ap.bus
     _status(bus, NavState.POSCTL)
+    bus.publication("hover_thrust_estimate").publish(HoverThrustEstimate(0, 0, 0.6))  # from pos_control
     ctl = bus.publication("actuator_controls")
     ctl.publish(ActuatorControls(0, 0, (0.0, 0.0, 0.0), 0.7))  # climbing thrust: airborne
     _lpos(bus, 0, vel=(0.0, 0.0, -0.5))
@@ -191,9 +193,10 @@ def test_sticks_fly_acro_and_stabilized_with_the_stick_limits():
     # an unused axis (NaN) is centred, and a missing throttle holds hover thrust rather than idling
     bus.publication("manual_control_setpoint").publish(
         ManualControlSetpoint(0, 0, math.nan, 0.0, math.nan, math.nan))
+    bus.publication("hover_thrust_estimate").publish(HoverThrustEstimate(0, 0, 0.55))  # its owner: pos_control
     _lpos(bus, 3000)
     a = bus.latest("vehicle_attitude_setpoint")
-    assert a.roll_rad == 0.0 and a.yaw_rate_rad_s == 0.0 and math.isfinite(a.thrust_norm)
+    assert a.roll_rad == 0.0 and a.yaw_rate_rad_s == 0.0 and a.thrust_norm == 0.55
 
 
 def test_navigator_reposition_goto_and_altitude_only():

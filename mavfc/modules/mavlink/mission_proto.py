@@ -66,6 +66,7 @@ from mavfc.lib import mission_items as mi
 from mavfc.lib.mission_items import MISSION_TYPES, RawItem, Result
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.streams import mission_state
+from mavfc.modules.navigator import TAKEOFF_ALT_PARAM
 from mavfc.msgs import CommandId, Mission, MissionItem, NavState, StatusText, VehicleCommand
 from mavfc.params import Param
 
@@ -123,7 +124,7 @@ def _moved(a: tuple[MissionItem, ...], b: tuple[MissionItem, ...], tol: float) -
 class MissionProtocol:
     """See the module docstring. ``handle`` and ``poll`` are what the MAVLink module calls."""
 
-    SUBSCRIBES: tuple[str, ...] = ("vehicle_local_position", "home_position", "mission_progress",
+    SUBSCRIBES: tuple[str, ...] = ("vehicle_local_position", "home_position", "mission_progress", "navigator_defaults",
                                    "vehicle_status", "mission")
     PUBLISHES: tuple[str, ...] = ("mission", "vehicle_command", "statustext")
     PARAMS: tuple[Param, ...] = ()
@@ -144,6 +145,7 @@ class MissionProtocol:
         self._download_timeout_us = int(download_timeout_s * 1e6)
         self._lpos = bus.subscription("vehicle_local_position")
         self._home = bus.subscription("home_position")
+        self._nav_defaults = bus.subscription("navigator_defaults")
         self._progress = bus.subscription("mission_progress")
         self._status = bus.subscription("vehicle_status")
         self._mission_topic = bus.subscription("mission")
@@ -449,23 +451,22 @@ class MissionProtocol:
         home_alt = home.alt_amsl_m if home is not None and home.valid else NAN
         return ref, home_alt
 
-    def _param(self, name: str, default: float) -> float:
-        p = self.params
-        try:
-            return float(p.get(name)) if p is not None and name in p else default
-        except (KeyError, TypeError, ValueError):
-            return default
+    def _defaults(self) -> tuple[float, float]:
+        """(takeoff altitude, cruise speed) from their owner, the navigator (``navigator_defaults``).
+        Without a navigator nothing flies the mission; its declared takeoff default still places a
+        TAKEOFF item, and no cruise speed is assumed."""
+        d = self._nav_defaults.latest()
+        return (d.takeoff_alt_m, d.cruise_speed_m_s) if d is not None else (TAKEOFF_ALT_PARAM.default, NAN)
 
     def _convert(self) -> mi.Conversion:
         (lat, lon, alt), home_alt = self._reference()
-        return mi.convert(self._lists[mi.MISSION], lat, lon, alt, home_alt,
-                          takeoff_alt_m=self._param("MIS_TAKEOFF_ALT", 2.5),
-                          default_speed_m_s=self._param("MPC_XY_CRUISE", NAN))
+        takeoff, cruise = self._defaults()
+        return mi.convert(self._lists[mi.MISSION], lat, lon, alt, home_alt, takeoff_alt_m=takeoff,
+                          default_speed_m_s=cruise)
 
     def _key(self) -> tuple[Any, ...]:
         (lat, lon, alt), home_alt = self._reference()
-        return _nan_free((lat, lon, alt, home_alt, self._param("MIS_TAKEOFF_ALT", 2.5),
-                          self._param("MPC_XY_CRUISE", NAN)))
+        return _nan_free((lat, lon, alt, home_alt, *self._defaults()))
 
     def _publish_mission(self, start_index: int) -> bool:
         """Convert and publish the stored mission (True), or keep it pending until the origin is known."""
