@@ -23,6 +23,7 @@ import math
 
 from mavfc.frames import global_to_local_ned, local_ned_to_global
 from mavfc.lib.command_checks import Limits, Verdict, check_arguments
+from mavfc.lib.preflight import preflight_failure
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.navigator import CRUISE_SPEED_PARAM, TAKEOFF_ALT_PARAM
 from mavfc.msgs import (
@@ -40,6 +41,7 @@ from mavfc.msgs import (
 )
 from mavfc.params import Param
 
+SENSOR_HEALTH_STALE_US = 2_000_000
 FORCE_MAGIC = 21196.0  # param2 of ARM_DISARM: force (MAVSDK kill / arm_force)
 FORCE_ARM_QGC = 2989.0  # QGC's force-arm param2
 
@@ -69,7 +71,7 @@ class CommanderModule(Module):
     TRIGGER = None
     RATE_HZ = 50.0
     SUBSCRIBES = ("vehicle_command", "vehicle_attitude", "vehicle_local_position", "vehicle_land_detected",
-                  "offboard_setpoint", "mission", "battery_status", "telemetry_status")
+                  "offboard_setpoint", "mission", "battery_status", "telemetry_status", "sensor_health")
     PUBLISHES = ("vehicle_status", "vehicle_control_mode", "vehicle_command_ack", "vehicle_command_accepted",
                  "home_position", "statustext")
     PARAMS = (
@@ -104,6 +106,7 @@ class CommanderModule(Module):
         self._mission_sub = self.sub("mission")
         self._bat_sub = self.sub("battery_status")
         self._tel_sub = self.sub("telemetry_status")
+        self._health_sub = self.sub("sensor_health")
         self._dl_lost = False
         self._bat_level = 0  # 0 ok, 1 low, 2 critical, 3 emergency (only ever rises while armed)
         self._status_pub = self.pub("vehicle_status")
@@ -137,7 +140,7 @@ class CommanderModule(Module):
         self._ack_pub.publish(VehicleCommandAck(now, now, cmd.command, result, cmd.source_system,
                                                 cmd.source_component, cmd.link_id, reason, cmd.request_id))
         if reason and result != CommandResult.ACCEPTED:
-            self._text(4, reason)
+            self._text(2 if reason.startswith("Preflight Fail") else 4, reason)  # PX4: critical, QGC pops it up
         if result in (CommandResult.ACCEPTED, CommandResult.IN_PROGRESS):
             self._accepted_pub.publish(VehicleCommandAccepted(
                 now, now, cmd.command, cmd.param1, cmd.param2, cmd.param3, cmd.param4, cmd.param5, cmd.param6,
@@ -152,7 +155,19 @@ class CommanderModule(Module):
         return (self.peer_clock.now_us() - self._ob_last_peer_us) <= self.cfg["COM_OF_LOSS_T"] * 1e6
 
     def prearm_failure(self) -> str:
-        """Empty when the vehicle may arm; else the reason (shown to the user as STATUSTEXT)."""
+        """Empty when the vehicle may arm; else the reason (shown to the user as STATUSTEXT).
+
+        Device health comes from the HAL's monitor on ``sensor_health``. A vehicle whose HAL has
+        never published it (the SIL simulator's sensors cannot fail unless a failure is injected)
+        counts as healthy; once published, a report older than ``SENSOR_HEALTH_STALE_US`` refuses
+        arming, since a silent monitor proves nothing."""
+        health = self._health_sub.latest()
+        if health is not None:
+            if self.clock.now_us() - health.timestamp_us > SENSOR_HEALTH_STALE_US:
+                return "Preflight Fail: sensor health not reported"
+            why = preflight_failure(health.devices)
+            if why:
+                return why
         if self._att_sub.latest() is None:
             return "Preflight Fail: attitude estimate missing"
         if self.nav in _POSITION_MODES and not self._position_valid():

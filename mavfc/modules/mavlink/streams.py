@@ -162,37 +162,90 @@ class SystemTime(Encoder):
 # --------------------------------------------------------------------------- health
 
 
+# DeviceHealth.name (without its instance) -> SYS_STATUS bits for instance 0 and instance 1.
+_DEVICE_BITS: dict[str, tuple[int, int]] = {
+    "imu": (M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL,
+            M.MAV_SYS_STATUS_SENSOR_3D_GYRO2 | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL2),
+    "gyro": (M.MAV_SYS_STATUS_SENSOR_3D_GYRO, M.MAV_SYS_STATUS_SENSOR_3D_GYRO2),
+    "accel": (M.MAV_SYS_STATUS_SENSOR_3D_ACCEL, M.MAV_SYS_STATUS_SENSOR_3D_ACCEL2),
+    "mag": (M.MAV_SYS_STATUS_SENSOR_3D_MAG, M.MAV_SYS_STATUS_SENSOR_3D_MAG2),
+    "baro": (M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE, 0),
+    "gps": (M.MAV_SYS_STATUS_SENSOR_GPS, 0),
+    "motors": (M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS, 0),
+}
+_GEOFENCE = M.MAV_SYS_STATUS_GEOFENCE
+_DATA_BITS = (_DEVICE_BITS["imu"][0] | _DEVICE_BITS["mag"][0] | _DEVICE_BITS["baro"][0] | _DEVICE_BITS["gps"][0]
+              | _DEVICE_BITS["motors"][0])
+
+
+def _device_bits(name: str) -> int:
+    stem = name.rstrip("0123456789")
+    instance = int(name[len(stem):] or 0)
+    bits = _DEVICE_BITS.get(stem, (0, 0))
+    return bits[instance] if instance < 2 else 0
+
+
 class SysStatus(Encoder):
+    """Present / enabled / healthy bits that tell the truth.
+
+    * Devices: from the HAL's ``sensor_health`` when it is published (present, enabled and healthy
+      as the driver sees them, and healthy only while the data is also fresh); without it, a sensor
+      is present and enabled once its data has been seen, healthy while fresh.
+    * Geofence: present when a fence is stored, enabled when the geofence is enforced, and healthy
+      unless breached. Health must be set when there is no breach, fence or not: MAVProxy starts
+      from "healthy" and announces "fence breach" the first time the bit reads 0.
+    """
+
     MSG_ID = M.MAVLINK_MSG_ID_SYS_STATUS
     TOPICS = ("sensor_imu", "sensor_mag", "sensor_baro", "sensor_gps", "vehicle_attitude",
-              "vehicle_status", "battery_status", "actuator_motors")
+              "vehicle_status", "battery_status", "actuator_motors", "sensor_health")
+    _DATA = (("sensor_imu", _DEVICE_BITS["imu"][0], 200_000), ("sensor_mag", _DEVICE_BITS["mag"][0], 1_000_000),
+             ("sensor_baro", _DEVICE_BITS["baro"][0], 1_000_000),
+             ("actuator_motors", _DEVICE_BITS["motors"][0], 1_000_000))
 
     def build(self) -> Any:
         c, now = self.ctx, self.ctx.now_us()
-        present = health = 0
-        imu = c.latest("sensor_imu")
-        if imu is not None:
-            present |= M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-            if _fresh(imu, now, 200_000):
-                health |= M.MAV_SYS_STATUS_SENSOR_3D_GYRO | M.MAV_SYS_STATUS_SENSOR_3D_ACCEL
-        for topic, bit, age in (("sensor_mag", M.MAV_SYS_STATUS_SENSOR_3D_MAG, 1_000_000),
-                                ("sensor_baro", M.MAV_SYS_STATUS_SENSOR_ABSOLUTE_PRESSURE, 1_000_000),
-                                ("vehicle_attitude", M.MAV_SYS_STATUS_AHRS, 200_000),
-                                ("actuator_motors", M.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS, 1_000_000)):
+        present = enabled = health = 0
+        fresh = 0
+        for topic, bit, age in self._DATA:
             m = c.latest(topic)
             if m is not None:
                 present |= bit
                 if _fresh(m, now, age):
-                    health |= bit
+                    fresh |= bit
         gps = c.latest("sensor_gps")
         if gps is not None:
             present |= M.MAV_SYS_STATUS_SENSOR_GPS
             if _fresh(gps, now, 2_000_000) and gps.fix_type >= 3:
-                health |= M.MAV_SYS_STATUS_SENSOR_GPS
+                fresh |= M.MAV_SYS_STATUS_SENSOR_GPS
+        enabled, health = present, fresh
+        devices = c.latest("sensor_health")
+        if devices is not None:  # the drivers' own view replaces "data seen"
+            present = enabled = health = 0
+            for d in devices.devices:
+                bit = _device_bits(d.name)
+                present |= bit if d.present else 0
+                enabled |= bit if d.enabled else 0
+                watched = bit & _DATA_BITS  # a device whose data we also see must be fresh too
+                if d.present and d.healthy and fresh & watched == watched:
+                    health |= bit
+        att = c.latest("vehicle_attitude")
+        if att is not None:
+            present |= M.MAV_SYS_STATUS_AHRS
+            enabled |= M.MAV_SYS_STATUS_AHRS
+            if _fresh(att, now, 200_000):
+                health |= M.MAV_SYS_STATUS_AHRS
+        store = c.mission  # only a store that keeps fences has items(FENCE)
+        has_fences = getattr(store, "capabilities", 0) & M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        fence_stored = bool(has_fences and store.items(1))
+        if fence_stored:
+            present |= _GEOFENCE
+        health |= _GEOFENCE  # no breach (enforcement reports one through vehicle_status.failsafe later)
         bat = c.latest("battery_status")
         volt_mv, cur_ca, remaining = 0xFFFF, -1, -1
         if bat is not None:
             present |= M.MAV_SYS_STATUS_SENSOR_BATTERY
+            enabled |= M.MAV_SYS_STATUS_SENSOR_BATTERY
             if _fresh(bat, now, 5_000_000):
                 health |= M.MAV_SYS_STATUS_SENSOR_BATTERY
             volt_mv = clamp_int(bat.voltage_v * 1000.0, 0, 0xFFFE, 0xFFFF)
@@ -201,11 +254,11 @@ class SysStatus(Encoder):
         st = c.latest("vehicle_status")
         if st is not None:
             present |= M.MAV_SYS_STATUS_PREARM_CHECK
+            enabled |= M.MAV_SYS_STATUS_PREARM_CHECK
             if st.prearm_ok:
                 health |= M.MAV_SYS_STATUS_PREARM_CHECK
         errors, drop_cpct = c.comm_stats()
-        # enabled = present: QGC's "all sensors healthy" is (enabled & health) == enabled.
-        return M.MAVLink_sys_status_message(present, present, health, 0, volt_mv, cur_ca, remaining,
+        return M.MAVLink_sys_status_message(present, enabled, health, 0, volt_mv, cur_ca, remaining,
                                             clamp_int(drop_cpct, 0, 10000), clamp_int(errors, 0, 0xFFFF),
                                             0, 0, 0, 0, 0, 0, 0)
 
