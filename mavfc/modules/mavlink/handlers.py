@@ -77,6 +77,10 @@ class Host(Protocol):
     def mission_handle(self, link: Link, msg: Any) -> bool: ...
     def heading_rad(self) -> float: ...
     def gcs_heartbeat(self, link: Link, msg: Any) -> None: ...
+    def statustext(self, severity: int, text: str) -> None: ...
+
+    signing: Any  # signing.VehicleSigning
+    mission: Any  # the mission store (index_for_seq, items)
 
 
 def _mission_ids() -> list[int]:
@@ -102,6 +106,7 @@ class Incoming:
             M.MAVLINK_MSG_ID_PARAM_SET: self.on_param,
             M.MAVLINK_MSG_ID_PING: self.on_ping,
             M.MAVLINK_MSG_ID_TIMESYNC: self.on_timesync,
+            M.MAVLINK_MSG_ID_SETUP_SIGNING: self.on_setup_signing,
         }
         for mid in _mission_ids():
             self.table[mid] = self.on_mission
@@ -308,6 +313,15 @@ class Incoming:
         if not self._for_us(msg.target_system, msg.target_component):
             return
         self._offboard("sp_attitude", offboard.decode_attitude_target(msg, self.h.now_us()))
+
+    # ------------------------------------------------------------------ signing
+    def on_setup_signing(self, link: Link, msg: Any) -> None:
+        """A new key (or none) from a secure source; never answered on the wire, never logged."""
+        if msg.target_system != self.h.sysid:  # never broadcast, never forwarded
+            self.ignored_target += 1
+            return
+        text = self.h.signing.setup(msg, bool(getattr(msg, "rx_secure", False)))
+        self.h.statustext(4 if "refused" in text else 6, text)
 
     # ------------------------------------------------------------------ delegated protocols
     def on_param(self, link: Link, msg: Any) -> None:

@@ -51,6 +51,7 @@ class LinkStats:
     rx_garbage_bytes: int = 0  # bytes skipped while looking for a start byte
     rx_unknown: int = 0  # well-formed frames of message ids our dialect does not know
     rx_lost: int = 0  # gaps in the senders' sequence numbers
+    rx_signature_refused: int = 0  # unsigned where signing is required, bad signature, replayed
     tx_bytes: int = 0
     tx_packets: int = 0
     tx_errors: int = 0  # socket / tty errors
@@ -60,9 +61,29 @@ class LinkStats:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
-def _new_parser() -> Any:
-    mav = mavlink.MAVLink(None, 0, 0)
+class _Parser(mavlink.MAVLink):  # type: ignore[misc,name-defined]
+    """pymavlink's parser, with one fix to its signature check: pymavlink records a stream's
+    timestamp *before* it verifies the signature, so one forged frame with a far-future timestamp
+    would make every genuine frame of that stream look like a replay. The spec says never to update
+    from a badly signed packet; here a failed check leaves the replay table as it was."""
+
+    def check_signature(self, msgbuf: bytearray, srcSystem: int, srcComponent: int) -> bool:  # noqa: N803
+        key = (msgbuf[-13], srcSystem, srcComponent)
+        table = self.signing.stream_timestamps
+        before = table.get(key)
+        ok = bool(super().check_signature(msgbuf, srcSystem, srcComponent))
+        if not ok:
+            if before is None:
+                table.pop(key, None)
+            else:
+                table[key] = before
+        return ok
+
+
+def _new_parser(signing: Any) -> Any:
+    mav = _Parser(None, 0, 0)
     mav.robust_parsing = True  # return BAD_DATA objects instead of raising on garbage
+    mav.signing = signing
     return mav
 
 
@@ -84,7 +105,11 @@ class Link:
         self._sysid = 1
         self._compid = 1
         self._packers: dict[int, Any] = {}
-        self._parser = _new_parser()
+        self.signing = mavlink.MAVLinkSigning()  # shared by the parser and the packers (see signing.py)
+        self.secure = False  # a trusted wire (USB): may carry SETUP_SIGNING, unsigned input per policy
+        self.require_signing: bool | None = None  # None: MAV_SIGN_CFG decides for this link
+        self.rx_secure = False  # the message being handled came from a secure source
+        self._parser = _new_parser(self.signing)
         self._last_seq: dict[tuple[int, int], int] = {}
         self.wall: Clock = WallClock()
         self.gcs_last_heartbeat_us: int | None = None  # wall time of the last GCS heartbeat here
@@ -120,6 +145,7 @@ class Link:
         p = self._packers.get(compid)
         if p is None:
             p = self._packers[compid] = mavlink.MAVLink(None, self._sysid, compid)
+            p.signing = self.signing
         return p
 
     # ------------------------------------------------------------------ sending
@@ -163,7 +189,7 @@ class Link:
         raise NotImplementedError
 
     def _reset_parser(self) -> None:
-        self._parser = _new_parser()
+        self._parser = _new_parser(self.signing)
 
     def _parse(self, data: bytes) -> list[Any]:
         """Parse ``data`` message by message. When a frame fails (bad CRC / length), its first byte
@@ -183,7 +209,9 @@ class Link:
                 rescan = False
                 if t == "BAD_DATA":
                     st.rx_errors += 1
-                    if getattr(m, "reason", "") == "Bad prefix":
+                    if getattr(m, "reason", "") == "Invalid signature":
+                        st.rx_signature_refused += 1  # a whole, well-formed frame: no rescan
+                    elif getattr(m, "reason", "") == "Bad prefix":
                         st.rx_garbage_bytes += len(m.data)
                     else:
                         rescan = True
@@ -218,6 +246,7 @@ class Link:
             if gap < 128:  # larger jumps are restarts / reordering, not loss
                 st.rx_lost += gap
         self._last_seq[key] = seq
+        m.rx_secure = self.rx_secure  # the handlers' view of where it came from (SETUP_SIGNING)
         out.append(m)
 
     # ------------------------------------------------------------------ lifecycle
@@ -301,6 +330,7 @@ class UdpLink(Link):
                 self.stats.rx_errors += 1
                 continue
             budget -= len(data)
+            self.rx_secure = self.secure or addr[0].startswith("127.")  # this host: as trusted as a cable
             msgs = self._parse(data)
             if self._parser.buf_len() > 0:  # a frame cut short by the end of the datagram
                 self.stats.rx_errors += 1
@@ -432,6 +462,7 @@ class SerialLink(Link):
             return []
         if not data:
             return []
+        self.rx_secure = self.secure
         return self._parse(data)
 
     def close(self) -> None:

@@ -38,6 +38,7 @@ from mavfc.modules.mavlink.links import Link, Priority, SerialLink, UdpLink
 from mavfc.modules.mavlink.mission_proto import MissionProtocol as _DefaultMission
 from mavfc.modules.mavlink.params_proto import ParamProtocol
 from mavfc.modules.mavlink.scheduler import PROFILES, StreamScheduler
+from mavfc.modules.mavlink.signing import KeyStore, VehicleSigning
 from mavfc.msgs import StatusText, TelemetryStatus
 from mavfc.params import Param
 
@@ -61,10 +62,14 @@ class UdpLinkSpec:
     profile: str = "normal"  # stream profile: normal (GCS) / onboard (API) / serial
     budget_bytes_s: float = 2_000_000.0
     name: str | None = None
+    secure: bool = False  # every peer trusted like a cable (datagrams from this host always are)
+    require_signing: bool | None = None  # None: MAV_SIGN_CFG decides
 
     def open(self) -> Link:
-        return UdpLink(self.bind_port, self.remote, self.bind_host, name=self.name, profile=self.profile,
+        link = UdpLink(self.bind_port, self.remote, self.bind_host, name=self.name, profile=self.profile,
                        budget_bytes_s=self.budget_bytes_s)
+        link.secure, link.require_signing = self.secure, self.require_signing
+        return link
 
 
 @dataclass(frozen=True)
@@ -76,10 +81,14 @@ class SerialLinkSpec:
     profile: str = "serial"
     budget_bytes_s: float | None = None
     name: str | None = None
+    secure: bool = False  # True for a USB cable; a telemetry radio is not
+    require_signing: bool | None = None
 
     def open(self) -> Link:
-        return SerialLink(self.device, self.baud, name=self.name, profile=self.profile,
+        link = SerialLink(self.device, self.baud, name=self.name, profile=self.profile,
                           budget_bytes_s=self.budget_bytes_s)
+        link.secure, link.require_signing = self.secure, self.require_signing
+        return link
 
 
 LinkSpec = UdpLinkSpec | SerialLinkSpec
@@ -104,6 +113,7 @@ class MavlinkConfig:
     max_rx_bytes_per_run: int = 65536  # per link
     command_timeout_s: float = 5.0
     reject_text_interval_s: float = 2.0  # rate limit of "setpoint refused" STATUSTEXTs
+    signing_key_path: str | None = None  # where the signing key persists (None: kept in memory only)
 
 
 def make_mavlink_module(config: MavlinkConfig) -> type[MavlinkModule]:
@@ -125,6 +135,8 @@ PARAMS: tuple[Param, ...] = (
     _iparam("MAV_COMP_ID", 1, 1, 254, "MAVLink component id of the autopilot (takes effect at restart)"),
     *(_iparam(f"MAV_{i}_RATE", 0, 0, 10_000_000, f"byte budget of link {i}; 0 = the link's default "
               "(serial: 80% of baud/10)", "B/s") for i in range(4)),
+    _iparam("MAV_SIGN_CFG", 0, 0, 2, "message signing: 0 = off, 1 = required except on secure links "
+            "(USB, this host), 2 = always required (RADIO_STATUS excepted)"),
     _iparam("SYS_AUTOSTART", 4001, 0, 9_999_999, "airframe id QGroundControl shows (4001 = generic quad)"),
     _iparam("SYS_AUTOCONFIG", 0, 0, 2, "PX4 compatibility: reset-to-airframe-defaults request"),
     _iparam("CAL_GYRO0_ID", 1310988, 0, 2_000_000_000, "gyro device id; non-zero = calibrated (QGC setup)"),
@@ -222,11 +234,20 @@ class MavlinkModule(Module):
         self.sctx.mission = self.mission
         self.sctx.extra_capabilities = int(getattr(self.mission, "capabilities", 0))
         self._replies: dict[int, Callable[[Any], None]] = {}
+        unix = cfg.unix_clock
+        self.signing = VehicleSigning(KeyStore(cfg.signing_key_path), unix.now_us if unix is not None else None)
+        self.signing.attach(self.links)
+        if self.signing.problem:
+            self.statustext(4, self.signing.problem)
         self.incoming = Incoming(self)
         self.on_params()
 
     # ------------------------------------------------------------------ Module hooks
     def on_params(self) -> None:
+        mode = int(self.p("MAV_SIGN_CFG"))
+        if mode != self.signing.mode:
+            self.signing.mode = mode
+            self.signing.apply()
         for i, link in enumerate(self.links[:4]):
             rate = float(self.params.get(f"MAV_{i}_RATE"))
             base, burst = self._default_budget[i]
@@ -245,6 +266,7 @@ class MavlinkModule(Module):
                 now, now, self.gcs_last_heartbeat_us is not None, self.gcs_heartbeat_age_s()))
         for link in self.links:
             link.refill(wall)
+        self.signing.tick()
         # 1. receive and dispatch
         for link in self.links:
             for msg in link.poll(self.config.max_rx_bytes_per_run):
