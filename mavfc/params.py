@@ -13,12 +13,15 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
+import zlib
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+from mavfc.durable import read_with_fallback, write_atomic
+
 MAX_NAME_LEN = 16
+FILE_HEADER = "# mavfc parameters v2: NAME<TAB>VALUE, then '# end <count> <crc32>'"
 
 
 @dataclass(frozen=True, slots=True)
@@ -170,34 +173,35 @@ class ParamRegistry:
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike[str], only_changed: bool = True) -> None:
-        """Write ``NAME<TAB>VALUE`` lines atomically (temp file + rename), so a crash mid-write
-        never leaves a half-written parameter file behind."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        lines = ["# mavfc parameters: NAME<TAB>VALUE"]
+        """Write ``NAME<TAB>VALUE`` lines durably (:func:`mavfc.durable.write_atomic`: on disk,
+        directory included, before this returns, with the previous file kept as ``.bak``). The last
+        line carries the count and a CRC-32, so a truncated or damaged file is recognised at boot."""
+        lines = []
         for n in self._sorted:
             v = self._values[n]
             if only_changed and v == self._decl[n].default:
                 continue
             lines.append(f"{n}\t{v!r}")
-        fd, tmp = tempfile.mkstemp(prefix=path.name, dir=path.parent)
-        try:
-            with os.fdopen(fd, "w") as f:
-                f.write("\n".join(lines) + "\n")
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        body = "\n".join(lines)
+        crc = zlib.crc32(body.encode())
+        text = f"{FILE_HEADER}\n" + (body + "\n" if body else "") + f"# end {len(lines)} {crc:08x}\n"
+        write_atomic(path, text.encode())
 
-    def load(self, path: str | os.PathLike[str]) -> list[str]:
-        """Load a file written by :meth:`save`. Unknown or invalid entries are skipped and reported,
-        never fatal: a stale file must not stop the vehicle from booting."""
+    def _parse_file(self, text: str) -> tuple[dict[str, float], list[str]]:
+        """Values and per-line problems; ``ValueError`` for a file that is not whole."""
+        rows = text.splitlines()
+        if rows and rows[0].strip() == FILE_HEADER:
+            end = rows[-1].split() if len(rows) > 1 else []
+            body = rows[1:-1]
+            if len(end) != 4 or end[:2] != ["#", "end"]:
+                raise ValueError("no end line (truncated)")
+            if int(end[2]) != len(body) or int(end[3], 16) != zlib.crc32("\n".join(body).encode()):
+                raise ValueError("checksum mismatch")
+        else:
+            body = rows  # a file from before the end line: taken as it is
         problems: list[str] = []
         values: dict[str, float] = {}
-        for lineno, line in enumerate(Path(path).read_text().splitlines(), 1):
+        for lineno, line in enumerate(body, 2):
             line = line.strip()
             if not line or line.startswith("#"):
                 continue
@@ -211,8 +215,19 @@ class ParamRegistry:
                 values[name] = r.value
             else:
                 problems.append(f"line {lineno}: {r.reason}")
+        return values, problems
+
+    def load(self, path: str | os.PathLike[str]) -> list[str]:
+        """Load a file written by :meth:`save`. Unknown or invalid entries are skipped and reported;
+        a truncated or corrupt file falls back to the last good copy (``.bak``), reported too.
+        Never fatal: a bad file must not stop the vehicle from booting."""
+        got, problem = read_with_fallback(path, self._parse_file)
+        problems = [f"parameters: {problem}"] if problem else []
+        if got is None:
+            return problems
+        values, line_problems = got
         self.set_many(values)
-        return problems
+        return problems + line_problems
 
 
 # Named gain sets. A profile only lists what differs from the declared defaults (which are "default").

@@ -58,3 +58,33 @@ def test_names_limited_to_16_chars_and_axis_template():
         Param("THIS_NAME_IS_TOO_LONG", 0.0)
     ps = axis_params("MC_", {"ROLLRATE": {"P": 0.1, "I": 0.2}}, unit="", what="x")
     assert [p.name for p in ps] == ["MC_ROLLRATE_P", "MC_ROLLRATE_I"]
+
+
+def test_param_file_is_durable_and_a_truncated_one_falls_back(tmp_path):  # type: ignore[no-untyped-def]
+    from mavfc.params import Param, ParamRegistry
+
+    def reg():  # type: ignore[no-untyped-def]
+        r = ParamRegistry()
+        r.declare([Param("A_ONE", 1.0, 0.0, 10.0), Param("B_TWO", 2.0, 0.0, 10.0)])
+        return r
+
+    path = tmp_path / "params.txt"
+    r = reg()
+    r.set("A_ONE", 3.0)
+    r.save(path)
+    r.set("B_TWO", 4.0)
+    r.save(path)  # the first file is now params.txt.bak
+    text = path.read_text()
+    assert text.splitlines()[-1].startswith("# end 2 ")
+    path.write_text(text[:-12])  # truncated: end line cut
+    r2 = reg()
+    problems = r2.load(path)
+    assert problems and "last good copy" in problems[0]
+    assert (r2.get("A_ONE"), r2.get("B_TWO")) == (3.0, 2.0)  # the .bak values, not a half file
+    path.write_text(text.replace("4.0", "5.0"))  # damaged: checksum mismatch
+    r3 = reg()
+    assert "checksum" in r3.load(path)[0] and r3.get("B_TWO") == 2.0
+    legacy = tmp_path / "old.txt"
+    legacy.write_text("# mavfc parameters: NAME<TAB>VALUE\nA_ONE\t7.0\n")  # before the end line
+    r4 = reg()
+    assert r4.load(legacy) == [] and r4.get("A_ONE") == 7.0

@@ -582,7 +582,7 @@ def test_persistence_across_instances(tmp_path: Path) -> None:
     env.peer.upload(rally, 2)
     data = json.loads(path.read_text())  # strict JSON (NaN stored as null)
     assert data["format"] == "mavfc-mission" and len(data["mission"]) == 6 and data["mission"][5]["params"][0] is None
-    assert [p.name for p in path.parent.iterdir()] == ["mission.json"]  # no temp file left behind
+    assert sorted(p.name for p in path.parent.iterdir()) == ["mission.json", "mission.json.bak"]  # no temp file
 
     env2 = Env(path, ref=False)  # a restart: the origin comes later
     for t in (0, 1, 2):
@@ -602,7 +602,7 @@ def test_a_bad_storage_file_is_reported_not_fatal(tmp_path: Path) -> None:
     path = tmp_path / "mission.json"
     path.write_text("{not json")
     env = Env(path)
-    assert env.proto.items() == () and "cannot read" in env.texts.drain()[-1].text
+    assert env.proto.items() == () and "unreadable" in env.texts.drain()[-1].text
     assert env.peer.upload([wp_int(1, 1, 5)]).type == R.MAV_MISSION_ACCEPTED  # and it is rewritten
     assert json.loads(path.read_text())["mission"]
     good = json.loads(path.read_text())
@@ -611,6 +611,19 @@ def test_a_bad_storage_file_is_reported_not_fatal(tmp_path: Path) -> None:
     env = Env(path)
     assert len(env.proto.items(0)) == 1 and env.proto.items(1) == ()  # the bad list only is skipped
     assert "fence" in env.texts.drain()[-1].text
+
+
+def test_a_truncated_file_falls_back_to_the_last_good_copy(tmp_path: Path) -> None:
+    path = tmp_path / "mission.json"
+    env = Env(path)
+    env.peer.upload(MISSION_5)
+    env.peer.upload([wp_int(1, 1, 5)])  # the MISSION_5 file is now the .bak
+    text = path.read_text()
+    path.write_text(text[: len(text) // 2])  # a power cut mid-write (no fsync'd rename)
+    env2 = Env(path)
+    assert len(env2.proto.items()) == len(MISSION_5)  # the last good copy
+    said = " ".join(t.text for t in env2.texts.drain())
+    assert "unreadable" in said and "last good copy" in said
 
 
 def test_unwritable_storage_still_accepts_and_warns(tmp_path: Path) -> None:

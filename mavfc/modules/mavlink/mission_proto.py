@@ -55,13 +55,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from mavfc.clock import Clock
+from mavfc.durable import read_with_fallback, write_atomic
 from mavfc.lib import mission_items as mi
 from mavfc.lib.mission_items import MISSION_TYPES, RawItem, Result
 from mavfc.mavlink_dialect import mavlink as M
@@ -577,34 +577,27 @@ class MissionProtocol:
             return
         data = {"format": STORE_FORMAT, "version": STORE_VERSION, "mission_id": self._mission_id,
                 **{key: [mi.item_to_json(it) for it in self._lists[t]] for t, key in _TYPE_KEYS.items()}}
-        tmp = None
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-            with os.fdopen(fd, "w") as f:
-                json.dump(data, f, indent=1, allow_nan=False)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-            tmp = None
+        try:  # on disk (file and directory) before the MISSION_ACK goes out; the old file kept as .bak
+            write_atomic(path, json.dumps(data, indent=1, allow_nan=False).encode())
         except (OSError, ValueError) as exc:
             self.save_errors += 1
             self._text(_SEV_CRITICAL, f"Mission storage: cannot write {path}: {exc}")
-        finally:
-            if tmp is not None and os.path.exists(tmp):
-                os.unlink(tmp)
 
     def _load(self) -> None:
         path = self.storage_path
-        if path is None or not path.exists():
+        if path is None:
             return
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            self._text(_SEV_WARNING, f"Mission storage: cannot read {path}: {exc}; starting empty")
-            return
-        if not isinstance(data, dict) or data.get("format") != STORE_FORMAT:
-            self._text(_SEV_WARNING, f"Mission storage: {path} is not a mavfc mission file; starting empty")
+
+        def parse(text: str) -> dict[str, Any]:
+            data = json.loads(text)  # a truncated file is not valid JSON
+            if not isinstance(data, dict) or data.get("format") != STORE_FORMAT:
+                raise ValueError("not a mavfc mission file")
+            return data
+
+        data, problem = read_with_fallback(path, parse)
+        if problem:
+            self._text(_SEV_WARNING, f"Mission storage: {problem}")
+        if data is None:
             return
         for t, key in _TYPE_KEYS.items():
             try:

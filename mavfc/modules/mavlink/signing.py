@@ -26,6 +26,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from mavfc.durable import backup_path, fsync_dir, read_with_fallback, write_atomic
 from mavfc.mavlink_dialect import mavlink as M
 
 SIGNING_EPOCH_UNIX_S = 1420070400  # 2015-01-01 00:00 GMT
@@ -38,51 +39,46 @@ def signing_timestamp(unix_us: int) -> int:
     return max(0, (int(unix_us) - SIGNING_EPOCH_UNIX_S * 1_000_000) // 10)
 
 
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
 class KeyStore:
-    """The key file: JSON ``{"key": hex, "timestamp": int}``, mode 0600, replaced atomically."""
+    """The key file: JSON ``{"key": hex, "timestamp": int}``, mode 0600, written with
+    :func:`mavfc.durable.write_atomic` (the previous key kept as ``.bak``, also 0600)."""
 
     def __init__(self, path: str | os.PathLike[str] | None) -> None:
         self.path = Path(path) if path is not None else None
 
+    @staticmethod
+    def _parse(text: str) -> tuple[bytes, int]:
+        data = json.loads(text)
+        key = bytes.fromhex(data["key"])
+        if len(key) != 32:
+            raise ValueError("key is not 32 bytes")
+        return key, int(data.get("timestamp", 0))
+
     def load(self) -> tuple[bytes | None, int, str]:
-        """(key, timestamp, problem); a missing file is no key, a bad one is reported, never fatal."""
-        if self.path is None or not self.path.exists():
+        """(key, timestamp, problem); no file is no key, a bad one falls back or is reported, never fatal."""
+        if self.path is None:
             return None, 0, ""
-        try:
-            data = json.loads(self.path.read_text())
-            key = bytes.fromhex(data["key"])
-            if len(key) != 32:
-                raise ValueError("key is not 32 bytes")
-            return key, int(data.get("timestamp", 0)), ""
-        except (OSError, ValueError, KeyError, TypeError) as exc:
-            return None, 0, f"signing key file unreadable ({type(exc).__name__}): signing off"
+
+        def parse(text: str) -> tuple[bytes, int]:
+            try:
+                return self._parse(text)
+            except (KeyError, TypeError) as exc:
+                raise ValueError(str(exc)) from exc
+
+        got, problem = read_with_fallback(self.path, parse)
+        problem = f"Signing: {problem}" if problem else ""
+        return (got[0], got[1], problem) if got is not None else (None, 0, problem)
 
     def save(self, key: bytes | None, timestamp: int) -> None:
         if self.path is None:
             return
         if key is None:
-            self.path.unlink(missing_ok=True)
-            _fsync_dir(self.path.parent)
+            for p in (self.path, backup_path(self.path)):
+                p.unlink(missing_ok=True)
+            if self.path.parent.exists():
+                fsync_dir(self.path.parent)
             return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-        try:
-            os.write(fd, json.dumps({"key": key.hex(), "timestamp": int(timestamp)}).encode())
-            os.fsync(fd)
-        finally:
-            os.close(fd)
-        os.chmod(tmp, 0o600)
-        os.replace(tmp, self.path)
-        _fsync_dir(self.path.parent)
+        write_atomic(self.path, json.dumps({"key": key.hex(), "timestamp": int(timestamp)}).encode(), mode=0o600)
 
 
 class VehicleSigning:
