@@ -25,6 +25,7 @@ from mavfc.frames import global_to_local_ned, local_ned_to_global
 from mavfc.lib.command_checks import Limits, Verdict, check_arguments
 from mavfc.lib.preflight import preflight_failure
 from mavfc.modules.base import Module, ModuleContext
+from mavfc.modules.commander_failsafes import FAILSAFE_PARAMS, Failsafes
 from mavfc.modules.navigator import CRUISE_SPEED_PARAM, TAKEOFF_ALT_PARAM
 from mavfc.msgs import (
     CommandId,
@@ -71,7 +72,8 @@ class CommanderModule(Module):
     TRIGGER = None
     RATE_HZ = 50.0
     SUBSCRIBES = ("vehicle_command", "vehicle_attitude", "vehicle_local_position", "vehicle_land_detected",
-                  "offboard_setpoint", "mission", "battery_status", "telemetry_status", "sensor_health")
+                  "offboard_setpoint", "mission", "battery_status", "telemetry_status", "sensor_health",
+                  "manual_control_setpoint")
     PUBLISHES = ("vehicle_status", "vehicle_control_mode", "vehicle_command_ack", "vehicle_command_accepted",
                  "home_position", "statustext")
     PARAMS = (
@@ -81,20 +83,12 @@ class CommanderModule(Module):
         Param("COM_OF_LOSS_T", 1.0, 0.1, 60.0, unit="s", description="Offboard setpoint loss timeout (wall time)"),
         Param("COM_OBL_RC_ACT", 0, 0, 1, "int", "", "Offboard loss action: 0 = Hold (loiter), 1 = Land"),
         Param("COM_ARM_CHK", 1, 0, 1, "int", "", "Run pre-arm checks before arming"),
-        Param("NAV_DLL_ACT", 0, 0, 3, "int", "", "GCS link loss action: 0 = none, 1 = Hold, 2 = Return, 3 = Land"),
-        Param("COM_DL_LOSS_T", 10.0, 1.0, 300.0, unit="s", description="GCS heartbeat loss timeout (wall time)"),
-        Param("COM_LOW_BAT_ACT", 0, 0, 3, "int", "", "Battery failsafe: 0 = warn, 1 = Return at critical, "
-              "2 = Land at critical, 3 = Return at critical, Land at emergency"),
-        Param("BAT_LOW_THR", 0.15, 0.05, 0.5, unit="", description="Low battery: warning below this charge"),
-        Param("BAT_CRIT_THR", 0.07, 0.02, 0.5, unit="", description="Critical battery charge"),
-        Param("BAT_EMERGEN_THR", 0.05, 0.01, 0.5, unit="", description="Emergency battery charge"),
         Param("COM_MOT_TEST_EN", 1, 0, 1, "int", "", "Allow motor and actuator tests (only while disarmed "
               "and landed)"),
         Param("SYS_FAILURE_EN", 0, 0, 1, "int", "", "Allow MAV_CMD_INJECT_FAILURE (simulated failures, "
               "for testing failsafes)"),
+        *FAILSAFE_PARAMS,
     )
-
-    _ACTIONS = {1: NavState.AUTO_LOITER, 2: NavState.AUTO_RTL, 3: NavState.AUTO_LAND}
 
     def __init__(self, ctx: ModuleContext) -> None:
         super().__init__(ctx)
@@ -107,8 +101,7 @@ class CommanderModule(Module):
         self._bat_sub = self.sub("battery_status")
         self._tel_sub = self.sub("telemetry_status")
         self._health_sub = self.sub("sensor_health")
-        self._dl_lost = False
-        self._bat_level = 0  # 0 ok, 1 low, 2 critical, 3 emergency (only ever rises while armed)
+        self._rc_sub = self.sub("manual_control_setpoint")
         self._status_pub = self.pub("vehicle_status")
         self._mode_pub = self.pub("vehicle_control_mode")
         self._ack_pub = self.pub("vehicle_command_ack")
@@ -126,6 +119,7 @@ class CommanderModule(Module):
         self._ob_last_peer_us = -(10**12)
         self._home: HomePosition | None = None
         self._handler_table = self._handlers()
+        self._failsafes = Failsafes(self)
 
     def on_params(self) -> None:
         self.cfg = self.copy_params()
@@ -343,7 +337,7 @@ class CommanderModule(Module):
             if lpos is not None and lpos.xy_valid and math.isfinite(lpos.ref_lat_deg):
                 self._set_home()  # as PX4: home is where the vehicle boots, reset at arming
         self._track_offboard()
-        self._link_and_battery_failsafes()
+        self._failsafes.step()
         self._auto_disarm()
         self._publish()
 
@@ -364,55 +358,6 @@ class CommanderModule(Module):
             if self.set_nav(action):
                 self.nav = NavState.AUTO_LAND
             self.failsafe = True
-
-    def _failsafe(self, nav: NavState, why: str) -> None:
-        land = self._land_sub.latest()
-        if land is not None and land.landed:
-            self._text(4, f"Failsafe: {why} (on the ground, no action)")
-            return
-        if self.nav == nav or (nav == NavState.AUTO_RTL and self.nav == NavState.AUTO_LAND):
-            return  # already doing it (or something stricter)
-        refused = self.set_nav(nav)
-        if refused and nav != NavState.AUTO_LAND:  # e.g. no position: fall back to landing in place
-            refused = self.set_nav(NavState.AUTO_LAND)
-        self.failsafe = True
-        self._text(2, f"Failsafe: {why}, {self.nav.name.replace('AUTO_', '').lower()}")
-
-    def _link_and_battery_failsafes(self) -> None:
-        if not self.armed:
-            self._dl_lost = False
-            self._bat_level = 0
-            return
-        tel = self._tel_sub.latest()
-        if tel is not None and tel.gcs_seen:
-            lost = tel.gcs_heartbeat_age_s > self.cfg["COM_DL_LOSS_T"]
-            if lost and not self._dl_lost:
-                self._dl_lost = True
-                act = int(self.cfg["NAV_DLL_ACT"])
-                if act in self._ACTIONS:
-                    self._failsafe(self._ACTIONS[act], "GCS link lost")
-                else:
-                    self._text(4, "GCS link lost (NAV_DLL_ACT = 0: no action)")
-            elif not lost and self._dl_lost:
-                self._dl_lost = False
-                self._text(6, "GCS link regained")
-        bat = self._bat_sub.latest()
-        if bat is None:
-            return
-        r = bat.remaining_frac
-        level = 3 if r < self.cfg["BAT_EMERGEN_THR"] else 2 if r < self.cfg["BAT_CRIT_THR"] else \
-            1 if r < self.cfg["BAT_LOW_THR"] else 0
-        if level <= self._bat_level:
-            return
-        self._bat_level = level
-        act = int(self.cfg["COM_LOW_BAT_ACT"])
-        pct = f"{100 * r:.0f}%"
-        if level == 1 or act == 0:
-            self._text(4 if level == 1 else 2, f"Battery {('low', 'critical', 'emergency')[level - 1]}: {pct}")
-        elif level == 2:
-            self._failsafe(NavState.AUTO_LAND if act == 2 else NavState.AUTO_RTL, f"battery critical {pct}")
-        elif act in (2, 3) or level == 3:
-            self._failsafe(NavState.AUTO_LAND, f"battery emergency {pct}")
 
     def _auto_disarm(self) -> None:
         land = self._land_sub.latest()

@@ -80,6 +80,7 @@ class Host(Protocol):
     def statustext(self, severity: int, text: str) -> None: ...
 
     signing: Any  # signing.VehicleSigning
+    rc_map: tuple[int, int, int, int]  # RC_MAP_ROLL, _PITCH, _YAW, _THROTTLE
     mission: Any  # the mission store (index_for_seq, items)
 
 
@@ -98,6 +99,7 @@ class Incoming:
             M.MAVLINK_MSG_ID_COMMAND_INT: self.on_command_int,
             M.MAVLINK_MSG_ID_SET_MODE: self.on_set_mode,
             M.MAVLINK_MSG_ID_MANUAL_CONTROL: self.on_manual_control,
+            M.MAVLINK_MSG_ID_RC_CHANNELS_OVERRIDE: self.on_rc_channels_override,
             M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED: self.on_set_position_target_local_ned,
             M.MAVLINK_MSG_ID_SET_POSITION_TARGET_GLOBAL_INT: self.on_set_position_target_global_int,
             M.MAVLINK_MSG_ID_SET_ATTITUDE_TARGET: self.on_set_attitude_target,
@@ -285,6 +287,30 @@ class Incoming:
         self.h.publish("manual_control_setpoint", ManualControlSetpoint(
             now, now, roll=axis(msg.y, -1.0), pitch=axis(msg.x, -1.0), yaw=axis(msg.r, -1.0),
             throttle=axis(msg.z, 0.0)))
+
+    def on_rc_channels_override(self, link: Link, msg: Any) -> None:
+        """A GCS's RC override as sticks (the other RC source): channels chosen by RC_MAP_*, PWM
+        1000..2000 us -> -1..1 (throttle 0..1); 0 and UINT16_MAX mean "this channel not
+        overridden" (NaN: centred axis / hover throttle downstream). High PWM on the pitch channel
+        is stick forward."""
+        if not self._for_us(msg.target_system, msg.target_component):
+            return
+        chans = [getattr(msg, f"chan{i}_raw", 0) for i in range(1, 19)]
+
+        def pwm(ch: int, lo: float) -> float:
+            if not 1 <= ch <= 18:
+                return NAN
+            v = chans[ch - 1]
+            if v in (0, 65535) or (ch > 8 and v in (0, 65534)):
+                return NAN
+            x = (v - 1500) / 500.0 if lo < 0 else (v - 1000) / 1000.0
+            return min(max(x, lo), 1.0)
+
+        roll, pitch, yaw, throttle = self.h.rc_map
+        now = self.h.now_us()
+        self.h.publish("manual_control_setpoint", ManualControlSetpoint(
+            now, now, roll=pwm(roll, -1.0), pitch=pwm(pitch, -1.0), yaw=pwm(yaw, -1.0),
+            throttle=pwm(throttle, 0.0)))
 
     def _offboard(self, key: str, result: tuple[Any, str]) -> None:
         sp, err = result

@@ -244,6 +244,8 @@ class MavlinkModule(Module):
 
     # ------------------------------------------------------------------ Module hooks
     def on_params(self) -> None:
+        self.rc_map = (int(self.p("RC_MAP_ROLL")), int(self.p("RC_MAP_PITCH")), int(self.p("RC_MAP_YAW")),
+                       int(self.p("RC_MAP_THROTTLE")))
         mode = int(self.p("MAV_SIGN_CFG"))
         if mode != self.signing.mode:
             self.signing.mode = mode
