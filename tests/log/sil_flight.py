@@ -6,7 +6,7 @@ from pathlib import Path
 from typing import Any
 
 from mavfc.modules.logger import LoggerConfig, LoggerModule
-from mavfc.msgs import NavState
+from mavfc.msgs import CommandId, NavState
 from sim.experiments import Pilot
 from sim.sil import Sil, SilConfig
 
@@ -34,5 +34,5 @@ def fly(sil: Sil, pilot: Pilot, hover_s: float = 6.0, alt_m: float = 2.0) -> Non
     pilot.mode(NavState.POSCTL)
     pilot.arm()
     sil.run_for(hover_s, tick)
-    pilot.command(400, 0.0, 21196.0)  # forced disarm (in the air: the test wants the log closed)
+    pilot.command(CommandId.ARM_DISARM, 0.0, 21196.0)  # forced disarm (in the air: the test wants the log closed)
     sil.run_for(0.2)

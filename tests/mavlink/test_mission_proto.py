@@ -27,6 +27,7 @@ from mavfc.lib import mission_items as mi
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.mission_proto import MissionProtocol
 from mavfc.msgs import (
+    CommandId,
     HomePosition,
     Mission,
     MissionItem,
@@ -462,7 +463,7 @@ def test_set_current_publishes_do_set_mission_current_with_the_local_index(env: 
     cur = env.peer.one(M.MAVLink_mission_set_current_message(1, 1, 3))
     assert (cur.get_type(), cur.seq, cur.total) == ("MISSION_CURRENT", 3, 6)  # what MAVSDK waits for
     (cmd,) = env.cmds.drain()
-    assert (cmd.command, cmd.param1) == (224, 2.0)  # local index of seq 3
+    assert (cmd.command, cmd.param1) == (CommandId.SET_MISSION_CURRENT, 2.0)  # local index of seq 3
     cur = env.peer.one(M.MAVLink_mission_set_current_message(1, 1, 2))  # the speed item: next nav item
     assert cur.seq == 2 and env.cmds.drain()[0].param1 == 2.0
     out = env.poll()
@@ -581,7 +582,7 @@ def test_persistence_across_instances(tmp_path: Path) -> None:
     env.peer.upload(rally, 2)
     data = json.loads(path.read_text())  # strict JSON (NaN stored as null)
     assert data["format"] == "mavfc-mission" and len(data["mission"]) == 6 and data["mission"][5]["params"][0] is None
-    assert [p.name for p in path.parent.iterdir()] == ["mission.json"]  # no temp file left behind
+    assert sorted(p.name for p in path.parent.iterdir()) == ["mission.json", "mission.json.bak"]  # no temp file
 
     env2 = Env(path, ref=False)  # a restart: the origin comes later
     for t in (0, 1, 2):
@@ -601,7 +602,7 @@ def test_a_bad_storage_file_is_reported_not_fatal(tmp_path: Path) -> None:
     path = tmp_path / "mission.json"
     path.write_text("{not json")
     env = Env(path)
-    assert env.proto.items() == () and "cannot read" in env.texts.drain()[-1].text
+    assert env.proto.items() == () and "unreadable" in env.texts.drain()[-1].text
     assert env.peer.upload([wp_int(1, 1, 5)]).type == R.MAV_MISSION_ACCEPTED  # and it is rewritten
     assert json.loads(path.read_text())["mission"]
     good = json.loads(path.read_text())
@@ -610,6 +611,19 @@ def test_a_bad_storage_file_is_reported_not_fatal(tmp_path: Path) -> None:
     env = Env(path)
     assert len(env.proto.items(0)) == 1 and env.proto.items(1) == ()  # the bad list only is skipped
     assert "fence" in env.texts.drain()[-1].text
+
+
+def test_a_truncated_file_falls_back_to_the_last_good_copy(tmp_path: Path) -> None:
+    path = tmp_path / "mission.json"
+    env = Env(path)
+    env.peer.upload(MISSION_5)
+    env.peer.upload([wp_int(1, 1, 5)])  # the MISSION_5 file is now the .bak
+    text = path.read_text()
+    path.write_text(text[: len(text) // 2])  # a power cut mid-write (no fsync'd rename)
+    env2 = Env(path)
+    assert len(env2.proto.items()) == len(MISSION_5)  # the last good copy
+    said = " ".join(t.text for t in env2.texts.drain())
+    assert "unreadable" in said and "last good copy" in said
 
 
 def test_unwritable_storage_still_accepts_and_warns(tmp_path: Path) -> None:
@@ -759,7 +773,7 @@ def test_mavsdk_native_41_mission_fence_rally(rt: tuple[_RealtimeVehicle, int]) 
         deadline = time.monotonic() + 1.0
         while not v.commands and time.monotonic() < deadline:
             time.sleep(0.02)
-        assert [(c.command, c.param1) for c in v.commands] == [(224, 2.0)]
+        assert [(c.command, c.param1) for c in v.commands] == [(CommandId.SET_MISSION_CURRENT, 2.0)]
 
         def vertex(seq: int, n: float, e: float) -> Any:
             lat, lon = _lat_lon(n, e)

@@ -160,7 +160,8 @@ def test_raw_vehicle_command_does_not_start_a_calibration():
     held = HeldVehicle(LockstepClock())
     ap, texts, cal = make(held)
     now = ap.clock.now_us()
-    ap.bus.publication("vehicle_command").publish(VehicleCommand(now, now, 241, 1.0, 0, 0, 0, 0, 0, 0))
+    cmd = VehicleCommand(now, now, CommandId.PREFLIGHT_CALIBRATION, 1.0, 0, 0, 0, 0, 0, 0)
+    ap.bus.publication("vehicle_command").publish(cmd)
     fly(ap, 1.0)
     assert cal.kind is None and words(texts) == []
 
