@@ -171,6 +171,18 @@ class VehicleLocalPosition(NamedTuple):
     ref_alt_amsl_m: float = NAN
 
 
+class VehicleVisualOdometry(NamedTuple):
+    """External vision / motion-capture pose in the local NED frame (MAVLink
+    VISION_POSITION_ESTIMATE or ODOMETRY, converted to NED/FRD), an aid for indoor flight without
+    GPS. NaN fields are "not measured"; ``position_variance_m2`` NaN = use ``EKF2_EVP_NOISE``."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    position_ned_m: Vec3
+    q_wxyz: Quat = (NAN, NAN, NAN, NAN)  # body FRD -> local NED
+    position_variance_m2: float = NAN
+
+
 class VehicleLandDetected(NamedTuple):
     timestamp_us: int
     timestamp_sample_us: int
@@ -482,6 +494,7 @@ TOPICS: dict[str, type] = {
     "vehicle_angular_velocity_groundtruth": VehicleAngularVelocity,
     "vehicle_local_position": VehicleLocalPosition,
     "vehicle_local_position_groundtruth": VehicleLocalPosition,
+    "vehicle_visual_odometry": VehicleVisualOdometry,
     "vehicle_land_detected": VehicleLandDetected,
     "vehicle_status": VehicleStatus,
     "vehicle_control_mode": VehicleControlMode,

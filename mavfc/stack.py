@@ -13,6 +13,7 @@ from mavfc.modules.ahrs import AhrsModule
 from mavfc.modules.att_control import AttControlModule
 from mavfc.modules.base import Module
 from mavfc.modules.commander import CommanderModule
+from mavfc.modules.ekf import EkfModule
 from mavfc.modules.flight_mode_manager import FlightModeManagerModule
 from mavfc.modules.imu import ImuModule
 from mavfc.modules.land_detector import LandDetectorModule
@@ -24,21 +25,29 @@ from mavfc.modules.rate_control import RateControlModule
 from mavfc.modules.sensors import SensorsModule
 from mavfc.modules.truth_estimator import TruthEstimatorModule
 
-FEEDBACKS = ("truth", "sensors", "estimator")
+FEEDBACKS = ("truth", "sensors", "estimator", "madgwick", "eskf")
+# The no-truth estimation strategies: "madgwick" = AHRS (Madgwick) + position Kalman filter, "eskf" =
+# one error-state Kalman filter for attitude, velocity, position and biases. "estimator" is the default one.
+NO_TRUTH = ("estimator", "madgwick", "eskf")
+ESTIMATOR = "madgwick"
 
 
 def flight_modules(feedback: str = "sensors") -> list[type[Module]]:
     """``truth``: attitude, rates and position from the truth source (the paper's SIL setup).
     ``sensors``: the IMU -> AHRS chain supplies attitude and rates; position from the truth source
     (the issue's definition of the experiments' sensor feedback).
-    ``estimator``: no truth in the loop: the AHRS and the position estimator (IMU + GPS + baro), as
-    on the vehicle."""
+    ``estimator``: no truth in the loop, as on the vehicle, with the default strategy ``ESTIMATOR``:
+    ``madgwick`` (the AHRS and the position estimator, IMU + GPS + baro) or ``eskf`` (one
+    error-state Kalman filter, :mod:`mavfc.modules.ekf`)."""
     if feedback not in FEEDBACKS:
         raise ValueError(f"feedback must be one of {FEEDBACKS}, got {feedback!r}")
     mods: list[type[Module]] = [CommanderModule, LandDetectorModule, SensorsModule, TruthEstimatorModule]
-    if feedback in ("sensors", "estimator"):
+    est = ESTIMATOR if feedback == "estimator" else feedback
+    if est == "eskf":
+        mods += [ImuModule, EkfModule]
+    elif feedback in ("sensors", *NO_TRUTH):
         mods += [ImuModule, AhrsModule]
-    if feedback == "estimator":
+    if est == "madgwick":
         mods += [PositionEstimatorModule]  # after the AHRS: same sensor_imu pass, this sample's attitude
     mods += [FlightModeManagerModule, NavigatorModule, PosControlModule, AttControlModule, RateControlModule,
              MixerModule]
@@ -46,4 +55,4 @@ def flight_modules(feedback: str = "sensors") -> list[type[Module]]:
 
 
 def feedback_overrides(feedback: str) -> dict[str, float]:
-    return {"EST_TRUTH_ATT": 1 if feedback == "truth" else 0, "EST_TRUTH_POS": 0 if feedback == "estimator" else 1}
+    return {"EST_TRUTH_ATT": 1 if feedback == "truth" else 0, "EST_TRUTH_POS": 0 if feedback in NO_TRUTH else 1}

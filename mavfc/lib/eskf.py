@@ -75,8 +75,6 @@ _INIT_POS = 0.5
 _INIT_VEL = 0.3
 _INIT_TILT = 0.05  # rad (the first accelerometer sample levels it)
 _INIT_YAW = 0.5  # rad (0.05 with a magnetometer)
-_INIT_GB = 0.004  # rad/s
-_INIT_AB = 0.1  # m/s^2
 
 
 @dataclass
@@ -104,6 +102,9 @@ class EskfConfig:
     reset_timeout_s: float = 2.0
     noaid_timeout_s: float = 5.0
     pred_rate_hz: float = 100.0
+    gyro_bias_init: float = 0.004  # rad/s: 1-sigma at start (a calibrated MEMS gyro)
+    accel_bias_init: float = 0.02  # m/s^2: 1-sigma at start (a calibrated accelerometer). Horizontally the
+    # bias is unobservable until the vehicle turns, so this prior is what the filter believes then
 
 
 def _eye_diag(d: list[float]) -> list[list[float]]:
@@ -198,7 +199,7 @@ class Eskf:
         self._tacc = 0.0
         self._next_pred_us = 0
         self.P = _eye_diag([_INIT_POS ** 2] * 3 + [_INIT_VEL ** 2] * 3 + [_INIT_TILT ** 2] * 2 + [_INIT_YAW ** 2]
-                           + [_INIT_GB ** 2] * 3 + [_INIT_AB ** 2] * 3 + [1.0])
+                           + [self.cfg.gyro_bias_init ** 2] * 3 + [self.cfg.accel_bias_init ** 2] * 3 + [1.0])
         self._S1: Vec3 = (0.0, 0.0, 0.0)
         self._S2: Vec3 = (0.0, 0.0, 0.0)
         self._hist_t: list[int] = []

@@ -1,0 +1,207 @@
+"""Combined estimator shell (``--feedback eskf``): IMU + GPS + baro + magnetometer (+ vision) ->
+``vehicle_attitude``, ``vehicle_angular_velocity`` and ``vehicle_local_position`` from one
+error-state Kalman filter (:mod:`mavfc.lib.eskf`, where the maths and the equations are).
+
+It replaces the AHRS *and* the position estimator with the same topics and record types, so
+nothing downstream changes. Why one module: the two-filter chain couples the AHRS's acceleration
+compensation to the position filter's bias state; here tilt, velocity and the biases are one state.
+
+Rules around the filter (the same as the position estimator's, for the same reasons):
+
+* **start**: aligned from the first accelerometer sample at rest, with the heading of the first
+  magnetometer sample (it waits up to 0.2 s for one); nothing is published before;
+* **origin**: the local NED frame is anchored at the first *good* GPS fix (3-D fix, at least
+  ``EKF2_REQ_NSATS`` satellites, ``eph <= EKF2_REQ_EPH``, finite); a poor fix is never fused;
+* **honest flags**: ``xy_valid`` / ``z_valid`` from the filter (an aid accepted recently);
+  ``yaw_valid`` only with a heading aid (magnetometer or vision yaw); ``ref_*`` NaN until an
+  origin exists;
+* **never NaN, never crash**: non-finite samples are skipped (the lib counts them), a non-finite
+  output is not published;
+* **vision** (``vehicle_visual_odometry``, local NED): fused per ``EKF2_EV_CTRL`` bits (0
+  horizontal position, 1 vertical position, 3 yaw; bit 2, velocity, is not carried by the record)
+  with ``EKF2_EV_DELAY`` and ``EKF2_EVP_NOISE`` / ``EKF2_EVA_NOISE`` (PX4's names).
+
+The published ``acceleration_ned_m_s2`` is the bias-corrected kinematic acceleration.
+"""
+
+from __future__ import annotations
+
+import math
+
+from mavfc.frames import global_to_local_ned
+from mavfc.lib.eskf import ESTIMATORS, Eskf, EskfConfig
+from mavfc.modules.ahrs import AhrsModule
+from mavfc.modules.base import Module, ModuleContext
+from mavfc.modules.truth_estimator import EST_POS_RATE
+from mavfc.msgs import SensorGps, VehicleAngularVelocity, VehicleAttitude, VehicleLocalPosition
+from mavfc.params import Param
+
+_isfinite = math.isfinite
+_ALGOS = tuple(ESTIMATORS)
+# Shared with the AHRS (same meaning, and the simulator sets the site's declination by this name).
+_SHARED = {p.name: p for p in AhrsModule.PARAMS if p.name in ("ATT_MAG_EN", "ATT_MAG_DECL")}
+_MAG_WAIT_US = 200_000
+
+
+def _euler_yaw(q: tuple[float, float, float, float]) -> float:
+    w, x, y, z = q
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class EkfModule(Module):
+    NAME = "ekf"
+    TRIGGER = "sensor_imu"
+    SUBSCRIBES = ("sensor_mag", "sensor_baro", "sensor_gps", "vehicle_visual_odometry")
+    PUBLISHES = ("vehicle_attitude", "vehicle_angular_velocity", "vehicle_local_position")
+    PARAMS = (
+        EST_POS_RATE,
+        _SHARED["ATT_MAG_EN"],
+        _SHARED["ATT_MAG_DECL"],
+        Param("EKF2_ALGO", 0, 0, len(_ALGOS) - 1, "int", "", "Combined estimator: " +
+              ", ".join(f"{i} = {n}" for i, n in enumerate(_ALGOS))),
+        Param("EKF2_PREDICT_US", 10000, 1000, 20000, "int", "us", "Covariance prediction period (the "
+              "state itself is propagated every IMU sample)"),
+        Param("EKF2_GYR_NOISE", 5e-4, 1e-5, 0.1, unit="rad/s/rtHz", description="Gyro noise density"),
+        Param("EKF2_ACC_NOISE", 0.005, 1e-4, 2.0, unit="m/s^2/rtHz", description="Accelerometer noise density"),
+        Param("EKF2_GYR_B_NOISE", 1e-5, 0.0, 0.01, unit="rad/s^2/rtHz", description="Gyro bias random walk"),
+        Param("EKF2_ACC_B_NOISE", 3e-4, 0.0, 0.1, unit="m/s^3/rtHz", description="Accelerometer bias random "
+              "walk"),
+        Param("EKF2_BAROB_NOISE", 0.002, 0.0, 1.0, unit="m/s/rtHz", description="Baro offset random walk"),
+        Param("EKF2_GBIAS_INIT", 0.004, 0.0, 0.2, unit="rad/s", description="Gyro bias 1-sigma at start"),
+        Param("EKF2_ABIAS_INIT", 0.02, 0.0, 1.0, unit="m/s^2", description="Accelerometer bias 1-sigma at "
+              "start (horizontally the filter keeps this belief until the vehicle turns)"),
+        Param("EKF2_GPS_DELAY", 120.0, 0.0, 400.0, unit="ms", description="GPS latency (measurement time = "
+              "arrival stamp - this)"),
+        Param("EKF2_GPS_P_NOISE", 0.3, 0.01, 10.0, unit="m", description="GPS horizontal position noise"),
+        Param("EKF2_GPS_V_NOISE", 0.1, 0.01, 5.0, unit="m/s", description="GPS horizontal velocity noise"),
+        Param("EKF2_GPSVZ_NOISE", 0.15, 0.01, 5.0, unit="m/s", description="GPS vertical velocity noise"),
+        Param("EKF2_GPS_Z_NOISE", 1.0, 0.01, 50.0, unit="m", description="GPS altitude noise (high: it only "
+              "steers the baro offset)"),
+        Param("EKF2_BARO_NOISE", 0.15, 0.01, 10.0, unit="m", description="Barometric altitude noise"),
+        Param("EKF2_HEAD_NOISE", 0.05, 0.001, 1.0, unit="rad", description="Magnetometer heading noise"),
+        Param("EKF2_EV_CTRL", 11, 0, 15, "int", "", "Vision aiding bits: 1 horizontal position, 2 vertical "
+              "position, 4 velocity (not in the record), 8 yaw"),
+        Param("EKF2_EV_DELAY", 0.0, 0.0, 300.0, unit="ms", description="Vision measurement delay"),
+        Param("EKF2_EVP_NOISE", 0.1, 0.001, 10.0, unit="m", description="Vision position noise (minimum)"),
+        Param("EKF2_EVA_NOISE", 0.05, 0.001, 1.0, unit="rad", description="Vision yaw noise"),
+        Param("EKF2_GATE", 5.0, 1.0, 100.0, unit="SD", description="Innovation gate (standard deviations)"),
+        Param("EKF2_RESET_T", 2.0, 0.1, 60.0, unit="s", description="GPS position rejected this long: reset to "
+              "it; baro rejected this long: re-reference it"),
+        Param("EKF2_NOAID_T", 5.0, 0.5, 60.0, unit="s", description="No accepted aid this long: the channel is "
+              "flagged invalid"),
+        Param("EKF2_REQ_EPH", 3.0, 0.1, 100.0, unit="m", description="GPS fix used only with eph at most this"),
+        Param("EKF2_REQ_NSATS", 6, 0, 50, "int", "", "GPS fix used only with at least this many satellites"),
+    )
+
+    def __init__(self, ctx: ModuleContext) -> None:
+        super().__init__(ctx)
+        self._imu_sub = self.sub("sensor_imu")
+        self._mag_sub = self.sub("sensor_mag")
+        self._baro_sub = self.sub("sensor_baro")
+        self._gps_sub = self.sub("sensor_gps")
+        self._ev_sub = self.sub("vehicle_visual_odometry")
+        self._att_pub = self.pub("vehicle_attitude")
+        self._rates_pub = self.pub("vehicle_angular_velocity")
+        self._lpos_pub = self.pub("vehicle_local_position")
+        self._algo = 0
+        self.est: Eskf = ESTIMATORS[_ALGOS[0]]()  # public: tests and logs read its counters
+        self._mag: tuple[float, float, float] | None = None
+        self._first_us = -1
+        self._ref_lat = self._ref_lon = math.nan
+        self._next_pub_us = 0
+        self._ev_yaw_seen = False
+        self.gps_poor = 0
+
+    def on_params(self) -> None:
+        p = self.p
+        cfg = EskfConfig(
+            gyro_noise=p("EKF2_GYR_NOISE"), accel_noise=p("EKF2_ACC_NOISE"), gyro_bias_noise=p("EKF2_GYR_B_NOISE"),
+            accel_bias_noise=p("EKF2_ACC_B_NOISE"), baro_bias_noise=p("EKF2_BAROB_NOISE"),
+            gps_delay_s=p("EKF2_GPS_DELAY") * 1e-3, gps_pos_noise_m=p("EKF2_GPS_P_NOISE"),
+            gps_vel_noise_m_s=p("EKF2_GPS_V_NOISE"), gps_vz_noise_m_s=p("EKF2_GPSVZ_NOISE"),
+            gps_alt_noise_m=p("EKF2_GPS_Z_NOISE"), baro_noise_m=p("EKF2_BARO_NOISE"),
+            heading_noise_rad=p("EKF2_HEAD_NOISE"), ev_delay_s=p("EKF2_EV_DELAY") * 1e-3,
+            ev_pos_noise_m=p("EKF2_EVP_NOISE"), ev_yaw_noise_rad=p("EKF2_EVA_NOISE"), gate_sigma=p("EKF2_GATE"),
+            reset_timeout_s=p("EKF2_RESET_T"), noaid_timeout_s=p("EKF2_NOAID_T"),
+            pred_rate_hz=1e6 / p("EKF2_PREDICT_US"), gyro_bias_init=p("EKF2_GBIAS_INIT"),
+            accel_bias_init=p("EKF2_ABIAS_INIT"))
+        algo = int(p("EKF2_ALGO"))
+        if algo != self._algo:  # a new strategy starts afresh (one entry today)
+            self.est = ESTIMATORS[_ALGOS[algo]](cfg)
+            self._algo = algo
+            self._first_us = -1
+        else:
+            self.est.configure(cfg)
+        self._use_mag = bool(p("ATT_MAG_EN"))
+        self._decl = math.radians(p("ATT_MAG_DECL"))
+        ev = int(p("EKF2_EV_CTRL"))
+        self._ev_h, self._ev_v, self._ev_yaw = bool(ev & 1), bool(ev & 2), bool(ev & 8)
+        self._pub_period_us = int(1e6 / p("EST_POS_RATE_HZ"))
+        self._req_eph = p("EKF2_REQ_EPH")
+        self._req_nsats = int(p("EKF2_REQ_NSATS"))
+
+    def _gps_good(self, g: SensorGps) -> bool:
+        if g.fix_type < 3 or g.satellites < self._req_nsats or not (g.eph_m <= self._req_eph):
+            return False
+        v = g.vel_ned_m_s
+        return _isfinite(g.lat_deg + g.lon_deg + g.alt_amsl_m + v[0] + v[1] + v[2]) and abs(g.lat_deg) <= 90.0
+
+    def run(self) -> None:
+        imu = self._imu_sub.update()
+        if imu is None:
+            return
+        est = self.est
+        t = imu.timestamp_sample_us
+        mag_msg = self._mag_sub.update() if self._use_mag else None
+        new_mag = None
+        if mag_msg is not None:
+            m = mag_msg.field_frd_gauss
+            if _isfinite(m[0] + m[1] + m[2]) and (m[0] or m[1] or m[2]):
+                self._mag = new_mag = m
+        if not est.initialised:
+            if self._first_us < 0:
+                self._first_us = t
+            if self._use_mag and self._mag is None and t - self._first_us < _MAG_WAIT_US:
+                return
+            if not est.align(imu.accel_frd_m_s2, self._mag if self._use_mag else None, self._decl):
+                return
+            new_mag = None
+        est.predict(t, imu.gyro_frd_rad_s, imu.accel_frd_m_s2)
+        if new_mag is not None:
+            est.fuse_mag_heading(new_mag, self._decl)
+        baro = self._baro_sub.update()
+        if baro is not None:
+            est.fuse_baro(baro.timestamp_sample_us, baro.altitude_amsl_m)
+        gps = self._gps_sub.update()
+        if gps is not None:
+            if not self._gps_good(gps):
+                self.gps_poor += 1
+            else:
+                if not _isfinite(self._ref_lat):  # the origin: the first good fix
+                    self._ref_lat, self._ref_lon = gps.lat_deg, gps.lon_deg
+                n, e, _ = global_to_local_ned(gps.lat_deg, gps.lon_deg, 0.0, self._ref_lat, self._ref_lon, 0.0)
+                est.fuse_gps(gps.timestamp_sample_us, n, e, gps.alt_amsl_m, gps.vel_ned_m_s)
+        ev = self._ev_sub.update()
+        if ev is not None:
+            qv = ev.q_wxyz
+            yaw = _euler_yaw(qv) if self._ev_yaw and _isfinite(qv[0] + qv[1] + qv[2] + qv[3]) else math.nan
+            self._ev_yaw_seen = self._ev_yaw_seen or _isfinite(yaw)
+            est.fuse_vision(ev.timestamp_sample_us, ev.position_ned_m, yaw, self._ev_h, self._ev_v, self._ev_yaw,
+                            ev.position_variance_m2)
+        q = est.q
+        w = est.rates
+        if not _isfinite(q[0] + q[1] + q[2] + q[3] + w[0] + w[1] + w[2]):
+            return
+        now = imu.timestamp_us
+        self._att_pub.publish(VehicleAttitude(now, t, q, self._mag is not None or self._ev_yaw_seen))
+        self._rates_pub.publish(VehicleAngularVelocity(now, t, w))
+        if t < self._next_pub_us:
+            return
+        self._next_pub_us = max(self._next_pub_us + self._pub_period_us, t)
+        (px, py, pz), (vx, vy, vz), (ax, ay, az) = est.position, est.velocity, est.acceleration
+        if not _isfinite(px + py + pz + vx + vy + vz + ax + ay + az):
+            return
+        has_ref = _isfinite(self._ref_lat)
+        self._lpos_pub.publish(VehicleLocalPosition(
+            now, t, (px, py, pz), (vx, vy, vz), (ax, ay, az), _euler_yaw(q), est.xy_valid, est.z_valid,
+            self._ref_lat, self._ref_lon, est.ref_alt_amsl_m if has_ref else math.nan))
