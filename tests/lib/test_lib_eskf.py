@@ -141,7 +141,7 @@ def test_yaw_rotation_makes_horizontal_accel_bias_observable():
     """A hover that turns (yaw 30 deg/s) separates the horizontal accelerometer bias from tilt;
     the attitude then matches truth better than the bias-induced tilt b/g."""
     ba = (0.03, -0.02, 0.02)
-    w = World(Eskf(), accel_bias=ba, gyro_bias=(0.001, 0.001, -0.001))
+    w = World(Eskf(EskfConfig(accel_bias_init=0.05)), accel_bias=ba, gyro_bias=(0.001, 0.001, -0.001))
     w.start()
     w.run(10.0)
     tilt_before = w.att_err_deg()
