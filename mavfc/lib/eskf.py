@@ -83,7 +83,8 @@ class EskfConfig:
     process noises are densities."""
 
     gyro_noise: float = 5e-4  # rad/s/sqrt(Hz): gyro white noise (+ model error)
-    accel_noise: float = 0.02  # m/s^2/sqrt(Hz): accelerometer white noise (+ DLPF lag, vibration)
+    accel_noise: float = 0.005  # m/s^2/sqrt(Hz): accelerometer white noise (+ DLPF lag, vibration), horizontal
+    accel_noise_z: float = 0.005  # the same, vertical (sets how far the height trusts the IMU over the baro)
     gyro_bias_noise: float = 1e-5  # rad/s^2/sqrt(Hz): gyro bias random walk
     accel_bias_noise: float = 3e-4  # m/s^3/sqrt(Hz): accelerometer bias random walk
     baro_bias_noise: float = 0.002  # m/s/sqrt(Hz): baro offset random walk
@@ -372,13 +373,14 @@ class Eskf:
         s = (sa[0] * inv, sa[1] * inv, sa[2] * inv)
         cfg = self.cfg
         qv = cfg.accel_noise ** 2 * T
+        qvz = cfg.accel_noise_z ** 2 * T
         qt = cfg.gyro_noise ** 2 * T
         qg = cfg.gyro_bias_noise ** 2 * T
         qa = cfg.accel_bias_noise ** 2 * T
         qc = cfg.baro_bias_noise ** 2 * T
-        qp = qv * T * T / 3.0
-        self.P = propagate_covariance(self.P, T, s, self._R, [qp, qp, qp, qv, qv, qv, qt, qt, qt, qg, qg, qg,
-                                                              qa, qa, qa, qc])
+        k = T * T / 3.0
+        self.P = propagate_covariance(self.P, T, s, self._R, [qv * k, qv * k, qvz * k, qv, qv, qvz, qt, qt, qt,
+                                                              qg, qg, qg, qa, qa, qa, qc])
         self._sacc = [0.0, 0.0, 0.0]
         self._tacc = 0.0
 
@@ -682,6 +684,18 @@ class Eskf:
                 self._yaw_reset(_wrap(yaw_rad - _euler(self._q)[2]), cfg.ev_yaw_noise_rad ** 2)
             elif not self._yaw_obs(_wrap(yaw_rad - _euler(self._q)[2]), cfg.ev_yaw_noise_rad ** 2):
                 self.ev_rejects += 1
+
+    def fuse_zero_velocity(self, noise_m_s: float = 0.05) -> bool:
+        """The vehicle is known to be at rest (disarmed on the ground): velocity 0 (PX4's zero
+        velocity update). It pins the height and the tilt while the baro offset and the biases
+        settle. Gated like any aid: a vehicle carried by hand is not pinned."""
+        if self._t_us < 0:
+            return False
+        r = noise_m_s * noise_m_s
+        ok = True
+        for i in (3, 4, 5):
+            ok = self._scalar(((i, 1.0),), r, -self._v[i - 3]) and ok
+        return ok
 
     def _fuse_fake_position(self) -> None:
         """No horizontal aid: hold the last position (keeps velocity and tilt bounded)."""

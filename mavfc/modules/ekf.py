@@ -51,7 +51,7 @@ def _euler_yaw(q: tuple[float, float, float, float]) -> float:
 class EkfModule(Module):
     NAME = "ekf"
     TRIGGER = "sensor_imu"
-    SUBSCRIBES = ("sensor_mag", "sensor_baro", "sensor_gps", "vehicle_visual_odometry")
+    SUBSCRIBES = ("sensor_mag", "sensor_baro", "sensor_gps", "vehicle_visual_odometry", "vehicle_status")
     PUBLISHES = ("vehicle_attitude", "vehicle_angular_velocity", "vehicle_local_position")
     PARAMS = (
         EST_POS_RATE,
@@ -62,7 +62,10 @@ class EkfModule(Module):
         Param("EKF2_PREDICT_US", 10000, 1000, 20000, "int", "us", "Covariance prediction period (the "
               "state itself is propagated every IMU sample)"),
         Param("EKF2_GYR_NOISE", 5e-4, 1e-5, 0.1, unit="rad/s/rtHz", description="Gyro noise density"),
-        Param("EKF2_ACC_NOISE", 0.005, 1e-4, 2.0, unit="m/s^2/rtHz", description="Accelerometer noise density"),
+        Param("EKF2_ACC_NOISE", 0.005, 1e-4, 2.0, unit="m/s^2/rtHz", description="Accelerometer noise density "
+              "(horizontal)"),
+        Param("EKF2_ACCZ_NOISE", 0.005, 1e-4, 2.0, unit="m/s^2/rtHz", description="Accelerometer noise density, "
+              "vertical: how far the height trusts the IMU over the baro"),
         Param("EKF2_GYR_B_NOISE", 1e-5, 0.0, 0.01, unit="rad/s^2/rtHz", description="Gyro bias random walk"),
         Param("EKF2_ACC_B_NOISE", 3e-4, 0.0, 0.1, unit="m/s^3/rtHz", description="Accelerometer bias random "
               "walk"),
@@ -84,6 +87,8 @@ class EkfModule(Module):
         Param("EKF2_EV_DELAY", 0.0, 0.0, 300.0, unit="ms", description="Vision measurement delay"),
         Param("EKF2_EVP_NOISE", 0.1, 0.001, 10.0, unit="m", description="Vision position noise (minimum)"),
         Param("EKF2_EVA_NOISE", 0.05, 0.001, 1.0, unit="rad", description="Vision yaw noise"),
+        Param("EKF2_ZUPT_NOISE", 0.05, 0.0, 1.0, unit="m/s", description="Zero-velocity update while disarmed "
+              "(0 = off)"),
         Param("EKF2_GATE", 5.0, 1.0, 100.0, unit="SD", description="Innovation gate (standard deviations)"),
         Param("EKF2_RESET_T", 2.0, 0.1, 60.0, unit="s", description="GPS position rejected this long: reset to "
               "it; baro rejected this long: re-reference it"),
@@ -100,6 +105,8 @@ class EkfModule(Module):
         self._baro_sub = self.sub("sensor_baro")
         self._gps_sub = self.sub("sensor_gps")
         self._ev_sub = self.sub("vehicle_visual_odometry")
+        self._status_sub = self.sub("vehicle_status")
+        self._next_zupt_us = 0
         self._att_pub = self.pub("vehicle_attitude")
         self._rates_pub = self.pub("vehicle_angular_velocity")
         self._lpos_pub = self.pub("vehicle_local_position")
@@ -115,7 +122,8 @@ class EkfModule(Module):
     def on_params(self) -> None:
         p = self.p
         cfg = EskfConfig(
-            gyro_noise=p("EKF2_GYR_NOISE"), accel_noise=p("EKF2_ACC_NOISE"), gyro_bias_noise=p("EKF2_GYR_B_NOISE"),
+            gyro_noise=p("EKF2_GYR_NOISE"), accel_noise=p("EKF2_ACC_NOISE"), accel_noise_z=p("EKF2_ACCZ_NOISE"),
+            gyro_bias_noise=p("EKF2_GYR_B_NOISE"),
             accel_bias_noise=p("EKF2_ACC_B_NOISE"), baro_bias_noise=p("EKF2_BAROB_NOISE"),
             gps_delay_s=p("EKF2_GPS_DELAY") * 1e-3, gps_pos_noise_m=p("EKF2_GPS_P_NOISE"),
             gps_vel_noise_m_s=p("EKF2_GPS_V_NOISE"), gps_vz_noise_m_s=p("EKF2_GPSVZ_NOISE"),
@@ -137,6 +145,7 @@ class EkfModule(Module):
         ev = int(p("EKF2_EV_CTRL"))
         self._ev_h, self._ev_v, self._ev_yaw = bool(ev & 1), bool(ev & 2), bool(ev & 8)
         self._pub_period_us = int(1e6 / p("EST_POS_RATE_HZ"))
+        self._zupt_noise = p("EKF2_ZUPT_NOISE")
         self._req_eph = p("EKF2_REQ_EPH")
         self._req_nsats = int(p("EKF2_REQ_NSATS"))
 
@@ -181,6 +190,11 @@ class EkfModule(Module):
                     self._ref_lat, self._ref_lon = gps.lat_deg, gps.lon_deg
                 n, e, _ = global_to_local_ned(gps.lat_deg, gps.lon_deg, 0.0, self._ref_lat, self._ref_lon, 0.0)
                 est.fuse_gps(gps.timestamp_sample_us, n, e, gps.alt_amsl_m, gps.vel_ned_m_s)
+        if self._zupt_noise > 0.0 and t >= self._next_zupt_us:
+            st = self._status_sub.latest()
+            if st is not None and not st.armed:  # disarmed: on the ground, at rest
+                self._next_zupt_us = t + 40_000
+                est.fuse_zero_velocity(self._zupt_noise)
         ev = self._ev_sub.update()
         if ev is not None:
             qv = ev.q_wxyz
