@@ -70,6 +70,7 @@ _N = 16
 _P_MIN = 1e-14
 _DT_MAX_S = 0.05
 _HISTORY_MARGIN_US = 150_000
+_ORIGIN_VAR = 0.01 ** 2  # m^2: horizontal position variance at the first fix (the origin, up to its noise)
 # initial 1-sigma uncertainties
 _INIT_POS = 0.5
 _INIT_VEL = 0.3
@@ -89,9 +90,9 @@ class EskfConfig:
     accel_bias_noise: float = 3e-4  # m/s^3/sqrt(Hz): accelerometer bias random walk
     baro_bias_noise: float = 0.002  # m/s/sqrt(Hz): baro offset random walk
     gps_delay_s: float = 0.12
-    gps_pos_noise_m: float = 0.3
-    gps_vel_noise_m_s: float = 0.1
-    gps_vz_noise_m_s: float = 0.15
+    gps_pos_noise_m: float = 1.0  # white-noise stand-in for the receiver's slowly wandering bias: weighted low
+    gps_vel_noise_m_s: float = 0.03  # Doppler velocity is unbiased: it carries the position between fixes
+    gps_vz_noise_m_s: float = 0.06
     gps_alt_noise_m: float = 1.0
     baro_noise_m: float = 0.15
     heading_noise_rad: float = 0.05
@@ -496,6 +497,10 @@ class Eskf:
         rp, rv = cfg.gps_pos_noise_m ** 2, cfg.gps_vel_noise_m_s ** 2
         if not self._h_init:  # first fix: the horizontal position and velocity are the GPS's
             self._reset_horizontal(north_m + vel_ned[0] * T, east_m + vel_ned[1] * T, vel_ned[0], vel_ned[1])
+            # The first fix is the origin of the local frame: there the position is known exactly (by
+            # definition), so later fixes carry only the receiver's drift, not a re-averaged origin.
+            self._reset_state_cov(0, _ORIGIN_VAR)
+            self._reset_state_cov(1, _ORIGIN_VAR)
             self._h_init = True
             self._gps_pos_ok_us = self._h_aid_us = now
             return

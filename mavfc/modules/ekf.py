@@ -75,9 +75,9 @@ class EkfModule(Module):
               "start (horizontally the filter keeps this belief until the vehicle turns)"),
         Param("EKF2_GPS_DELAY", 120.0, 0.0, 400.0, unit="ms", description="GPS latency (measurement time = "
               "arrival stamp - this)"),
-        Param("EKF2_GPS_P_NOISE", 0.3, 0.01, 10.0, unit="m", description="GPS horizontal position noise"),
-        Param("EKF2_GPS_V_NOISE", 0.1, 0.01, 5.0, unit="m/s", description="GPS horizontal velocity noise"),
-        Param("EKF2_GPSVZ_NOISE", 0.15, 0.01, 5.0, unit="m/s", description="GPS vertical velocity noise"),
+        Param("EKF2_GPS_P_NOISE", 1.0, 0.01, 10.0, unit="m", description="GPS horizontal position noise"),
+        Param("EKF2_GPS_V_NOISE", 0.03, 0.01, 5.0, unit="m/s", description="GPS horizontal velocity noise"),
+        Param("EKF2_GPSVZ_NOISE", 0.06, 0.01, 5.0, unit="m/s", description="GPS vertical velocity noise"),
         Param("EKF2_GPS_Z_NOISE", 1.0, 0.01, 50.0, unit="m", description="GPS altitude noise (high: it only "
               "steers the baro offset)"),
         Param("EKF2_BARO_NOISE", 0.15, 0.01, 10.0, unit="m", description="Barometric altitude noise"),
@@ -87,7 +87,7 @@ class EkfModule(Module):
         Param("EKF2_EV_DELAY", 0.0, 0.0, 300.0, unit="ms", description="Vision measurement delay"),
         Param("EKF2_EVP_NOISE", 0.1, 0.001, 10.0, unit="m", description="Vision position noise (minimum)"),
         Param("EKF2_EVA_NOISE", 0.05, 0.001, 1.0, unit="rad", description="Vision yaw noise"),
-        Param("EKF2_ZUPT_NOISE", 0.05, 0.0, 1.0, unit="m/s", description="Zero-velocity update while disarmed "
+        Param("EKF2_ZUPT_NOISE", 0.01, 0.0, 1.0, unit="m/s", description="Zero-velocity update while disarmed "
               "(0 = off)"),
         Param("EKF2_GATE", 5.0, 1.0, 100.0, unit="SD", description="Innovation gate (standard deviations)"),
         Param("EKF2_RESET_T", 2.0, 0.1, 60.0, unit="s", description="GPS position rejected this long: reset to "
@@ -193,7 +193,7 @@ class EkfModule(Module):
         if self._zupt_noise > 0.0 and t >= self._next_zupt_us:
             st = self._status_sub.latest()
             if st is not None and not st.armed:  # disarmed: on the ground, at rest
-                self._next_zupt_us = t + 40_000
+                self._next_zupt_us = t + 10_000
                 est.fuse_zero_velocity(self._zupt_noise)
         ev = self._ev_sub.update()
         if ev is not None:

@@ -10,17 +10,24 @@ import pytest
 from sim.experiments import RUNNERS, Run
 from sim.sil import SilConfig
 
-# (feedback, experiment, metric). With no truth in the loop the AHRS and the position estimator are
-# coupled through the accelerometer compensation (see PositionKF.acceleration_ahrs): the 5-deg roll
-# step holds to 0.374 deg at seed 0 (0.18-0.42 over seeds 0-3) against the paper's 0.35.
-KNOWN_MISSES: set[tuple[str, str, str]] = {("estimator", "angle-step", "angle_error_max")}
+# (feedback, experiment, metric). With no truth in the loop, the Madgwick AHRS and the position
+# estimator ("madgwick") are coupled through the accelerometer compensation (see
+# PositionKF.acceleration_ahrs): the 5-deg roll step holds to 0.374 deg at seed 0 (0.25-0.42 over
+# seeds 0-3, 11) against the paper's 0.35. The ESKF ("estimator", the default) has no such coupling.
+KNOWN_MISSES: set[tuple[str, str, str]] = {("madgwick", "angle-step", "angle_error_max")}
+
+# Issue 9's targets with no truth in the loop (seed 0 here; docs/incoming/eskf.md has seeds 0-19).
+# Altitude is not asserted: its floor is the boot-height datum (0.5 s of a 0.1 m baro on the
+# ground), 0.008-0.035 m over seeds 0-19.
+ESTIMATOR_TARGETS = {"rate_error_max": 0.1, "angle_error_max": 0.2, "position_error_max": 0.1,
+                     "cross_track_max": 0.1}
 
 
 def _fly(name: str, feedback: str, profile: str = "default") -> Run:
     return RUNNERS[name](SilConfig(feedback=feedback, profile=profile, seed=0))
 
 
-@pytest.mark.parametrize("feedback", ["truth", "sensors", "estimator"])
+@pytest.mark.parametrize("feedback", ["truth", "sensors", "estimator", "madgwick"])
 @pytest.mark.parametrize("name", list(RUNNERS))
 def test_experiment_meets_targets(name, feedback):
     run = _fly(name, feedback)
@@ -30,6 +37,10 @@ def test_experiment_meets_targets(name, feedback):
         if (feedback, name, m.metric) in KNOWN_MISSES:
             continue
         assert m.passed, f"{name}/{feedback}: {m.metric} = {m.value:.4g} {m.unit}, target {m.target}"
+    if feedback == "estimator":
+        for m in run.metrics:
+            if m.metric in ESTIMATOR_TARGETS:
+                assert m.value <= ESTIMATOR_TARGETS[m.metric], f"{name}: {m.metric} = {m.value:.4g} {m.unit}"
 
 
 def test_truth_default_is_5x_better_than_paper_where_stated():
