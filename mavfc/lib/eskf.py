@@ -60,17 +60,25 @@ import math
 from bisect import bisect_left
 from dataclasses import dataclass
 
-Vec3 = tuple[float, float, float]
-Quat = tuple[float, float, float, float]
+from mavfc.lib.eskf_aids import _P_MIN, EskfAids
+from mavfc.lib.eskf_math import N_STATES as _N
+from mavfc.lib.eskf_math import (  # noqa: F401  (re-exported for tests and callers)
+    Quat,
+    Vec3,
+    _euler,
+    _eye_diag,
+    _mag_heading,
+    _q_from_euler,
+    _rot,
+    _wrap,
+    propagate_covariance,
+)
 
 _G = 9.80665
 _isfinite = math.isfinite
 _sqrt = math.sqrt
-_N = 16
-_P_MIN = 1e-14
 _DT_MAX_S = 0.05
 _HISTORY_MARGIN_US = 150_000
-_ORIGIN_VAR = 0.01 ** 2  # m^2: horizontal position variance at the first fix (the origin, up to its noise)
 # initial 1-sigma uncertainties
 _INIT_POS = 0.5
 _INIT_VEL = 0.3
@@ -109,54 +117,7 @@ class EskfConfig:
     # bias is unobservable until the vehicle turns, so this prior is what the filter believes then
 
 
-def _eye_diag(d: list[float]) -> list[list[float]]:
-    P = [[0.0] * _N for _ in range(_N)]
-    for i, v in enumerate(d):
-        P[i][i] = v
-    return P
-
-
-def _rot(q: Quat) -> tuple[float, ...]:
-    w, x, y, z = q
-    return (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
-
-
-def _rowop(M: list[list[float]], T: float, s: Vec3, R: tuple[float, ...]) -> list[list[float]]:
-    """``F M`` for the F of the module docstring (rows 9-15 of F are the identity)."""
-    m3, m4, m5, m6, m7, m8 = M[3], M[4], M[5], M[6], M[7], M[8]
-    g0, g1, g2, a0, a1, a2 = M[9], M[10], M[11], M[12], M[13], M[14]
-    s0, s1, s2 = T * s[0], T * s[1], T * s[2]
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = (T * r for r in R)
-    return [
-        [x + T * y for x, y in zip(M[0], m3)],
-        [x + T * y for x, y in zip(M[1], m4)],
-        [x + T * y for x, y in zip(M[2], m5)],
-        [v + s2 * t1 - s1 * t2 - r00 * b0 - r01 * b1 - r02 * b2
-         for v, t1, t2, b0, b1, b2 in zip(m3, m7, m8, a0, a1, a2)],
-        [v - s2 * t0 + s0 * t2 - r10 * b0 - r11 * b1 - r12 * b2
-         for v, t0, t2, b0, b1, b2 in zip(m4, m6, m8, a0, a1, a2)],
-        [v + s1 * t0 - s0 * t1 - r20 * b0 - r21 * b1 - r22 * b2
-         for v, t0, t1, b0, b1, b2 in zip(m5, m6, m7, a0, a1, a2)],
-        [t - r00 * c0 - r01 * c1 - r02 * c2 for t, c0, c1, c2 in zip(m6, g0, g1, g2)],
-        [t - r10 * c0 - r11 * c1 - r12 * c2 for t, c0, c1, c2 in zip(m7, g0, g1, g2)],
-        [t - r20 * c0 - r21 * c1 - r22 * c2 for t, c0, c1, c2 in zip(m8, g0, g1, g2)],
-        *M[9:],
-    ]
-
-
-def propagate_covariance(P: list[list[float]], T: float, s: Vec3, R: tuple[float, ...],
-                         qdiag: list[float]) -> list[list[float]]:
-    """``F P F^T + diag(qdiag)`` (P symmetric): ``F (F P)^T`` with the sparse row operation."""
-    N = _rowop(P, T, s, R)
-    out = _rowop([list(r) for r in zip(*N)], T, s, R)
-    for i in range(_N):
-        out[i][i] += qdiag[i]
-    return out
-
-
-class Eskf:
+class Eskf(EskfAids):
     """The filter; see the module docstring. Times are integer microseconds (sample times)."""
 
     def __init__(self, cfg: EskfConfig | None = None) -> None:
@@ -483,270 +444,5 @@ class Eskf:
         return ((3 + i, 1.0), *th, (12, T * R[3 * i]), (13, T * R[3 * i + 1]), (14, T * R[3 * i + 2]))
 
     # ------------------------------------------------------------------ aids
-    def fuse_gps(self, t_us: int, north_m: float, east_m: float, alt_amsl_m: float, vel_ned: Vec3) -> None:
-        """One GPS fix stamped on arrival at ``t_us`` (measured ``gps_delay_s`` earlier), local NED."""
-        if self._t_us < 0:
-            return
-        if not _isfinite(north_m + east_m + vel_ned[0] + vel_ned[1] + vel_ned[2]):
-            self.bad_inputs += 1
-            return
-        cfg = self.cfg
-        t_m = t_us - self._gps_delay_us
-        T = self._delay(t_m)
-        now = self._t_us
-        rp, rv = cfg.gps_pos_noise_m ** 2, cfg.gps_vel_noise_m_s ** 2
-        if not self._h_init:  # first fix: the horizontal position and velocity are the GPS's
-            self._reset_horizontal(north_m + vel_ned[0] * T, east_m + vel_ned[1] * T, vel_ned[0], vel_ned[1])
-            # The first fix is the origin of the local frame: there the position is known exactly (by
-            # definition), so later fixes carry only the receiver's drift, not a re-averaged origin.
-            self._reset_state_cov(0, _ORIGIN_VAR)
-            self._reset_state_cov(1, _ORIGIN_VAR)
-            self._h_init = True
-            self._gps_pos_ok_us = self._h_aid_us = now
-            return
-        # horizontal position, as a pair
-        pm, vm = self._state_at(t_m)
-        yn, ye = north_m - pm[0], east_m - pm[1]
-        hn, he = ((0, 1.0), (3, -T)), ((1, 1.0), (4, -T))
-        phn, sn = self._innov(hn, rp)
-        _, se = self._innov(he, rp)
-        if yn * yn > self._gate2 * sn or ye * ye > self._gate2 * se:
-            self.gps_pos_rejects += 1
-            if now - self._gps_pos_ok_us > self._reset_us:
-                self._reset_horizontal(north_m + vel_ned[0] * T, east_m + vel_ned[1] * T, vel_ned[0], vel_ned[1])
-                self.xy_resets += 1
-                self._gps_pos_ok_us = self._h_aid_us = now
-                return
-        else:
-            self._update(phn, sn, yn)
-            pm, vm = self._state_at(t_m)
-            phe, se = self._innov(he, rp)
-            self._update(phe, se, east_m - pm[1])
-            self._gps_pos_ok_us = self._h_aid_us = now
-        # velocity, horizontal as a pair, then vertical
-        pm, vm = self._state_at(t_m)
-        hvn, hve = self._vel_row(0, T), self._vel_row(1, T)
-        yn, ye = vel_ned[0] - vm[0], vel_ned[1] - vm[1]
-        phn, sn = self._innov(hvn, rv)
-        _, se = self._innov(hve, rv)
-        if yn * yn > self._gate2 * sn or ye * ye > self._gate2 * se:
-            self.gps_vel_rejects += 1
-        else:
-            self._update(phn, sn, yn)
-            pm, vm = self._state_at(t_m)
-            phe, se = self._innov(hve, rv)
-            self._update(phe, se, vel_ned[1] - vm[1])
-        pm, vm = self._state_at(t_m)
-        if not self._scalar(self._vel_row(2, T), cfg.gps_vz_noise_m_s ** 2, vel_ned[2] - vm[2]):
-            self.gps_vel_rejects += 1
-        if _isfinite(alt_amsl_m):
-            self._fuse_gps_alt(alt_amsl_m, t_m, T)
-
-    def _fuse_gps_alt(self, alt: float, t_m: int, T: float) -> None:
-        if not self._v_init:  # no baro: GPS altitude is the datum
-            self._ref_alt = alt
-            self._v_init = True
-            self._v_aid_us = self._t_us
-            return
-        if not _isfinite(self._ref_alt):  # baro first: the height keeps its origin, GPS is referred to it
-            pm, _ = self._state_at(t_m)
-            self._ref_alt = alt + pm[2]
-            return
-        pm, _ = self._state_at(t_m)
-        y = -(alt - self._ref_alt) - pm[2]
-        if self._scalar(((2, 1.0), (5, -T)), self.cfg.gps_alt_noise_m ** 2, y):
-            self._v_aid_us = self._t_us
-        else:
-            self.gps_alt_rejects += 1
-
-    def _reset_horizontal(self, n: float, e: float, vn: float, ve: float) -> None:
-        dx = [0.0] * _N
-        dx[0], dx[1] = n - self._p[0], e - self._p[1]
-        dx[3], dx[4] = vn - self._v[0], ve - self._v[1]
-        self._inject(dx)
-        cfg = self.cfg
-        for i, var in ((0, cfg.gps_pos_noise_m ** 2), (1, cfg.gps_pos_noise_m ** 2),
-                       (3, cfg.gps_vel_noise_m_s ** 2), (4, cfg.gps_vel_noise_m_s ** 2)):
-            self._reset_state_cov(i, var)
-
-    def _reset_state_cov(self, i: int, var: float) -> None:
-        P = self.P
-        for j in range(_N):
-            P[i][j] = 0.0
-            P[j][i] = 0.0
-        P[i][i] = var
-
-    def fuse_baro(self, t_us: int, alt_amsl_m: float) -> None:
-        """One barometric altitude (AMSL from pressure), sampled at ``t_us``."""
-        if self._t_us < 0:
-            return
-        if not _isfinite(alt_amsl_m):
-            self.bad_inputs += 1
-            return
-        now = self._t_us
-        r = self.cfg.baro_noise_m ** 2
-        zb = -alt_amsl_m
-        if not self._v_init:  # boot height is 0 by definition; the reading's noise belongs to c
-            self._p[2] = 0.0
-            self._v[2] = 0.0
-            self._reset_state_cov(2, _P_MIN)
-            self._reset_state_cov(5, 0.1 ** 2)
-            self._c = zb
-            self._reset_state_cov(15, r)
-            self._v_init = self._baro_init = True
-            self._baro_ok_us = self._v_aid_us = now
-            return
-        if not self._baro_init:
-            pm, _ = self._state_at(t_us)
-            self._c = zb - pm[2]
-            self._reset_state_cov(15, r)
-            self._baro_init = True
-            self._baro_ok_us = now
-            return
-        T = self._delay(t_us)
-        pm, _ = self._state_at(t_us)
-        y = zb - (pm[2] + self._c)
-        if self._scalar(((2, 1.0), (5, -T), (15, 1.0)), r, y):
-            self._baro_ok_us = self._v_aid_us = now
-            return
-        self.baro_rejects += 1
-        if now - self._baro_ok_us > self._reset_us:  # the baro stepped and stays there: re-reference
-            self._c += y
-            self._reset_state_cov(15, r)
-            self.baro_rerefs += 1
-            self._baro_ok_us = self._v_aid_us = now
-
-    def fuse_mag_heading(self, mag_frd: Vec3, decl_rad: float = 0.0) -> None:
-        """Heading from one magnetometer sample (any unit), tilt-compensated with the current
-        attitude; ``decl_rad`` turns magnetic into true north."""
-        if self._t_us < 0 or not _isfinite(mag_frd[0] + mag_frd[1] + mag_frd[2]):
-            return
-        roll, pitch, yaw = _euler(self._q)
-        yaw_m = _mag_heading(_q_from_euler(roll, pitch, 0.0), mag_frd)
-        if yaw_m is None:
-            return
-        if not self._yaw_aligned:  # aligned before the first magnetometer sample: take its heading
-            self._yaw_reset(_wrap(yaw_m + decl_rad - yaw), self.cfg.heading_noise_rad ** 2)
-            return
-        if not self._yaw_obs(_wrap(yaw_m + decl_rad - yaw), self.cfg.heading_noise_rad ** 2):
-            self.heading_rejects += 1
-
-    def _yaw_reset(self, dyaw: float, var: float) -> None:
-        h = 0.5 * dyaw
-        q0, q1, q2, q3 = self._q
-        c, sn = math.cos(h), math.sin(h)
-        self._q = (c * q0 - sn * q3, c * q1 - sn * q2, c * q2 + sn * q1, c * q3 + sn * q0)
-        self._R = _rot(self._q)
-        self._reset_state_cov(8, var)
-        self._yaw_aligned = True
-
-    def _yaw_obs(self, y: float, r: float) -> bool:
-        """Yaw measurement: a rotation about world down changes the ZYX yaw one to one."""
-        return self._scalar(((8, 1.0),), r, y)
-
-    def fuse_vision(self, t_us: int, position_ned_m: Vec3, yaw_rad: float = math.nan, use_hpos: bool = True,
-                    use_vpos: bool = True, use_yaw: bool = True, pos_var_m2: float = math.nan) -> None:
-        """External vision / motion-capture position (local NED, sampled at ``t_us`` minus
-        ``ev_delay_s``) and optionally yaw. ``pos_var_m2`` (if finite and larger) overrides the
-        configured noise."""
-        if self._t_us < 0:
-            return
-        x, y_, z = position_ned_m
-        cfg = self.cfg
-        r = cfg.ev_pos_noise_m ** 2
-        if _isfinite(pos_var_m2) and pos_var_m2 > r:
-            r = pos_var_m2
-        t_m = t_us - self._ev_delay_us
-        T = self._delay(t_m)
-        now = self._t_us
-        if use_hpos and _isfinite(x + y_):
-            if not self._h_init:
-                self._reset_horizontal(x, y_, 0.0, 0.0)
-                self._h_init = True
-                self._h_aid_us = now
-            else:
-                ok = True
-                for i, zi in ((0, x), (1, y_)):
-                    pm, _ = self._state_at(t_m)
-                    ok = self._scalar(((i, 1.0), (3 + i, -T)), r, zi - pm[i]) and ok
-                if ok:
-                    self._h_aid_us = now
-                else:
-                    self.ev_rejects += 1
-        if use_vpos and _isfinite(z):
-            pm, _ = self._state_at(t_m)
-            if not self._v_init:
-                self._p[2] = z
-                self._reset_state_cov(2, r)
-                self._v_init = True
-                self._v_aid_us = now
-            elif self._scalar(((2, 1.0), (5, -T)), r, z - pm[2]):
-                self._v_aid_us = now
-            else:
-                self.ev_rejects += 1
-        if use_yaw and _isfinite(yaw_rad):
-            if not self._yaw_aligned:
-                self._yaw_reset(_wrap(yaw_rad - _euler(self._q)[2]), cfg.ev_yaw_noise_rad ** 2)
-            elif not self._yaw_obs(_wrap(yaw_rad - _euler(self._q)[2]), cfg.ev_yaw_noise_rad ** 2):
-                self.ev_rejects += 1
-
-    def fuse_zero_velocity(self, noise_m_s: float = 0.05) -> bool:
-        """The vehicle is known to be at rest (disarmed on the ground): velocity 0 (PX4's zero
-        velocity update). It pins the height and the tilt while the baro offset and the biases
-        settle. Gated like any aid: a vehicle carried by hand is not pinned."""
-        if self._t_us < 0:
-            return False
-        r = noise_m_s * noise_m_s
-        ok = True
-        for i in (3, 4, 5):
-            ok = self._scalar(((i, 1.0),), r, -self._v[i - 3]) and ok
-        return ok
-
-    def _fuse_fake_position(self) -> None:
-        """No horizontal aid: hold the last position (keeps velocity and tilt bounded)."""
-        if self._fake_pos is None:
-            self._fake_pos = (self._p[0], self._p[1])
-        r = self.cfg.fake_pos_noise_m ** 2
-        for i in (0, 1):
-            ph, s = self._innov(((i, 1.0),), r)
-            self._update(ph, s, self._fake_pos[i] - self._p[i])
-
-
-# ---------------------------------------------------------------------- small helpers (no frames import:
-# the lib is self-contained and these are the hot-path variants)
-
-
-def _q_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-    return (cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy)
-
-
-def _euler(q: Quat) -> Vec3:
-    w, x, y, z = q
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def _mag_heading(q_tilt: Quat, mag: Vec3) -> float | None:
-    """Magnetic heading of a body whose roll/pitch are ``q_tilt``: ``atan2(-h_y, h_x)`` with the
-    field levelled into the heading frame."""
-    R = _rot(q_tilt)
-    mx, my, mz = mag
-    hx = R[0] * mx + R[1] * my + R[2] * mz
-    hy = R[3] * mx + R[4] * my + R[5] * mz
-    if hx == 0.0 and hy == 0.0:
-        return None
-    return math.atan2(-hy, hx)
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
 ESTIMATORS: dict[str, type[Eskf]] = {"eskf": Eskf}
 """Strategy registry of the combined estimator. Add an entry to add a strategy."""

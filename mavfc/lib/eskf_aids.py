@@ -1,0 +1,247 @@
+"""The error-state Kalman filter's aiding sources: GPS (delayed position, velocity, altitude), baro,
+magnetometer heading, external vision, zero-velocity and fake-position updates. A mixin of
+:class:`mavfc.lib.eskf.Eskf` (which owns the state, the covariance and the scalar update); split
+out to keep each file readable. The measurement models are documented in :mod:`mavfc.lib.eskf`."""
+
+from __future__ import annotations
+
+import math
+
+from mavfc.lib.eskf_math import N_STATES as _N
+from mavfc.lib.eskf_math import Vec3, _euler, _mag_heading, _q_from_euler, _rot, _wrap
+
+_isfinite = math.isfinite
+_P_MIN = 1e-14
+_ORIGIN_VAR = 0.01 ** 2  # m^2: horizontal position variance at the first fix (the origin, up to its noise)
+
+
+class EskfAids:
+    """Measurement updates; every method needs the state of :class:`~mavfc.lib.eskf.Eskf`."""
+
+    def fuse_gps(self, t_us: int, north_m: float, east_m: float, alt_amsl_m: float, vel_ned: Vec3) -> None:
+        """One GPS fix stamped on arrival at ``t_us`` (measured ``gps_delay_s`` earlier), local NED."""
+        if self._t_us < 0:
+            return
+        if not _isfinite(north_m + east_m + vel_ned[0] + vel_ned[1] + vel_ned[2]):
+            self.bad_inputs += 1
+            return
+        cfg = self.cfg
+        t_m = t_us - self._gps_delay_us
+        T = self._delay(t_m)
+        now = self._t_us
+        rp, rv = cfg.gps_pos_noise_m ** 2, cfg.gps_vel_noise_m_s ** 2
+        if not self._h_init:  # first fix: the horizontal position and velocity are the GPS's
+            self._reset_horizontal(north_m + vel_ned[0] * T, east_m + vel_ned[1] * T, vel_ned[0], vel_ned[1])
+            # The first fix is the origin of the local frame: there the position is known exactly (by
+            # definition), so later fixes carry only the receiver's drift, not a re-averaged origin.
+            self._reset_state_cov(0, _ORIGIN_VAR)
+            self._reset_state_cov(1, _ORIGIN_VAR)
+            self._h_init = True
+            self._gps_pos_ok_us = self._h_aid_us = now
+            return
+        # horizontal position, as a pair
+        pm, vm = self._state_at(t_m)
+        yn, ye = north_m - pm[0], east_m - pm[1]
+        hn, he = ((0, 1.0), (3, -T)), ((1, 1.0), (4, -T))
+        phn, sn = self._innov(hn, rp)
+        _, se = self._innov(he, rp)
+        if yn * yn > self._gate2 * sn or ye * ye > self._gate2 * se:
+            self.gps_pos_rejects += 1
+            if now - self._gps_pos_ok_us > self._reset_us:
+                self._reset_horizontal(north_m + vel_ned[0] * T, east_m + vel_ned[1] * T, vel_ned[0], vel_ned[1])
+                self.xy_resets += 1
+                self._gps_pos_ok_us = self._h_aid_us = now
+                return
+        else:
+            self._update(phn, sn, yn)
+            pm, vm = self._state_at(t_m)
+            phe, se = self._innov(he, rp)
+            self._update(phe, se, east_m - pm[1])
+            self._gps_pos_ok_us = self._h_aid_us = now
+        # velocity, horizontal as a pair, then vertical
+        pm, vm = self._state_at(t_m)
+        hvn, hve = self._vel_row(0, T), self._vel_row(1, T)
+        yn, ye = vel_ned[0] - vm[0], vel_ned[1] - vm[1]
+        phn, sn = self._innov(hvn, rv)
+        _, se = self._innov(hve, rv)
+        if yn * yn > self._gate2 * sn or ye * ye > self._gate2 * se:
+            self.gps_vel_rejects += 1
+        else:
+            self._update(phn, sn, yn)
+            pm, vm = self._state_at(t_m)
+            phe, se = self._innov(hve, rv)
+            self._update(phe, se, vel_ned[1] - vm[1])
+        pm, vm = self._state_at(t_m)
+        if not self._scalar(self._vel_row(2, T), cfg.gps_vz_noise_m_s ** 2, vel_ned[2] - vm[2]):
+            self.gps_vel_rejects += 1
+        if _isfinite(alt_amsl_m):
+            self._fuse_gps_alt(alt_amsl_m, t_m, T)
+
+    def _fuse_gps_alt(self, alt: float, t_m: int, T: float) -> None:
+        if not self._v_init:  # no baro: GPS altitude is the datum
+            self._ref_alt = alt
+            self._v_init = True
+            self._v_aid_us = self._t_us
+            return
+        if not _isfinite(self._ref_alt):  # baro first: the height keeps its origin, GPS is referred to it
+            pm, _ = self._state_at(t_m)
+            self._ref_alt = alt + pm[2]
+            return
+        pm, _ = self._state_at(t_m)
+        y = -(alt - self._ref_alt) - pm[2]
+        if self._scalar(((2, 1.0), (5, -T)), self.cfg.gps_alt_noise_m ** 2, y):
+            self._v_aid_us = self._t_us
+        else:
+            self.gps_alt_rejects += 1
+
+    def _reset_horizontal(self, n: float, e: float, vn: float, ve: float) -> None:
+        dx = [0.0] * _N
+        dx[0], dx[1] = n - self._p[0], e - self._p[1]
+        dx[3], dx[4] = vn - self._v[0], ve - self._v[1]
+        self._inject(dx)
+        cfg = self.cfg
+        for i, var in ((0, cfg.gps_pos_noise_m ** 2), (1, cfg.gps_pos_noise_m ** 2),
+                       (3, cfg.gps_vel_noise_m_s ** 2), (4, cfg.gps_vel_noise_m_s ** 2)):
+            self._reset_state_cov(i, var)
+
+    def _reset_state_cov(self, i: int, var: float) -> None:
+        P = self.P
+        for j in range(_N):
+            P[i][j] = 0.0
+            P[j][i] = 0.0
+        P[i][i] = var
+
+    def fuse_baro(self, t_us: int, alt_amsl_m: float) -> None:
+        """One barometric altitude (AMSL from pressure), sampled at ``t_us``."""
+        if self._t_us < 0:
+            return
+        if not _isfinite(alt_amsl_m):
+            self.bad_inputs += 1
+            return
+        now = self._t_us
+        r = self.cfg.baro_noise_m ** 2
+        zb = -alt_amsl_m
+        if not self._v_init:  # boot height is 0 by definition; the reading's noise belongs to c
+            self._p[2] = 0.0
+            self._v[2] = 0.0
+            self._reset_state_cov(2, _P_MIN)
+            self._reset_state_cov(5, 0.1 ** 2)
+            self._c = zb
+            self._reset_state_cov(15, r)
+            self._v_init = self._baro_init = True
+            self._baro_ok_us = self._v_aid_us = now
+            return
+        if not self._baro_init:
+            pm, _ = self._state_at(t_us)
+            self._c = zb - pm[2]
+            self._reset_state_cov(15, r)
+            self._baro_init = True
+            self._baro_ok_us = now
+            return
+        T = self._delay(t_us)
+        pm, _ = self._state_at(t_us)
+        y = zb - (pm[2] + self._c)
+        if self._scalar(((2, 1.0), (5, -T), (15, 1.0)), r, y):
+            self._baro_ok_us = self._v_aid_us = now
+            return
+        self.baro_rejects += 1
+        if now - self._baro_ok_us > self._reset_us:  # the baro stepped and stays there: re-reference
+            self._c += y
+            self._reset_state_cov(15, r)
+            self.baro_rerefs += 1
+            self._baro_ok_us = self._v_aid_us = now
+
+    def fuse_mag_heading(self, mag_frd: Vec3, decl_rad: float = 0.0) -> None:
+        """Heading from one magnetometer sample (any unit), tilt-compensated with the current
+        attitude; ``decl_rad`` turns magnetic into true north."""
+        if self._t_us < 0 or not _isfinite(mag_frd[0] + mag_frd[1] + mag_frd[2]):
+            return
+        roll, pitch, yaw = _euler(self._q)
+        yaw_m = _mag_heading(_q_from_euler(roll, pitch, 0.0), mag_frd)
+        if yaw_m is None:
+            return
+        if not self._yaw_aligned:  # aligned before the first magnetometer sample: take its heading
+            self._yaw_reset(_wrap(yaw_m + decl_rad - yaw), self.cfg.heading_noise_rad ** 2)
+            return
+        if not self._yaw_obs(_wrap(yaw_m + decl_rad - yaw), self.cfg.heading_noise_rad ** 2):
+            self.heading_rejects += 1
+
+    def _yaw_reset(self, dyaw: float, var: float) -> None:
+        h = 0.5 * dyaw
+        q0, q1, q2, q3 = self._q
+        c, sn = math.cos(h), math.sin(h)
+        self._q = (c * q0 - sn * q3, c * q1 - sn * q2, c * q2 + sn * q1, c * q3 + sn * q0)
+        self._R = _rot(self._q)
+        self._reset_state_cov(8, var)
+        self._yaw_aligned = True
+
+    def _yaw_obs(self, y: float, r: float) -> bool:
+        """Yaw measurement: a rotation about world down changes the ZYX yaw one to one."""
+        return self._scalar(((8, 1.0),), r, y)
+
+    def fuse_vision(self, t_us: int, position_ned_m: Vec3, yaw_rad: float = math.nan, use_hpos: bool = True,
+                    use_vpos: bool = True, use_yaw: bool = True, pos_var_m2: float = math.nan) -> None:
+        """External vision / motion-capture position (local NED, sampled at ``t_us`` minus
+        ``ev_delay_s``) and optionally yaw. ``pos_var_m2`` (if finite and larger) overrides the
+        configured noise."""
+        if self._t_us < 0:
+            return
+        x, y_, z = position_ned_m
+        cfg = self.cfg
+        r = cfg.ev_pos_noise_m ** 2
+        if _isfinite(pos_var_m2) and pos_var_m2 > r:
+            r = pos_var_m2
+        t_m = t_us - self._ev_delay_us
+        T = self._delay(t_m)
+        now = self._t_us
+        if use_hpos and _isfinite(x + y_):
+            if not self._h_init:
+                self._reset_horizontal(x, y_, 0.0, 0.0)
+                self._h_init = True
+                self._h_aid_us = now
+            else:
+                ok = True
+                for i, zi in ((0, x), (1, y_)):
+                    pm, _ = self._state_at(t_m)
+                    ok = self._scalar(((i, 1.0), (3 + i, -T)), r, zi - pm[i]) and ok
+                if ok:
+                    self._h_aid_us = now
+                else:
+                    self.ev_rejects += 1
+        if use_vpos and _isfinite(z):
+            pm, _ = self._state_at(t_m)
+            if not self._v_init:
+                self._p[2] = z
+                self._reset_state_cov(2, r)
+                self._v_init = True
+                self._v_aid_us = now
+            elif self._scalar(((2, 1.0), (5, -T)), r, z - pm[2]):
+                self._v_aid_us = now
+            else:
+                self.ev_rejects += 1
+        if use_yaw and _isfinite(yaw_rad):
+            if not self._yaw_aligned:
+                self._yaw_reset(_wrap(yaw_rad - _euler(self._q)[2]), cfg.ev_yaw_noise_rad ** 2)
+            elif not self._yaw_obs(_wrap(yaw_rad - _euler(self._q)[2]), cfg.ev_yaw_noise_rad ** 2):
+                self.ev_rejects += 1
+
+    def fuse_zero_velocity(self, noise_m_s: float = 0.05) -> bool:
+        """The vehicle is known to be at rest (disarmed on the ground): velocity 0 (PX4's zero
+        velocity update). It pins the height and the tilt while the baro offset and the biases
+        settle. Gated like any aid: a vehicle carried by hand is not pinned."""
+        if self._t_us < 0:
+            return False
+        r = noise_m_s * noise_m_s
+        ok = True
+        for i in (3, 4, 5):
+            ok = self._scalar(((i, 1.0),), r, -self._v[i - 3]) and ok
+        return ok
+
+    def _fuse_fake_position(self) -> None:
+        """No horizontal aid: hold the last position (keeps velocity and tilt bounded)."""
+        if self._fake_pos is None:
+            self._fake_pos = (self._p[0], self._p[1])
+        r = self.cfg.fake_pos_noise_m ** 2
+        for i in (0, 1):
+            ph, s = self._innov(((i, 1.0),), r)
+            self._update(ph, s, self._fake_pos[i] - self._p[i])
