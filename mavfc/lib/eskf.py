@@ -60,8 +60,10 @@ import math
 from bisect import bisect_left
 from dataclasses import dataclass
 
+import numpy as np
+
 from mavfc.lib.eskf_aids import _P_MIN, EskfAids
-from mavfc.lib.eskf_math import N_STATES as _N
+from mavfc.lib.eskf_math import DIAG as _DIAG
 from mavfc.lib.eskf_math import (  # noqa: F401  (re-exported for tests and callers)
     Quat,
     Vec3,
@@ -72,6 +74,7 @@ from mavfc.lib.eskf_math import (  # noqa: F401  (re-exported for tests and call
     _rot,
     _wrap,
     propagate_covariance,
+    propagate_covariance_np,
 )
 
 _G = 9.80665
@@ -161,8 +164,8 @@ class Eskf(EskfAids):
         self._sacc = [0.0, 0.0, 0.0]  # sum of s * dt since the last covariance step
         self._tacc = 0.0
         self._next_pred_us = 0
-        self.P = _eye_diag([_INIT_POS ** 2] * 3 + [_INIT_VEL ** 2] * 3 + [_INIT_TILT ** 2] * 2 + [_INIT_YAW ** 2]
-                           + [self.cfg.gyro_bias_init ** 2] * 3 + [self.cfg.accel_bias_init ** 2] * 3 + [1.0])
+        self.P = np.diag([_INIT_POS ** 2] * 3 + [_INIT_VEL ** 2] * 3 + [_INIT_TILT ** 2] * 2 + [_INIT_YAW ** 2]
+                         + [self.cfg.gyro_bias_init ** 2] * 3 + [self.cfg.accel_bias_init ** 2] * 3 + [1.0])
         self._S1: Vec3 = (0.0, 0.0, 0.0)
         self._S2: Vec3 = (0.0, 0.0, 0.0)
         self._hist_t: list[int] = []
@@ -233,7 +236,7 @@ class Eskf(EskfAids):
         return self._v_init and self._t_us - self._v_aid_us <= self._noaid_us
 
     def variances(self) -> list[float]:
-        return [self.P[i][i] for i in range(_N)]
+        return [float(v) for v in self.P.diagonal()]
 
     # ------------------------------------------------------------------ prediction
     def align(self, accel: Vec3, mag: Vec3 | None = None, mag_decl_rad: float = 0.0) -> bool:
@@ -341,8 +344,8 @@ class Eskf(EskfAids):
         qa = cfg.accel_bias_noise ** 2 * T
         qc = cfg.baro_bias_noise ** 2 * T
         k = T * T / 3.0
-        self.P = propagate_covariance(self.P, T, s, self._R, [qv * k, qv * k, qvz * k, qv, qv, qvz, qt, qt, qt,
-                                                              qg, qg, qg, qa, qa, qa, qc])
+        self.P = propagate_covariance_np(self.P, T, s, self._R, [qv * k, qv * k, qvz * k, qv, qv, qvz, qt, qt, qt,
+                                                                 qg, qg, qg, qa, qa, qa, qc])
         self._sacc = [0.0, 0.0, 0.0]
         self._tacc = 0.0
 
@@ -372,30 +375,23 @@ class Eskf(EskfAids):
         return max(0.0, (self._t_us - t_sample_us) * 1e-6)
 
     # ------------------------------------------------------------------ the update
-    def _innov(self, H: tuple[tuple[int, float], ...], r: float) -> tuple[list[float], float]:
+    def _innov(self, H: tuple[tuple[int, float], ...], r: float) -> tuple[np.ndarray, float]:
+        """``(P H^T, S)`` for a sparse row ``H`` (P is symmetric: ``P H^T`` is a sum of rows)."""
         P = self.P
-        if len(H) == 1:
-            i, h = H[0]
-            ph = [h * x for x in P[i]]
-        else:
-            ph = [0.0] * _N
-            for i, h in H:
-                ph = [a + h * b for a, b in zip(ph, P[i])]
-        return ph, sum(h * ph[i] for i, h in H) + r
+        i, h = H[0]
+        ph = h * P[i]
+        for i, h in H[1:]:
+            ph = ph + h * P[i]
+        return ph, float(sum(h * ph[i] for i, h in H)) + r
 
-    def _update(self, ph: list[float], s: float, y: float) -> None:
+    def _update(self, ph: np.ndarray, s: float, y: float) -> None:
         """Apply ``K = P H^T / S`` with innovation ``y``: covariance, then inject into the nominal state."""
         inv = 1.0 / s
-        P = self.P
-        for i in range(_N):
-            k = ph[i] * inv
-            if k:
-                P[i] = [a - k * b for a, b in zip(P[i], ph)]
-        for i in range(_N):
-            if P[i][i] < _P_MIN:
-                P[i][i] = _P_MIN
-        k = y * inv
-        self._inject([k * x for x in ph])
+        P = self.P - np.outer(ph, ph * inv)  # P - S K K^T, symmetric by construction
+        d = P.flat[_DIAG]
+        P.flat[_DIAG] = np.maximum(d, _P_MIN)
+        self.P = P
+        self._inject((ph * (y * inv)).tolist())
 
     def _inject(self, dx: list[float]) -> None:
         p, v = self._p, self._v
