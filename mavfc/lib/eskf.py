@@ -26,11 +26,13 @@ form). Over an interval ``T`` with mean world specific force ``s = R f``::
     dtheta' = dtheta - T R dbg
     dbg, dba, dc: random walks
 
-The covariance is propagated at ``pred_rate_hz`` (default 100 Hz, as EKF2 runs its filter at a
-lower rate than the IMU), ``P <- F P F^T + Q`` as two passes of a row operation that touches only
-rows 0-8 (the only rows of F that differ from I), written as list comprehensions. Measured
-against ``F @ P @ F.T`` in numpy: see ``tests/lib/test_lib_eskf.py::test_cost`` (printed with
-``-s``); the pure-float version is used unless numpy is faster.
+The nominal state above runs every IMU sample in plain floats (~2.6 us). The covariance is
+propagated at ``pred_rate_hz`` (default 100 Hz, as EKF2 runs its filter at a lower rate than the
+IMU), ``P <- F P F^T + Q``. Two versions exist (:mod:`mavfc.lib.eskf_math`): the sparse
+pure-float one (two passes of a row operation that touches only rows 0-8, the only rows of F
+that differ from I) and the numpy one. Measured (``tests/lib/test_lib_eskf.py::test_cost``,
+printed with ``-s``): 35-74 us against 10 us for the 16x16 step, and 24 us against 11 us for a
+6-term scalar update, so P is a numpy array. Both versions are tested against each other.
 
 **Measurements** (scalar, sequential; sparse rows ``H`` as ``((index, value), ...)``):
 GPS position and velocity, GPS altitude (weighted low: it only steers the baro offset), baro
