@@ -70,7 +70,6 @@ from mavfc.lib.eskf_math import (  # noqa: F401  (re-exported for tests and call
     Quat,
     Vec3,
     _euler,
-    _eye_diag,
     _mag_heading,
     _q_from_euler,
     _rot,

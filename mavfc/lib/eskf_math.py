@@ -15,13 +15,6 @@ N_STATES = 16  # dp(3) dv(3) dtheta(3) dbg(3) dba(3) dc(1)
 _N = N_STATES
 
 
-def _eye_diag(d: list[float]) -> list[list[float]]:
-    P = [[0.0] * _N for _ in range(_N)]
-    for i, v in enumerate(d):
-        P[i][i] = v
-    return P
-
-
 _I = np.eye(N_STATES)
 DIAG = np.arange(N_STATES) * (N_STATES + 1)  # flat indices of the diagonal
 
