@@ -26,13 +26,13 @@ form). Over an interval ``T`` with mean world specific force ``s = R f``::
     dtheta' = dtheta - T R dbg
     dbg, dba, dc: random walks
 
-The nominal state above runs every IMU sample in plain floats (~2.6 us). The covariance is
-propagated at ``pred_rate_hz`` (default 100 Hz, as EKF2 runs its filter at a lower rate than the
-IMU), ``P <- F P F^T + Q``. Two versions exist (:mod:`mavfc.lib.eskf_math`): the sparse
-pure-float one (two passes of a row operation that touches only rows 0-8, the only rows of F
-that differ from I) and the numpy one. Measured (``tests/lib/test_lib_eskf.py::test_cost``,
-printed with ``-s``): 35-74 us against 10 us for the 16x16 step, and 24 us against 11 us for a
-6-term scalar update, so P is a numpy array. Both versions are tested against each other.
+The nominal state above runs every IMU sample (~2.6 us). The covariance is propagated at
+``pred_rate_hz`` (default 100 Hz, as EKF2 runs its filter at a lower rate than the IMU), ``P <- F
+P F^T + Q``, as two passes of a row operation that touches only rows 0-8 (the only rows of F that
+differ from I), written as list comprehensions. Everything is plain floats. numpy is measured
+faster for this 16x16 step (about 10 us against 35-74 us, ``tests/lib/test_lib_eskf.py::
+test_cost`` with ``-s``), but numpy is not a run-time dependency of mavfc (the Pi install), so
+the plain version is the one used; the test checks it against ``F @ P @ F.T``.
 
 **Measurements** (scalar, sequential; sparse rows ``H`` as ``((index, value), ...)``):
 GPS position and velocity, GPS altitude (weighted low: it only steers the baro offset), baro
@@ -62,20 +62,18 @@ import math
 from bisect import bisect_left
 from dataclasses import dataclass
 
-import numpy as np
-
 from mavfc.lib.eskf_aids import _P_MIN, EskfAids
-from mavfc.lib.eskf_math import DIAG as _DIAG
+from mavfc.lib.eskf_math import N_STATES as _N
 from mavfc.lib.eskf_math import (  # noqa: F401  (re-exported for tests and callers)
     Quat,
     Vec3,
     _euler,
+    _eye_diag,
     _mag_heading,
     _q_from_euler,
     _rot,
     _wrap,
     propagate_covariance,
-    propagate_covariance_np,
 )
 
 _G = 9.80665
@@ -165,8 +163,8 @@ class Eskf(EskfAids):
         self._sacc = [0.0, 0.0, 0.0]  # sum of s * dt since the last covariance step
         self._tacc = 0.0
         self._next_pred_us = 0
-        self.P = np.diag([_INIT_POS ** 2] * 3 + [_INIT_VEL ** 2] * 3 + [_INIT_TILT ** 2] * 2 + [_INIT_YAW ** 2]
-                         + [self.cfg.gyro_bias_init ** 2] * 3 + [self.cfg.accel_bias_init ** 2] * 3 + [1.0])
+        self.P = _eye_diag([_INIT_POS ** 2] * 3 + [_INIT_VEL ** 2] * 3 + [_INIT_TILT ** 2] * 2 + [_INIT_YAW ** 2]
+                           + [self.cfg.gyro_bias_init ** 2] * 3 + [self.cfg.accel_bias_init ** 2] * 3 + [1.0])
         self._S1: Vec3 = (0.0, 0.0, 0.0)
         self._S2: Vec3 = (0.0, 0.0, 0.0)
         self._hist_t: list[int] = []
@@ -237,7 +235,7 @@ class Eskf(EskfAids):
         return self._v_init and self._t_us - self._v_aid_us <= self._noaid_us
 
     def variances(self) -> list[float]:
-        return [float(v) for v in self.P.diagonal()]
+        return [self.P[i][i] for i in range(_N)]
 
     # ------------------------------------------------------------------ prediction
     def align(self, accel: Vec3, mag: Vec3 | None = None, mag_decl_rad: float = 0.0) -> bool:
@@ -345,8 +343,8 @@ class Eskf(EskfAids):
         qa = cfg.accel_bias_noise ** 2 * T
         qc = cfg.baro_bias_noise ** 2 * T
         k = T * T / 3.0
-        self.P = propagate_covariance_np(self.P, T, s, self._R, [qv * k, qv * k, qvz * k, qv, qv, qvz, qt, qt, qt,
-                                                                 qg, qg, qg, qa, qa, qa, qc])
+        self.P = propagate_covariance(self.P, T, s, self._R, [qv * k, qv * k, qvz * k, qv, qv, qvz, qt, qt, qt,
+                                                              qg, qg, qg, qa, qa, qa, qc])
         self._sacc = [0.0, 0.0, 0.0]
         self._tacc = 0.0
 
@@ -376,23 +374,30 @@ class Eskf(EskfAids):
         return max(0.0, (self._t_us - t_sample_us) * 1e-6)
 
     # ------------------------------------------------------------------ the update
-    def _innov(self, H: tuple[tuple[int, float], ...], r: float) -> tuple[np.ndarray, float]:
-        """``(P H^T, S)`` for a sparse row ``H`` (P is symmetric: ``P H^T`` is a sum of rows)."""
+    def _innov(self, H: tuple[tuple[int, float], ...], r: float) -> tuple[list[float], float]:
         P = self.P
-        i, h = H[0]
-        ph = h * P[i]
-        for i, h in H[1:]:
-            ph = ph + h * P[i]
-        return ph, float(sum(h * ph[i] for i, h in H)) + r
+        if len(H) == 1:
+            i, h = H[0]
+            ph = [h * x for x in P[i]]
+        else:
+            ph = [0.0] * _N
+            for i, h in H:
+                ph = [a + h * b for a, b in zip(ph, P[i])]
+        return ph, sum(h * ph[i] for i, h in H) + r
 
-    def _update(self, ph: np.ndarray, s: float, y: float) -> None:
+    def _update(self, ph: list[float], s: float, y: float) -> None:
         """Apply ``K = P H^T / S`` with innovation ``y``: covariance, then inject into the nominal state."""
         inv = 1.0 / s
-        P = self.P - np.outer(ph, ph * inv)  # P - S K K^T, symmetric by construction
-        d = P.flat[_DIAG]
-        P.flat[_DIAG] = np.maximum(d, _P_MIN)
-        self.P = P
-        self._inject((ph * (y * inv)).tolist())
+        P = self.P
+        for i in range(_N):
+            k = ph[i] * inv
+            if k:
+                P[i] = [a - k * b for a, b in zip(P[i], ph)]
+        for i in range(_N):
+            if P[i][i] < _P_MIN:
+                P[i][i] = _P_MIN
+        k = y * inv
+        self._inject([k * x for x in ph])
 
     def _inject(self, dx: list[float]) -> None:
         p, v = self._p, self._v

@@ -105,11 +105,11 @@ class EskfAids:
             self._reset_state_cov(i, var)
 
     def _reset_state_cov(self, i: int, var: float) -> None:
-        """Forget what is known about state ``i`` (after a reset): no correlations, variance ``var``."""
         P = self.P
-        P[i, :] = 0.0
-        P[:, i] = 0.0
-        P[i, i] = var
+        for j in range(_N):
+            P[i][j] = 0.0
+            P[j][i] = 0.0
+        P[i][i] = var
 
     def fuse_baro(self, t_us: int, alt_amsl_m: float) -> None:
         """One barometric altitude (AMSL from pressure), sampled at ``t_us``."""

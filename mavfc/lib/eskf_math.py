@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
@@ -15,25 +13,11 @@ N_STATES = 16  # dp(3) dv(3) dtheta(3) dbg(3) dba(3) dc(1)
 _N = N_STATES
 
 
-_I = np.eye(N_STATES)
-DIAG = np.arange(N_STATES) * (N_STATES + 1)  # flat indices of the diagonal
-
-
-def propagate_covariance_np(P: np.ndarray, T: float, s: Vec3, R: tuple[float, ...],
-                            qdiag: list[float]) -> np.ndarray:
-    """The same ``F P F^T + diag(qdiag)`` with numpy (what :class:`~mavfc.lib.eskf.Eskf` uses: for
-    a 16x16 matrix two BLAS products beat the sparse pure-float version about 4x, measured in
-    ``tests/lib/test_lib_eskf.py::test_cost``)."""
-    F = _I.copy()
-    F[0, 3] = F[1, 4] = F[2, 5] = T
-    s0, s1, s2 = T * s[0], T * s[1], T * s[2]
-    F[3:6, 6:9] = ((0.0, s2, -s1), (-s2, 0.0, s0), (s1, -s0, 0.0))
-    Rm = np.array(R).reshape(3, 3) * (-T)
-    F[3:6, 12:15] = Rm
-    F[6:9, 9:12] = Rm
-    out = F @ P @ F.T
-    out.flat[DIAG] += qdiag
-    return out
+def _eye_diag(d: list[float]) -> list[list[float]]:
+    P = [[0.0] * _N for _ in range(_N)]
+    for i, v in enumerate(d):
+        P[i][i] = v
+    return P
 
 
 def _rot(q: Quat) -> tuple[float, ...]:

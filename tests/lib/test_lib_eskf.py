@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from mavfc.frames import q_from_euler, q_mul, q_rotate, q_rotate_inv
-from mavfc.lib.eskf import Eskf, EskfConfig, _euler, _rot, propagate_covariance, propagate_covariance_np
+from mavfc.lib.eskf import Eskf, EskfConfig, _euler, _rot, propagate_covariance
 
 G = 9.80665
 FIELD = (0.214, 0.0, 0.429)  # gauss, NED (magnetic north, inclination ~63.5 deg)
@@ -260,8 +260,6 @@ def test_covariance_propagation_matches_numpy():
     ref = _numpy_F(0.01, s, R) @ P @ _numpy_F(0.01, s, R).T + np.diag(Q)
     assert np.allclose(out, ref, rtol=1e-12, atol=1e-12)
     assert np.allclose(out, out.T, atol=1e-12)
-    used = propagate_covariance_np(P, 0.01, s, R, Q)  # the version the filter runs
-    assert np.allclose(used, ref, rtol=1e-12, atol=1e-12)
 
 
 def test_cost(capsys):
@@ -291,16 +289,6 @@ def test_cost(capsys):
         return F @ P @ F.T + Qd
 
     t_np = best(numpy_step)
-    t_used = best(lambda: propagate_covariance_np(P, 0.01, s, R, Q))
-    f0 = Eskf()
-    f0.P = P.copy()
-    H = ((3, 1.0), (7, -0.1), (8, 0.2), (12, 0.01), (13, 0.02), (14, 0.03))
-
-    def upd():
-        ph, sv = f0._innov(H, 1e6)
-        f0._update(ph, sv, 0.0)
-
-    t_upd = best(upd)
     f = Eskf()
     f.align((0.0, 0.0, -G))
     f.predict(0, (0.0, 0.0, 0.0), (0.0, 0.0, -G))
@@ -313,7 +301,6 @@ def test_cost(capsys):
 
     t_nom = best(imu)
     with capsys.disabled():
-        print(f"\neskf covariance step: sparse pure floats {t_py:.1f} us, dense numpy F P F^T {t_np:.1f} us, "
-              f"propagate_covariance_np (used) {t_used:.1f} us; 6-term scalar update {t_upd:.1f} us; "
+        print(f"\neskf covariance step: pure floats {t_py:.1f} us, numpy F P F^T {t_np:.1f} us; "
               f"nominal IMU step {t_nom:.1f} us")
     assert t_py > 0 and t_np > 0
