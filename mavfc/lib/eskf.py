@@ -178,6 +178,8 @@ class Eskf(EskfAids):
         self._gps_pos_ok_us = self._baro_ok_us = -1
         self._fake_next_us = 0
         self._fake_pos: tuple[float, float] | None = None
+        self._baro_acc: list = [0, 0.0, 0.0, 0]
+        self._mag_acc: list = [0, 0.0, 0]
         self._yaw_aligned = False
 
     # ------------------------------------------------------------------ outputs

@@ -12,6 +12,10 @@ from mavfc.lib.eskf_math import Vec3, _euler, _mag_heading, _q_from_euler, _rot,
 
 _isfinite = math.isfinite
 _P_MIN = 1e-14
+# Baro and magnetometer samples (50 Hz) are averaged over this long and fused once with the
+# variance divided by their number, as EKF2 down-samples its aids to the filter rate: the same
+# information for a fifth of the updates (each scalar update costs ~25 us).
+_AID_AVG_US = 80_000
 _ORIGIN_VAR = 0.01 ** 2  # m^2: horizontal position variance at the first fix (the origin, up to its noise)
 
 
@@ -140,8 +144,18 @@ class EskfAids:
             return
         T = self._delay(t_us)
         pm, _ = self._state_at(t_us)
-        y = zb - (pm[2] + self._c)
-        if self._scalar(((2, 1.0), (5, -T), (15, 1.0)), r, y):
+        acc = self._baro_acc  # [n, sum y, sum T, first sample time]: averaged over _AID_AVG_US
+        if acc[0] == 0:
+            acc[3] = t_us
+        acc[0] += 1
+        acc[1] += zb - (pm[2] + self._c)
+        acc[2] += T
+        if t_us - acc[3] < _AID_AVG_US:
+            return
+        n = acc[0]
+        y, T = acc[1] / n, acc[2] / n
+        self._baro_acc = [0, 0.0, 0.0, 0]
+        if self._scalar(((2, 1.0), (5, -T), (15, 1.0)), r / n, y):
             self._baro_ok_us = self._v_aid_us = now
             return
         self.baro_rejects += 1
@@ -163,7 +177,16 @@ class EskfAids:
         if not self._yaw_aligned:  # aligned before the first magnetometer sample: take its heading
             self._yaw_reset(_wrap(yaw_m + decl_rad - yaw), self.cfg.heading_noise_rad ** 2)
             return
-        if not self._yaw_obs(_wrap(yaw_m + decl_rad - yaw), self.cfg.heading_noise_rad ** 2):
+        acc = self._mag_acc  # [n, sum y, first call time]: averaged over _AID_AVG_US
+        if acc[0] == 0:
+            acc[2] = self._t_us
+        acc[0] += 1
+        acc[1] += _wrap(yaw_m + decl_rad - yaw)
+        if self._t_us - acc[2] < _AID_AVG_US:
+            return
+        n = acc[0]
+        self._mag_acc = [0, 0.0, 0]
+        if not self._yaw_obs(acc[1] / n, self.cfg.heading_noise_rad ** 2 / n):
             self.heading_rejects += 1
 
     def _yaw_reset(self, dyaw: float, var: float) -> None:
