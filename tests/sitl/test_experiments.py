@@ -17,8 +17,8 @@ from sim.sil import SilConfig
 KNOWN_MISSES: set[tuple[str, str, str]] = {("madgwick", "angle-step", "angle_error_max")}
 
 # Issue 9's targets with no truth in the loop (seed 0 here; docs/incoming/eskf.md has seeds 0-19).
-# Altitude is not asserted: the height estimate wanders with the 0.1 m baro noise (the boot datum
-# ground is not it, measured), 0.009-0.037 m over seeds 0-19 (docs/incoming/eskf.md).
+# Altitude is not asserted: the height estimate wanders with the 0.1 m baro noise (measured: not the
+# boot-height datum), 0.009-0.037 m over seeds 0-19 (docs/incoming/eskf.md).
 ESTIMATOR_TARGETS = {"rate_error_max": 0.1, "angle_error_max": 0.2, "position_error_max": 0.1,
                      "cross_track_max": 0.1}
 
