@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     a = build_parser().parse_args(argv)
     mod = importlib.import_module(SUBCOMMANDS[a.tool][0])
     try:
-        if a.tool in NEEDS_VEHICLE and not getattr(mod, "OFFLINE_VERBS", set()) & {getattr(a, "verb", None)}:
+        if a.tool in NEEDS_VEHICLE and getattr(mod, "needs_vehicle", lambda a: True)(a):
             with Vehicle(a.url, a.timeout) as v:
                 return int(mod.run(a, v))
         return int(mod.run(a, None))
