@@ -160,8 +160,9 @@ def summary_text(errors: dict[str, dict[str, float]], steps: dict[str, dict[str,
     for group, s in steps.items():
         if s:
             u = units[group]
-            lines.append(f"step {group}.{s['axis']}: {s['from']:.3g} -> {s['to']:.3g} {u} at {s['t_s']:.2f} s: "
-                         f"rise time (10-90 %) {s['rise_time_s']:.3f} s, overshoot {s['overshoot_pct']:.1f} %")
+            lines.append(f"step {group}.{s['axis']}: {round(s['from'], 4):g} -> {round(s['to'], 4):g} {u} "
+                         f"at {s['t_s']:.2f} s: rise time (10-90 %) {s['rise_time_s']:.3f} s, "
+                         f"overshoot {s['overshoot_pct']:.1f} %")
     lines += [f"note: {n}" for n in notes]
     return "\n".join(lines)
 
