@@ -24,7 +24,7 @@ import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
 
-from gcs_tools.link import GCS_COMPID, GCS_SYSID, M, mavutil, mode_name
+from gcs_tools.link import GcsError, M, mode_name, open_connection
 
 PX_PER_DEG = 4.0
 SKY, GROUND = "#3b8fd9", "#8a5a2b"
@@ -34,8 +34,7 @@ class Telemetry:
     """Reads a MAVLink connection in a thread and keeps the latest attitude state (thread-safe)."""
 
     def __init__(self, url: str) -> None:
-        self.conn = mavutil.mavlink_connection(url, source_system=GCS_SYSID, source_component=GCS_COMPID,
-                                               dialect="common", autoreconnect=False)
+        self.conn = open_connection(url)
         self._lock = threading.Lock()
         self._state: dict[str, Any] = {"connected": False, "roll_deg": 0.0, "pitch_deg": 0.0, "yaw_deg": 0.0,
                                        "heading_deg": None, "mode": "-", "armed": False, "alt_m": None,
@@ -217,12 +216,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
 
 
 def run(a: argparse.Namespace, _v: object = None) -> int:
-    from gcs_tools.link import GcsError
-
-    try:
-        telemetry = Telemetry(a.url)
-    except OSError as exc:
-        raise GcsError(f"cannot open {a.url}: {exc} (another program on that port? use --url)") from None
+    telemetry = Telemetry(a.url)
     try:
         server = make_server(telemetry, a.host, a.port)
     except OSError as exc:

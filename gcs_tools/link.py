@@ -50,6 +50,23 @@ class GcsError(RuntimeError):
     """An error a person can act on; the CLI prints it and exits 1 (no traceback)."""
 
 
+def open_connection(url: str) -> Any:
+    """A pymavlink connection from a MAVProxy-style string; ``DEVICE,BAUD`` for serial ports."""
+    kwargs: dict[str, Any] = {}
+    if "," in url and not url.startswith(("udp", "tcp")):
+        url, baud = url.rsplit(",", 1)
+        try:
+            kwargs["baud"] = int(baud)
+        except ValueError:
+            raise GcsError(f"bad baud rate {baud!r} in {url},{baud} (write /dev/ttyUSB0,57600)") from None
+    try:
+        return mavutil.mavlink_connection(url, source_system=GCS_SYSID, source_component=GCS_COMPID,
+                                          dialect="common", autoreconnect=False, **kwargs)
+    except OSError as exc:
+        raise GcsError(f"cannot open {url}: {exc} (is another program, e.g. QGroundControl, already "
+                       f"listening on that port? use --url to pick another)") from None
+
+
 def mode_name(custom_mode: int) -> str:
     """'POSCTL', 'HOLD', ... from a heartbeat's custom_mode ('0x...' if unknown)."""
     main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
@@ -74,12 +91,7 @@ class Vehicle:
     def __init__(self, url: str = DEFAULT_URL, timeout_s: float = 5.0, quiet: bool = False) -> None:
         self.url = url
         self.quiet = quiet
-        try:
-            self.conn = mavutil.mavlink_connection(url, source_system=GCS_SYSID, source_component=GCS_COMPID,
-                                                   dialect="common", autoreconnect=False)
-        except OSError as exc:
-            raise GcsError(f"cannot open {url}: {exc} (is another program, e.g. QGroundControl, already "
-                           f"listening on that port? use --url to pick another)") from None
+        self.conn = open_connection(url)
         self.mav = self.conn.mav
         self.texts: list[str] = []
         self.heartbeat: Any = None

@@ -129,3 +129,32 @@ def test_pilot_alias_still_works(url: str, capsys: pytest.CaptureFixture[str]) -
 
     assert pilot(["--url", url, "mode", "HOLD"]) == 0
     assert "mode HOLD: accepted" in capsys.readouterr().out
+
+
+def test_attitude_state_from_mavfc_sil(sil: Vehicle, url: str) -> None:
+    import json
+    import threading
+    import time
+    import urllib.request
+
+    from gcs_tools import attitude
+
+    telemetry = attitude.Telemetry(url)
+    server = attitude.make_server(telemetry, "127.0.0.1", 0)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        deadline = time.monotonic() + 10
+        while True:
+            with urllib.request.urlopen(f"http://127.0.0.1:{server.server_address[1]}/state", timeout=5) as r:
+                s = json.loads(r.read())
+            if s["connected"] and s["sysid"] is not None and s["relative_alt_m"] is not None \
+                    or time.monotonic() > deadline:
+                break
+            time.sleep(0.1)
+        assert s["connected"] and s["sysid"] == 1 and s["mode"] in ("POSCTL", "HOLD", "LAND"), s
+        assert abs(s["relative_alt_m"] + sil.sim_state.position_ned[2]) < 0.5 and abs(s["roll_deg"]) < 5, s
+    finally:
+        server.stopping = True  # type: ignore[attr-defined]
+        server.shutdown()
+        server.server_close()
+        telemetry.close()
