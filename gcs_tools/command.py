@@ -1,12 +1,13 @@
 """``command``: the paper's command sender over MAVLink (arm, takeoff, land, modes, and the paper's
 RATE / ANGLE / POSITION / TRAJECTORY setpoints flown in OFFBOARD).
 
+    python -m gcs_tools command status               # connect and show mode, armed, position, battery
     python -m gcs_tools command arm
     python -m gcs_tools command takeoff 3            # metres above home; waits until there
     python -m gcs_tools command goto 2 2 -3          # offboard position, local NED m; waits within --radius
     python -m gcs_tools command position 0 0 -3 --duration 5   # stream one setpoint for 5 s
     python -m gcs_tools command rates 2 0 0 --duration 3       # body rates deg/s (+ thrust, default hover)
-    python -m gcs_tools command angle 5 0 0 --duration 3       # roll pitch yaw deg (+ thrust)
+    python -m gcs_tools command angle 5 0 --duration 3         # roll pitch deg (+ thrust, --yaw)
     python -m gcs_tools command trajectory 2,2,-2 -2,2,-2 -2,-2,-2 2,-2,-2 2,2,-2
     python -m gcs_tools command trajectory --file square.txt   # one "north east down" per line
     python -m gcs_tools command mode POSCTL
@@ -85,27 +86,43 @@ class Sender:
 
     def stream(self, send: Callable[[], None], until: Callable[[], bool], timeout_s: float, what: str,
                progress: Callable[[], str] | None = None) -> None:
-        """Send ``send()`` every 50 ms, entering OFFBOARD after 0.5 s, until ``until()`` holds."""
+        """Send ``send()`` every 50 ms, asking for OFFBOARD after 0.5 s, until ``until()`` holds.
+
+        OFFBOARD is asked for even when the heartbeat already shows it: a previous command's stream
+        may just have timed out on the vehicle (its failsafe fires on the gap between two
+        commands). Only a heartbeat sent after our accepted request confirms the mode; leaving it
+        after that is an error (a failsafe or another GCS took over)."""
         t0 = time.monotonic()
         deadline = t0 + timeout_s
         next_send = t0
-        switched = self.v.mode == "OFFBOARD"
+        requested_at: float | None = None
+        hb_at_request = None
+        confirmed = False
         last_print = t0
-        while not until():
+        while not until() or not confirmed:
             now = time.monotonic()
             if now > deadline:
                 raise GcsError(f"timed out after {timeout_s:g} s waiting for {what} (mode {self.v.mode})")
             if now >= next_send:
                 send()
                 next_send = now + SETPOINT_PERIOD_S
-            if not switched and now - t0 >= 0.5:
+            if requested_at is None and now - t0 >= 0.5:
+                hb_at_request = self.v.heartbeat
                 if self.v.set_mode("OFFBOARD") != 0:
                     raise GcsError("the vehicle refused OFFBOARD: arm and take off first "
                                    "(`command arm`, `command takeoff`)")
-                switched = True
-                next_send = time.monotonic()
-            if self.v.mode != "OFFBOARD" and switched and now - t0 > 4.0:
-                raise GcsError(f"the vehicle left OFFBOARD (now {self.v.mode}); a failsafe or another GCS took over")
+                requested_at = now = time.monotonic()
+                send()
+                next_send = now + SETPOINT_PERIOD_S
+            if requested_at is not None and self.v.heartbeat is not hb_at_request:
+                if self.v.mode == "OFFBOARD":
+                    confirmed = True
+                elif confirmed:
+                    raise GcsError(f"the vehicle left OFFBOARD (now {self.v.mode}); "
+                                   f"a failsafe or another GCS took over")
+                hb_at_request = None if confirmed else self.v.heartbeat
+            if requested_at is not None and not confirmed and now - requested_at > 4.0:
+                raise GcsError(f"OFFBOARD was accepted but the vehicle shows {self.v.mode}")
             if progress and now - last_print >= 1.0:
                 last_print = now
                 print(f"  {progress()}")
@@ -198,8 +215,33 @@ class Sender:
         print(f"landed and disarmed ({alt()})")
 
 
+def status(v: Vehicle) -> str:
+    """One screen of what a GCS shows first; waits up to 2 s for the streams."""
+    want = ("GLOBAL_POSITION_INT", "LOCAL_POSITION_NED", "ATTITUDE", "SYS_STATUS")
+    deadline = time.monotonic() + 2.0
+    while time.monotonic() < deadline and not all(k in v.last for k in want):
+        v.recv(None, 0.1)
+    hb = v.heartbeat
+    lines = [f"vehicle {v.sysid} on {v.url}: mode {v.mode}, {'ARMED' if v.armed else 'disarmed'}, "
+             f"autopilot {hb.autopilot} type {hb.type}"]
+    if (g := v.last.get("GLOBAL_POSITION_INT")) is not None:
+        lines.append(f"  position {g.lat / 1e7:.7f}, {g.lon / 1e7:.7f}, {g.alt / 1000:.2f} m AMSL, "
+                     f"{g.relative_alt / 1000:.2f} m above home")
+    if (p := v.last.get("LOCAL_POSITION_NED")) is not None:
+        lines.append(f"  local NED {p.x:.2f} {p.y:.2f} {p.z:.2f} m, velocity {p.vx:.2f} {p.vy:.2f} {p.vz:.2f} m/s")
+    if (a := v.last.get("ATTITUDE")) is not None:
+        lines.append(f"  attitude roll {math.degrees(a.roll):.1f} pitch {math.degrees(a.pitch):.1f} "
+                     f"yaw {math.degrees(a.yaw):.1f} deg")
+    if (b := v.last.get("SYS_STATUS")) is not None:
+        ready = bool(b.onboard_control_sensors_health & M.MAV_SYS_STATUS_PREARM_CHECK)
+        lines.append(f"  battery {b.voltage_battery / 1000:.2f} V {b.battery_remaining} %, "
+                     f"{'ready to arm' if ready else 'NOT ready to arm (pre-arm checks)'}")
+    return "\n".join(lines)
+
+
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     sub = ap.add_subparsers(dest="verb", required=True, metavar="VERB")
+    sub.add_parser("status", help="connect and print the vehicle's mode, arming, position and battery")
     for name in ("arm", "disarm"):
         p = sub.add_parser(name, help=f"{name} the motors")
         p.add_argument("--force", action="store_true", help="skip the pre-arm checks / disarm in the air")
@@ -226,10 +268,11 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
         p.add_argument(axis, type=float)
     p.add_argument("thrust", nargs="?", type=float, help="0..1 (default: the vehicle's MPC_THR_HOVER)")
     p.add_argument("--duration", type=float, default=3.0)
-    p = sub.add_parser("angle", help="ANGLE mode: roll, pitch, yaw in degrees and thrust 0..1 for --duration s")
-    for axis in ("roll", "pitch", "yaw"):
+    p = sub.add_parser("angle", help="ANGLE mode: roll and pitch in degrees and thrust 0..1 for --duration s")
+    for axis in ("roll", "pitch"):
         p.add_argument(axis, type=float)
     p.add_argument("thrust", nargs="?", type=float, help="0..1 (default: the vehicle's MPC_THR_HOVER)")
+    p.add_argument("--yaw", type=float, help="heading in degrees (default: keep the current one)")
     p.add_argument("--duration", type=float, default=3.0)
     p = sub.add_parser("trajectory", help="TRAJECTORY: fly through points N,E,D (m), each within --radius")
     p.add_argument("points", nargs="*")
@@ -241,6 +284,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
 
 def run(a: argparse.Namespace, v: Vehicle) -> int:
     s = Sender(v)
+    if a.verb == "status":
+        print(status(v))
+        return 0
     if a.verb in ("arm", "disarm"):
         magic = (2989 if a.verb == "arm" else 21196) if a.force else 0
         return 0 if v.command(a.verb, M.MAV_CMD_COMPONENT_ARM_DISARM, 1 if a.verb == "arm" else 0, magic) == 0 else 1
@@ -263,7 +309,8 @@ def run(a: argparse.Namespace, v: Vehicle) -> int:
             rates = (math.radians(a.roll), math.radians(a.pitch), math.radians(a.yaw))
             s.attitude([0.0, 0.0, 0.0, 0.0], rates, RATES_MASK, a.thrust, a.duration)
         else:
-            q = quaternion_from_euler(math.radians(a.roll), math.radians(a.pitch), math.radians(a.yaw))
+            yaw = math.radians(a.yaw) if a.yaw is not None else s._yaw()
+            q = quaternion_from_euler(math.radians(a.roll), math.radians(a.pitch), yaw)
             s.attitude(q, (0.0, 0.0, 0.0), ATTITUDE_MASK, a.thrust, a.duration)
         return 0
     if a.verb == "trajectory":

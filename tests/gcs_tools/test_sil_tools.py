@@ -92,6 +92,9 @@ def test_params_dump_diff_load_set(url: str, tmp_path: Path, capsys: pytest.Capt
 
 def test_command_sender_flies_the_paper_modes(sil: Vehicle, url: str, tmp_path: Path,
                                               capsys: pytest.CaptureFixture[str]) -> None:
+    code, out = _run(capsys, "command", "--url", url, "status")
+    assert code == 0 and "vehicle 1 on udpin:127.0.0.1:" in out and "ready to arm" in out, out
+    assert "m above home" in out and "local NED" in out
     code, out = _run(capsys, "command", "--url", url, "mode", "NOSUCH")
     assert code == 1 and "unknown mode 'NOSUCH': choose one of MANUAL, ALTCTL, POSCTL" in out
     code, out = _run(capsys, "command", "--url", url, "takeoff", "2")
@@ -100,12 +103,14 @@ def test_command_sender_flies_the_paper_modes(sil: Vehicle, url: str, tmp_path: 
     code, out = _run(capsys, "command", "--url", url, "goto", "1.5", "-1", "-2.5", "--radius", "0.2")
     assert code == 0 and "mode OFFBOARD: accepted" in out, out
     assert math.dist(sil.sim_state.position_ned, (1.5, -1, -2.5)) < 0.35
-    code, out = _run(capsys, "command", "--url", url, "angle", "4", "0", "0", "--duration", "0.7")
-    assert code == 0, out
-    roll = float(out.split("done: roll")[1].split()[0])
-    assert 2.5 < roll < 5.5, out  # the ANGLE setpoint, held
     code, out = _run(capsys, "command", "--url", url, "rates", "0", "0", "20", "--duration", "0.5")
     assert code == 0 and "done:" in out, out
+    yaw_rate = float(out.split("done:")[1].split("deg/s")[0].split()[-1])
+    assert 14 < yaw_rate < 26, out  # the RATE setpoint (deg/s), held
+    code, out = _run(capsys, "command", "--url", url, "angle", "3", "0", "--duration", "0.7")
+    assert code == 0, out
+    roll = float(out.split("done: roll")[1].split()[0])
+    assert 2.0 < roll < 4.0, out  # the ANGLE setpoint, held
     (tmp_path / "pts.txt").write_text("# north east down\n0 0 -2\n1,1,-2\n")
     code, out = _run(capsys, "command", "--url", url, "trajectory", "0,1,-2", "--file", str(tmp_path / "pts.txt"))
     assert code == 0 and "point 3/3: (1, 1, -2)" in out and "trajectory done: 3 points" in out, out
