@@ -8,14 +8,15 @@
 
 Every subcommand that talks to a vehicle takes ``--url`` (MAVProxy connection strings; default
 ``udpin:0.0.0.0:14550``, where ``mavfc sil``'s GCS link sends, like QGroundControl; use
-``udpin:0.0.0.0:14540`` for the API link while QGroundControl holds 14550) and ``--timeout``
-(seconds to wait for the first heartbeat).
+``udpin:0.0.0.0:14540`` for the API link while QGroundControl holds 14550) and
+(``--connect-timeout``: seconds to wait for the first heartbeat).
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 
 SUBCOMMANDS = {
@@ -40,7 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
                            formatter_class=argparse.RawDescriptionHelpFormatter)
         if name in NEEDS_VEHICLE or name == "attitude":
             p.add_argument("--url", default=DEFAULT_URL, help=f"MAVLink connection (default {DEFAULT_URL})")
-            p.add_argument("--timeout", type=float, default=5.0, help="seconds to wait for a heartbeat")
+            p.add_argument("--connect-timeout", type=float, default=5.0, metavar="S",
+                           help="seconds to wait for the vehicle's first heartbeat (default 5)")
         mod.add_arguments(p)
     return ap
 
@@ -48,11 +50,15 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     from gcs_tools.link import GcsError, Vehicle
 
-    a = build_parser().parse_args(argv)
+    args = list(sys.argv[1:] if argv is None else argv)
+    # A point like "-2,2,-3" looks like an option to argparse (it only knows plain negative
+    # numbers); a leading space makes it a positional, and the point parser ignores the space.
+    args = [" " + s if re.match(r"^-\d[\d.]*,", s) else s for s in args]
+    a = build_parser().parse_args(args)
     mod = importlib.import_module(SUBCOMMANDS[a.tool][0])
     try:
         if a.tool in NEEDS_VEHICLE and getattr(mod, "needs_vehicle", lambda a: True)(a):
-            with Vehicle(a.url, a.timeout) as v:
+            with Vehicle(a.url, a.connect_timeout) as v:
                 return int(mod.run(a, v))
         return int(mod.run(a, None))
     except GcsError as exc:

@@ -75,6 +75,7 @@ class Sender:
 
     def __init__(self, v: Vehicle) -> None:
         self.v = v
+        self._offboard_streamed_at: float | None = None  # last setpoint of a confirmed OFFBOARD stream
 
     def _local(self) -> tuple[float, float, float] | None:
         m = self.v.last.get("LOCAL_POSITION_NED")
@@ -92,12 +93,16 @@ class Sender:
         may just have timed out on the vehicle (its failsafe fires on the gap between two
         commands). Only a heartbeat sent after our accepted request confirms the mode; leaving it
         after that is an error (a failsafe or another GCS took over)."""
+        if not self.v.armed:
+            raise GcsError(f"the vehicle is disarmed (mode {self.v.mode}): take off first (`command takeoff`)")
         t0 = time.monotonic()
         deadline = t0 + timeout_s
         next_send = t0
         requested_at: float | None = None
         hb_at_request = None
         confirmed = False
+        if self._offboard_streamed_at is not None and t0 - self._offboard_streamed_at < 0.3:
+            requested_at, confirmed = t0, True  # the next point of a trajectory: the stream never stopped
         last_print = t0
         while not until() or not confirmed:
             now = time.monotonic()
@@ -106,6 +111,7 @@ class Sender:
             if now >= next_send:
                 send()
                 next_send = now + SETPOINT_PERIOD_S
+                self._offboard_streamed_at = now if confirmed else None
             if requested_at is None and now - t0 >= 0.5:
                 hb_at_request = self.v.heartbeat
                 if self.v.set_mode("OFFBOARD") != 0:

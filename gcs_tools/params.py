@@ -139,9 +139,9 @@ def _fmt(value: float, ptype: int) -> str:
         return str(value)
     target = _f32(value)
     for digits in range(1, 10):
-        text = f"{value:.{digits}g}"
+        text = repr(float(f"{value:.{digits}g}"))  # repr: 80.0, not 8e+01
         if _f32(float(text)) == target:
-            return text
+            return text[:-2] if text.endswith(".0") else text
     return repr(value)
 
 
@@ -203,15 +203,20 @@ def read_file(path: str | Path) -> dict[str, tuple[float, int | None, str]]:
     return out
 
 
+def _any(value: float) -> str:
+    """A value whose type is not known (from a file): integers as integers, else as a float32."""
+    return str(int(value)) if math.isfinite(value) and value == int(value) else _fmt(value, M.MAV_PARAM_TYPE_REAL32)
+
+
 def diff(a: dict[str, float], b: dict[str, float], a_name: str, b_name: str) -> list[str]:
     lines = []
     for name in sorted(set(a) | set(b)):
         if name not in b:
-            lines.append(f"{name:<16}  {a[name]:<14.9g}  (not in {b_name})")
+            lines.append(f"{name:<16}  {_any(a[name]):<14}  (not in {b_name})")
         elif name not in a:
-            lines.append(f"{name:<16}  (not in {a_name})  {b[name]:.9g}")
+            lines.append(f"{name:<16}  {'(not in ' + a_name + ')':<14}  {_any(b[name])}")
         elif not (a[name] == b[name] or abs(a[name] - b[name]) <= 1e-6 * max(1.0, abs(b[name]))):
-            lines.append(f"{name:<16}  {a[name]:<14.9g}  {b[name]:.9g}")
+            lines.append(f"{name:<16}  {_any(a[name]):<14}  {_any(b[name])}")
     return lines
 
 

@@ -112,8 +112,9 @@ def test_command_sender_flies_the_paper_modes(sil: Vehicle, url: str, tmp_path: 
     roll = float(out.split("done: roll")[1].split()[0])
     assert 2.0 < roll < 4.0, out  # the ANGLE setpoint, held
     (tmp_path / "pts.txt").write_text("# north east down\n0 0 -2\n1,1,-2\n")
-    code, out = _run(capsys, "command", "--url", url, "trajectory", "0,1,-2", "--file", str(tmp_path / "pts.txt"))
-    assert code == 0 and "point 3/3: (1, 1, -2)" in out and "trajectory done: 3 points" in out, out
+    code, out = _run(capsys, "command", "--url", url, "trajectory", "-0.5,1,-2", "--file", str(tmp_path / "pts.txt"))
+    assert code == 0 and "point 1/3: (-0.5, 1, -2)" in out and "point 3/3: (1, 1, -2)" in out, out
+    assert "trajectory done: 3 points" in out
     assert math.dist(sil.sim_state.position_ned, (1, 1, -2)) < 0.45
     code, out = _run(capsys, "command", "--url", url, "mode", "POSCTL")
     assert code == 0 and "mode POSCTL: accepted" in out
@@ -125,7 +126,7 @@ def test_command_sender_flies_the_paper_modes(sil: Vehicle, url: str, tmp_path: 
 
 def test_no_vehicle_error_says_what_to_do(capsys: pytest.CaptureFixture[str]) -> None:
     port = free_udp_port()
-    code, out = _run(capsys, "command", "--url", f"udpin:127.0.0.1:{port}", "--timeout", "0.5", "arm")
+    code, out = _run(capsys, "command", "--url", f"udpin:127.0.0.1:{port}", "--connect-timeout", "0.5", "arm")
     assert code == 1 and f"no heartbeat from 127.0.0.1:{port} in 0.5 s: is `mavfc sil` running?" in out
 
 
