@@ -3,8 +3,10 @@ command and read its COMMAND_ACK in words, PX4 custom modes, progress lines.
 
 Why a module of its own: each tool must speak *only* MAVLink (pymavlink's bundled ``common``
 dialect), never mavfc internals, so the tools double as an outside test of the wire protocol.
-MAVLink 2 is forced (``MAVLINK20=1`` before pymavlink is imported) because ``mission_type`` and
-other extension fields are dropped from MAVLink 1 frames.
+Each connection gets its own MAVLink 2 ``pymavlink.dialects.v20.common`` codec (``mission_type``
+and other extension fields are dropped from MAVLink 1 frames); mavutil only carries the bytes, so
+the process-wide dialect that mavutil keeps is never switched (other pymavlink users in the same
+process are not affected).
 
 Connection strings are MAVProxy's: ``udpin:0.0.0.0:14550`` (listen; the vehicle's GCS link sends
 there, QGroundControl's port), ``udpin:0.0.0.0:14540`` (the API link, MAVSDK's port),
@@ -21,11 +23,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
-
-mavutil.set_dialect("common")
-M: Any = mavutil.mavlink
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import common as M
 
 DEFAULT_URL = os.environ.get("MAVFC_GCS_URL", "udpin:0.0.0.0:14550")
 GCS_SYSID, GCS_COMPID = 255, 190  # as QGroundControl
@@ -50,7 +49,7 @@ class GcsError(RuntimeError):
     """An error a person can act on; the CLI prints it and exits 1 (no traceback)."""
 
 
-def open_connection(url: str) -> Any:
+def open_connection(url: str, sysid: int = GCS_SYSID, compid: int = GCS_COMPID) -> Any:
     """A pymavlink connection from a MAVProxy-style string; ``DEVICE,BAUD`` for serial ports."""
     kwargs: dict[str, Any] = {}
     if "," in url and not url.startswith(("udp", "tcp")):
@@ -60,11 +59,16 @@ def open_connection(url: str) -> Any:
         except ValueError:
             raise GcsError(f"bad baud rate {baud!r} in {url},{baud} (write /dev/ttyUSB0,57600)") from None
     try:
-        return mavutil.mavlink_connection(url, source_system=GCS_SYSID, source_component=GCS_COMPID,
-                                          dialect="common", autoreconnect=False, **kwargs)
+        conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=compid,
+                                          autoreconnect=False, **kwargs)
     except OSError as exc:
         raise GcsError(f"cannot open {url}: {exc} (is another program, e.g. QGroundControl, already "
                        f"listening on that port? use --url to pick another)") from None
+    conn.mav = M.MAVLink(conn, srcSystem=sysid, srcComponent=compid)
+    conn.mav.robust_parsing = True
+    conn.first_byte = False  # else mavutil swaps its own global dialect back in on the first byte
+    conn.WIRE_PROTOCOL_VERSION = "2.0"
+    return conn
 
 
 def mode_name(custom_mode: int) -> str:

@@ -21,7 +21,7 @@ from typing import Any
 import pytest
 
 from gcs_tools import attitude
-from gcs_tools.link import M, mavutil
+from gcs_tools.link import M, open_connection
 
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 pytestmark = pytest.mark.skipif(not (CHROMIUM and CHROMEDRIVER),
@@ -41,8 +41,7 @@ class FakeVehicle:
     """A PX4-looking vehicle sending HEARTBEAT, ATTITUDE, VFR_HUD and GLOBAL_POSITION_INT at 20 Hz."""
 
     def __init__(self, port: int) -> None:
-        self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1, source_component=1,
-                                               dialect="common")
+        self.conn = open_connection(f"udpout:127.0.0.1:{port}", sysid=1, compid=1)
         self.roll_deg, self.pitch_deg = 0.0, 0.0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)

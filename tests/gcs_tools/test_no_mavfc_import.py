@@ -36,7 +36,10 @@ def test_the_cli_loads_without_mavfc_or_sim() -> None:
             "import gcs_tools.pilot, gcs_tools.plan_files; "
             "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('mavfc', 'sim')); "
             "assert not bad, bad; "
-            "from pymavlink import mavutil; assert mavutil.mavlink.__name__ == 'pymavlink.dialects.v20.common'")
+            "from gcs_tools.link import M, open_connection; assert M.__name__ == 'pymavlink.dialects.v20.common'; "
+            "from pymavlink import mavutil; before = mavutil.mavlink.__name__; "
+            "c = open_connection('udpin:127.0.0.1:0'); assert isinstance(c.mav, M.MAVLink); c.close(); "
+            "assert mavutil.mavlink.__name__ == before, 'the process-wide dialect was switched'")
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     r = subprocess.run([sys.executable, "-m", "gcs_tools", "--help"], cwd=ROOT, capture_output=True, text=True,
