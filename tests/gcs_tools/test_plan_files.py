@@ -98,3 +98,4 @@ def test_on_wire_quantises_like_mission_item_int() -> None:
     w = it.on_wire()
     assert w.params[4] == 47.1234568 and w.params[0] == pytest.approx(0.1, abs=1e-8) and w.params[0] != 0.1
     assert math.isnan(w.params[3]) and w.on_wire() == w
+

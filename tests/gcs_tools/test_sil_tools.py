@@ -164,3 +164,10 @@ def test_attitude_state_from_mavfc_sil(sil: Vehicle, url: str) -> None:
         server.shutdown()
         server.server_close()
         telemetry.close()
+
+
+def test_udpout_writes_to_the_vehicle_first(sil: Vehicle, capsys: pytest.CaptureFixture[str]) -> None:
+    """MAVProxy's ``udpout:``: we send first (our heartbeat); the vehicle answers whoever writes."""
+    port = sil.server.mav.links[0].local_port
+    code, out = _run(capsys, "command", "--url", f"udpout:127.0.0.1:{port}", "status")
+    assert code == 0 and "vehicle 1 on udpout:" in out and "mode " in out, out
