@@ -12,6 +12,7 @@ RATE / ANGLE / POSITION / TRAJECTORY setpoints flown in OFFBOARD).
     python -m gcs_tools command trajectory --file square.txt   # one "north east down" per line
     python -m gcs_tools command mode POSCTL
     python -m gcs_tools command land                 # waits until landed and disarmed
+    python -m gcs_tools command interactive          # one connection, verbs typed at a prompt
 
 Offboard setpoints are streamed at 20 Hz (0.5 s before the switch to OFFBOARD, as PX4 needs);
 when this program stops streaming, the vehicle's offboard-loss failsafe (``COM_OF_LOSS_T``)
@@ -22,8 +23,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import shlex
+import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from gcs_tools.link import GcsError, M, Vehicle
@@ -245,9 +248,44 @@ def status(v: Vehicle) -> str:
     return "\n".join(lines)
 
 
+def interactive(v: Vehicle, lines: Iterable[str] | None = None) -> int:
+    """The paper's command sender as a prompt: each line is a verb as on the command line. One
+    connection throughout, so a trajectory typed after a goto continues the same vehicle session."""
+    parser = argparse.ArgumentParser(prog="", add_help=False, exit_on_error=False)
+    add_arguments(parser)
+    tty = lines is None and sys.stdin.isatty()
+    reader = iter(lines) if lines is not None else None
+    print("connected; verbs as on the command line (status, arm, takeoff 3, goto 1 0 -3, ...); 'help', 'quit'")
+    failures = 0
+    while True:
+        if tty:
+            print("mavfc> ", end="", flush=True)
+        line = sys.stdin.readline() if reader is None else next(reader, None)
+        if line is None or line == "" or line.strip() in ("quit", "exit"):
+            return 1 if failures else 0
+        words = [" " + w if w[:1] == "-" and w[1:2].isdigit() and "," in w else w for w in shlex.split(line)]
+        if not words:
+            continue
+        if words[0] == "help":
+            parser.print_help()
+            continue
+        try:
+            a = parser.parse_args(words)
+            if a.verb == "interactive":
+                continue
+            failures += run(a, v) != 0
+        except (argparse.ArgumentError, SystemExit) as exc:
+            print(f"? {exc}" if isinstance(exc, argparse.ArgumentError) else "? type 'help' for the verbs")
+            failures += 1
+        except GcsError as exc:
+            print(f"error: {exc}")
+            failures += 1
+
+
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     sub = ap.add_subparsers(dest="verb", required=True, metavar="VERB")
     sub.add_parser("status", help="connect and print the vehicle's mode, arming, position and battery")
+    sub.add_parser("interactive", help="keep one connection and read verbs from the terminal ('help', 'quit')")
     for name in ("arm", "disarm"):
         p = sub.add_parser(name, help=f"{name} the motors")
         p.add_argument("--force", action="store_true", help="skip the pre-arm checks / disarm in the air")
@@ -289,6 +327,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
 
 
 def run(a: argparse.Namespace, v: Vehicle) -> int:
+    if a.verb == "interactive":
+        return interactive(v)
     s = Sender(v)
     if a.verb == "status":
         print(status(v))

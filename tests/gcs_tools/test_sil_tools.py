@@ -171,3 +171,13 @@ def test_udpout_writes_to_the_vehicle_first(sil: Vehicle, capsys: pytest.Capture
     port = sil.server.mav.links[0].local_port
     code, out = _run(capsys, "command", "--url", f"udpout:127.0.0.1:{port}", "status")
     assert code == 0 and "vehicle 1 on udpout:" in out and "mode " in out, out
+
+
+def test_interactive_command_sender(url: str, capsys: pytest.CaptureFixture[str],
+                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    import io
+
+    monkeypatch.setattr("sys.stdin", io.StringIO("status\nmode ALTCTL\nmode NOSUCH\nfly away\nmode POSCTL\nquit\n"))
+    code, out = _run(capsys, "command", "--url", url, "interactive")
+    assert "mode ALTCTL: accepted" in out and "mode POSCTL: accepted" in out and "unknown mode 'NOSUCH'" in out
+    assert "? " in out and code == 1  # two bad lines; the session went on after them
