@@ -61,10 +61,12 @@ class Telemetry:
 
     def update(self, msg: Any) -> None:
         t = msg.get_type()
-        if msg.get_srcComponent() != 1 and t != "ATTITUDE":
+        if msg.get_srcComponent() != 1:  # the autopilot only (not the simulator's component 51)
             return
         with self._lock:
             s = self._state
+            if s["sysid"] is not None and msg.get_srcSystem() != s["sysid"]:
+                return  # the first vehicle seen; one page per vehicle
             if t == "HEARTBEAT":
                 if msg.type == M.MAV_TYPE_GCS:
                     return

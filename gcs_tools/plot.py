@@ -49,10 +49,12 @@ def euler_deg(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def read_log(path: str | Path) -> tuple[dict[str, Series], list[str]]:
     """The six tracking topics as Series (seconds from the log start); notes on what was missing."""
+    from gcs_tools.link import GcsError
+
     try:
         from pyulog import ULog
     except ImportError:
-        raise SystemExit("plot needs pyulog: pip install pyulog") from None
+        raise GcsError("plot needs pyulog: pip install pyulog") from None
     names = ["vehicle_attitude", "vehicle_attitude_setpoint", "vehicle_angular_velocity", "vehicle_rates_setpoint",
              "vehicle_local_position", "vehicle_local_position_setpoint"]
     log = ULog(str(path), names)
