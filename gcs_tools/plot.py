@@ -162,9 +162,10 @@ def summary_text(errors: dict[str, dict[str, float]], steps: dict[str, dict[str,
     for group, s in steps.items():
         if s:
             u = units[group]
+            rise = (f"{s['rise_time_s']:.3f} s" if math.isfinite(s["rise_time_s"])
+                    else "not reached within 10 s")
             lines.append(f"step {group}.{s['axis']}: {round(s['from'], 4):g} -> {round(s['to'], 4):g} {u} "
-                         f"at {s['t_s']:.2f} s: rise time (10-90 %) {s['rise_time_s']:.3f} s, "
-                         f"overshoot {s['overshoot_pct']:.1f} %")
+                         f"at {s['t_s']:.2f} s: rise time (10-90 %) {rise}, overshoot {s['overshoot_pct']:.1f} %")
     lines += [f"note: {n}" for n in notes]
     return "\n".join(lines)
 

@@ -38,7 +38,7 @@ def test_plot_a_mavfc_sil_flight(tmp_path: Path, capsys: pytest.CaptureFixture[s
     sil.run_for(8.0, tick)
     pilot.command(400, 0.0, 21196.0)
     sil.run_for(0.2)
-    sil.close()
+    sil.ap.module("logger").close()  # finish the file (the app does this on exit)
     logs = sorted((tmp_path / "logs").rglob("*.ulg"))
     assert logs, "the logger wrote no file"
 
