@@ -224,6 +224,8 @@ class VehicleStatus(NamedTuple):
     failsafe: bool = False
     arming_time_us: int = 0
     prearm_ok: bool = True
+    geofence_enabled: bool = False  # GF_ACTION acts on a limit (SYS_STATUS geofence "enabled")
+    geofence_breached: bool = False  # outside GF_MAX_HOR_DIST / GF_MAX_VER_DIST now
 
 
 class VehicleControlMode(NamedTuple):

@@ -381,8 +381,10 @@ class CommanderModule(Module):
         alt_acro = bool(self.cfg["COM_ACRO_ALTH"])
         rates, att, alt, pos = control_flags(self.nav, alt_acro, self._offboard_level)
         alt_hold = alt and not pos
+        fs = self._failsafes
         self._status_pub.publish(VehicleStatus(now, now, self.armed, self.nav, alt_hold, self.failsafe,
-                                               self._arm_time_us, not self.prearm_failure()))
+                                               self._arm_time_us, not self.prearm_failure(),
+                                               fs.geofence_enabled, fs.geofence_breached))
         self._mode_pub.publish(VehicleControlMode(now, now, self.armed, rates, att, alt, pos,
                                                   self.nav == NavState.OFFBOARD
                                                   and self._offboard_level == OffboardLevel.VELOCITY))

@@ -9,8 +9,8 @@ of evaluation in one commander step, and a stricter action is never replaced by 
 ``act`` keeps Land over Return):
 
 1. estimate loss (POSCTL -> ALTCTL: the position controller cannot work without a position),
-2. RC loss, 3. GCS link loss, 4. battery (low warns; critical/emergency Return or Land),
-5. offboard setpoint loss (Hold or Land).
+2. geofence (GF_ACTION), 3. RC loss, 4. GCS link loss, 5. battery (low warns; critical/emergency
+Return or Land), 6. offboard setpoint loss (Hold or Land).
 
 Parameters are PX4's names and meanings; the defaults follow PX4 where a joystick-only SIL allows.
 """
@@ -39,9 +39,16 @@ FAILSAFE_PARAMS: tuple[Param, ...] = (
     Param("COM_RCL_EXCEPT", 0, 0, 7, "int", "", "Modes without RC-loss action (bits): 1 = Mission, 2 = Hold, "
           "4 = Offboard"),
     Param("COM_POSCTL_NAVL", 0, 0, 1, "int", "", "Position loss in POSCTL: 0 = Altitude mode, 1 = Land"),
+    Param("GF_ACTION", 2, 0, 5, "int", "", "Geofence breach: 0 = none, 1 = warning, 2 = Hold, 3 = Return, "
+          "4 = terminate (not supported: Land), 5 = Land"),
+    Param("GF_MAX_HOR_DIST", 0.0, 0.0, 10000.0, unit="m", description="Geofence: max horizontal distance from "
+          "home (0 = no limit)"),
+    Param("GF_MAX_VER_DIST", 0.0, 0.0, 10000.0, unit="m", description="Geofence: max height above home "
+          "(0 = no limit)"),
 )
 
 _ACTIONS = {1: NavState.AUTO_LOITER, 2: NavState.AUTO_RTL, 3: NavState.AUTO_LAND}
+_GF_ACTIONS = {2: NavState.AUTO_LOITER, 3: NavState.AUTO_RTL, 4: NavState.AUTO_LAND, 5: NavState.AUTO_LAND}
 _RCL_EXCEPT_BITS = {NavState.AUTO_MISSION: 1, NavState.AUTO_LOITER: 2, NavState.OFFBOARD: 4}
 _STRICTNESS = {NavState.AUTO_RTL: 2, NavState.AUTO_LAND: 3}
 
@@ -57,6 +64,7 @@ class Failsafes:
         self._rc_last_peer_us: int | None = None  # None: no RC ever (a GCS-only vehicle)
         self._rc_lost = False
         self._pos_lost = False
+        self.geofence_breached = False
 
     # ------------------------------------------------------------------ the action
     def act(self, nav: NavState, why: str) -> None:
@@ -79,8 +87,10 @@ class Failsafes:
             self._dl_lost = self._rc_lost = self._pos_lost = False
             self._bat_level = 0
             self._note_rc()
+            self._geofence(act=False)
             return
         self._position()
+        self._geofence(act=True)
         self._rc()
         self._link()
         self._battery()
@@ -104,6 +114,36 @@ class Failsafes:
         c.nav = NavState.ALTCTL  # always allowed: altitude hold needs no horizontal position
         c.failsafe = True
         c._text(2, "Failsafe: position estimate lost, altitude mode")
+
+    @property
+    def geofence_enabled(self) -> bool:
+        cfg = self.c.cfg
+        return bool(cfg["GF_ACTION"]) and (cfg["GF_MAX_HOR_DIST"] > 0 or cfg["GF_MAX_VER_DIST"] > 0)
+
+    def _geofence(self, act: bool) -> None:
+        """GF_MAX_HOR_DIST / GF_MAX_VER_DIST from home: act once per breach, re-armed back inside."""
+        c, cfg = self.c, self.c.cfg
+        lpos, home = c._lpos_sub.latest(), c._home
+        if not self.geofence_enabled or lpos is None or home is None or not c._position_valid():
+            self.geofence_breached = False
+            return
+        (n, e, d), (hn, he, hd) = lpos.position_ned_m, home.position_ned_m
+        hor, up = ((n - hn) ** 2 + (e - he) ** 2) ** 0.5, hd - d
+        why = ""
+        if 0 < cfg["GF_MAX_HOR_DIST"] < hor:
+            why = f"geofence: {hor:.1f} m from home (GF_MAX_HOR_DIST {cfg['GF_MAX_HOR_DIST']:g})"
+        elif 0 < cfg["GF_MAX_VER_DIST"] < up:
+            why = f"geofence: {up:.1f} m above home (GF_MAX_VER_DIST {cfg['GF_MAX_VER_DIST']:g})"
+        if why and not self.geofence_breached:
+            self.geofence_breached = True
+            action = int(cfg["GF_ACTION"])
+            if act and action in _GF_ACTIONS:
+                self.act(_GF_ACTIONS[action], why)
+            elif act:
+                c._text(4, f"Warning: {why}")
+        elif not why and self.geofence_breached:
+            self.geofence_breached = False
+            c._text(6, "Geofence: back inside")
 
     def _note_rc(self) -> None:
         c = self.c

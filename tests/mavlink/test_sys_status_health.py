@@ -84,3 +84,15 @@ def test_device_bits_follow_sensor_health(vehicle: Vehicle, gcs: Gcs) -> None:
     # a healthy driver whose data stopped is not healthy on the wire
     st = _sys_status(vehicle, gcs, 110)
     assert not st.onboard_control_sensors_health & GYRO_ACCEL
+
+
+def test_an_enforced_limit_is_enabled_and_a_breach_clears_health(vehicle: Vehicle, gcs: Gcs) -> None:
+    fence = MavproxyFence()
+    vehicle.status(True, NavState.POSCTL, geofence_enabled=True)
+    st = _sys_status(vehicle, gcs)
+    fence.feed(st)
+    assert st.onboard_control_sensors_present & FENCE and st.onboard_control_sensors_enabled & FENCE
+    vehicle.status(True, NavState.AUTO_RTL, geofence_enabled=True, geofence_breached=True)
+    st = _sys_status(vehicle, gcs)
+    fence.feed(st)
+    assert not st.onboard_control_sensors_health & FENCE and fence.said == ["fence breach"]

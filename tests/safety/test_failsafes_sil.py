@@ -84,3 +84,34 @@ def test_gps_loss_degrades_posctl_to_altitude_mode_and_holds_height() -> None:
     assert "Failsafe: position estimate lost, altitude mode" in _said(texts)
     _run(sil, pilot, 3.0, sticks=False)
     assert abs(sil.sim.truth().position_ned_m[2] - z0) < 1.0  # the baro still holds the height
+
+
+def _go(sil: Sil, pilot: Pilot, seconds: float, target: tuple[float, float, float]) -> None:
+    for _ in range(int(seconds * sil.cfg.rate_hz)):
+        pilot.set(position_ned_m=target)
+        sil.step()
+
+
+def test_geofence_max_distance_returns_and_reports_the_breach_on_sys_status() -> None:
+    sil, pilot, texts = _fly(params={"GF_MAX_HOR_DIST": 5.0, "GF_ACTION": 3})
+    _go(sil, pilot, 5.0, (0.0, 0.0, -3.0))
+    st = sil.bus.latest("vehicle_status")
+    assert st.geofence_enabled and not st.geofence_breached and st.nav_state == NavState.POSCTL
+    _go(sil, pilot, 3.0, (12.0, 0.0, -3.0))  # the pilot flies out
+    st = sil.bus.latest("vehicle_status")
+    assert st.nav_state == NavState.AUTO_RTL and st.failsafe and st.geofence_breached
+    assert "Failsafe: geofence: 5.0 m from home (GF_MAX_HOR_DIST 5), rtl" in _said(texts)
+    _go(sil, pilot, 12.0, (12.0, 0.0, -3.0))  # Return flies home whatever the pilot streams
+    assert max(abs(x) for x in sil.sim.truth().position_ned_m[:2]) < 1.0
+    assert "Geofence: back inside" in _said(texts) and not sil.bus.latest("vehicle_status").geofence_breached
+
+
+def test_geofence_height_limit_holds_and_warning_only_acts_not() -> None:
+    sil, pilot, texts = _fly(params={"GF_MAX_VER_DIST": 4.0})  # GF_ACTION = 2 (Hold), PX4's default
+    _go(sil, pilot, 8.0, (0.0, 0.0, -8.0))
+    assert sil.bus.latest("vehicle_status").nav_state == NavState.AUTO_LOITER
+    assert "above home (GF_MAX_VER_DIST 4), loiter" in _said(texts)
+    sil, pilot, texts = _fly(params={"GF_MAX_VER_DIST": 4.0, "GF_ACTION": 1})
+    _go(sil, pilot, 8.0, (0.0, 0.0, -8.0))
+    assert sil.bus.latest("vehicle_status").nav_state == NavState.POSCTL
+    assert "Warning: geofence" in _said(texts)

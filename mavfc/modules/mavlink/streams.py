@@ -191,9 +191,10 @@ class SysStatus(Encoder):
     * Devices: from the HAL's ``sensor_health`` when it is published (present, enabled and healthy
       as the driver sees them, and healthy only while the data is also fresh); without it, a sensor
       is present and enabled once its data has been seen, healthy while fresh.
-    * Geofence: present when a fence is stored, enabled when the geofence is enforced, and healthy
-      unless breached. Health must be set when there is no breach, fence or not: MAVProxy starts
-      from "healthy" and announces "fence breach" the first time the bit reads 0.
+    * Geofence: present when a fence is stored or a GF_MAX_* limit acts, enabled when GF_ACTION
+      acts on a limit, and healthy unless breached (``vehicle_status.geofence_breached``). Health
+      must be set when there is no breach, fence or not: MAVProxy starts from "healthy" and
+      announces "fence breach" the first time the bit reads 0.
     """
 
     MSG_ID = M.MAVLINK_MSG_ID_SYS_STATUS
@@ -238,9 +239,13 @@ class SysStatus(Encoder):
         store = c.mission  # only a store that keeps fences has items(FENCE)
         has_fences = getattr(store, "capabilities", 0) & M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
         fence_stored = bool(has_fences and store.items(1))
-        if fence_stored:
+        st = c.latest("vehicle_status")
+        if fence_stored or (st is not None and st.geofence_enabled):
             present |= _GEOFENCE
-        health |= _GEOFENCE  # no breach (enforcement reports one through vehicle_status.failsafe later)
+        if st is not None and st.geofence_enabled:
+            enabled |= _GEOFENCE
+        if st is None or not st.geofence_breached:
+            health |= _GEOFENCE
         bat = c.latest("battery_status")
         volt_mv, cur_ca, remaining = 0xFFFF, -1, -1
         if bat is not None:
@@ -251,7 +256,6 @@ class SysStatus(Encoder):
             volt_mv = clamp_int(bat.voltage_v * 1000.0, 0, 0xFFFE, 0xFFFF)
             cur_ca = clamp_int(bat.current_a * 100.0, -1, 0x7FFF, -1)
             remaining = clamp_int(bat.remaining_frac * 100.0, 0, 100, -1)
-        st = c.latest("vehicle_status")
         if st is not None:
             present |= M.MAV_SYS_STATUS_PREARM_CHECK
             enabled |= M.MAV_SYS_STATUS_PREARM_CHECK
