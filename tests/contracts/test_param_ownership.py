@@ -45,9 +45,18 @@ def test_each_parameter_has_one_declaration() -> None:
 _TYPES = _all_module_types()
 
 
+def _source(mod: type[Module]) -> str:
+    """The module's file and its helper files (``commander_failsafes.py`` belongs to ``commander.py``)."""
+    from pathlib import Path
+
+    path = Path(inspect.getfile(mod))
+    helpers = sorted(path.parent.glob(f"{path.stem}_*.py"))
+    return "\n".join(p.read_text() for p in (path, *helpers))
+
+
 @pytest.mark.parametrize("mod", _TYPES, ids=lambda m: m.NAME)
 def test_a_module_reads_only_what_it_declares(mod: type[Module]) -> None:
-    src = inspect.getsource(inspect.getmodule(mod))  # type: ignore[arg-type]
+    src = _source(mod)
     declared = {p.name for p in mod.PARAMS} | ({mod.RATE_PARAM} if mod.RATE_PARAM else set())
     read = set(_READ.findall(src))
     assert read <= declared, f"{mod.NAME} reads parameters it does not own: {sorted(read - declared)}"
@@ -55,7 +64,7 @@ def test_a_module_reads_only_what_it_declares(mod: type[Module]) -> None:
 
 def test_the_read_pattern_sees_the_reads() -> None:
     """Guard for the test above: if the code's style changed, the pattern would find nothing."""
-    found = sum(len(_READ.findall(inspect.getsource(inspect.getmodule(m)))) for m in _TYPES)  # type: ignore[arg-type]
+    found = sum(len(_READ.findall(_source(m))) for m in _TYPES)
     assert found > 80
 
 
