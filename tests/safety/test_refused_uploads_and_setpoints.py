@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
-from safety_world import MISSION, NAN, STATES, World, latlon_e7, wp
+from safety_world import MISSION, NAN, STATES, World, changed_keys, latlon_e7, wp
 from safety_world import changed_keys as _same
 
 from mavfc.mavlink_dialect import mavlink as M
@@ -99,3 +99,23 @@ def test_refused_setpoint_reaches_nothing(nav: NavState, armed: bool, what: str,
     finally:
         w.offboard = True
         w.step(1)
+
+
+def test_mission_with_a_far_first_waypoint_is_refused_and_the_old_plan_kept() -> None:
+    """PX4's MIS_DIST_1WP feasibility check, at upload (900 m by default)."""
+    w = World()
+    try:
+        w.enter(NavState.POSCTL, False)
+        before = w.snapshot()
+        texts = w.v.bus.subscription("statustext")
+        far = [wp(2000, 0, 5), wp(2010, 0, 5)]
+        ack = w.upload(far)
+        assert ack.type == M.MAV_MISSION_DENIED
+        said = [t.text for t in texts.drain()]
+        assert any("first waypoint too far away: 1999 m (MIS_DIST_1WP 900)" in t for t in said), said  # home (1, 2)
+        w.step(3)
+        assert changed_keys(before, w.snapshot(), NavState.POSCTL) == []
+        w.v.ap.params.set("MIS_DIST_1WP", 0)  # the check off: the same plan is accepted
+        assert w.upload(far).type == M.MAV_MISSION_ACCEPTED
+    finally:
+        w.close()

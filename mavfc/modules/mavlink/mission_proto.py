@@ -62,6 +62,7 @@ from typing import Any
 
 from mavfc.clock import Clock
 from mavfc.durable import read_with_fallback, write_atomic
+from mavfc.frames import global_to_local_ned
 from mavfc.lib import mission_items as mi
 from mavfc.lib.mission_items import MISSION_TYPES, RawItem, Result
 from mavfc.mavlink_dialect import mavlink as M
@@ -80,6 +81,7 @@ _TYPE_KEYS = {mi.MISSION: "mission", mi.FENCE: "fence", mi.RALLY: "rally"}
 _TYPE_NAMES = {mi.MISSION: "Mission", mi.FENCE: "Geofence", mi.RALLY: "Rally point"}
 REPUBLISH_TOLERANCE_M = 0.05  # re-convert after a home/origin change moves an item by more than this
 _SEV_CRITICAL, _SEV_WARNING, _SEV_INFO = 2, 4, 6
+_GLOBAL_FRAMES = {0, 3, 5, 6}  # items whose x/y are latitude/longitude
 
 
 @dataclass(slots=True)
@@ -127,7 +129,10 @@ class MissionProtocol:
     SUBSCRIBES: tuple[str, ...] = ("vehicle_local_position", "home_position", "mission_progress", "navigator_defaults",
                                    "vehicle_status", "mission")
     PUBLISHES: tuple[str, ...] = ("mission", "vehicle_command", "statustext")
-    PARAMS: tuple[Param, ...] = ()
+    PARAMS: tuple[Param, ...] = (
+        Param("MIS_DIST_1WP", 900.0, 0.0, 100_000.0, unit="m", description="Refuse a mission whose first "
+              "waypoint is farther than this from home (0 = no check)"),
+    )
     capabilities = (M.MAV_PROTOCOL_CAPABILITY_MISSION_INT | M.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
                     | M.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY)
 
@@ -146,6 +151,7 @@ class MissionProtocol:
         self._lpos = bus.subscription("vehicle_local_position")
         self._home = bus.subscription("home_position")
         self._nav_defaults = bus.subscription("navigator_defaults")
+        self.dist_1wp_m = 0.0  # MIS_DIST_1WP, set by the MAVLink module (0: no check)
         self._progress = bus.subscription("mission_progress")
         self._status = bus.subscription("vehicle_status")
         self._mission_topic = bus.subscription("mission")
@@ -329,8 +335,34 @@ class MissionProtocol:
             self._finish(partner, reply, mtype, seq, r,
                          mi.describe(r, up.items[bad] if bad >= 0 else None) + (f" (item {bad})" if bad >= 0 else ""))
             return
+        why = self._first_waypoint_too_far(up.items) if mtype == mi.MISSION else ""
+        if why:
+            self._finish(partner, reply, mtype, -1, Result.DENIED, why)  # the stored plan stays as it was
+            return
         self._commit(mtype, tuple(up.items))
         self._finish(partner, reply, mtype, seq, Result.ACCEPTED)
+
+    def set_limits(self, dist_1wp_m: float) -> None:
+        """The MAVLink module hands over the store's own parameter values (it owns MIS_DIST_1WP)."""
+        self.dist_1wp_m = float(dist_1wp_m)
+
+    def _first_waypoint_too_far(self, items: list[RawItem]) -> str:
+        """PX4's feasibility check MIS_DIST_1WP, at upload: the first item with a position must lie
+        within that distance of home (no home yet: not checked, the vehicle has no reference)."""
+        limit = self.dist_1wp_m
+        home = self._home.latest()
+        if limit <= 0 or home is None or not home.valid or not math.isfinite(home.lat_deg):
+            return ""
+        for it in items:
+            if it.command in (mi.NAV_WAYPOINT, mi.NAV_LOITER_TIME, mi.NAV_TAKEOFF) and it.frame in _GLOBAL_FRAMES \
+                    and math.isfinite(it.x) and math.isfinite(it.y):
+                n, e, _ = global_to_local_ned(it.x, it.y, home.alt_amsl_m, home.lat_deg, home.lon_deg,
+                                              home.alt_amsl_m)
+                dist = math.hypot(n, e)
+                if dist > limit:
+                    return f"first waypoint too far away: {dist:.0f} m (MIS_DIST_1WP {limit:g})"
+                return ""
+        return ""
 
     def _finish(self, partner: Partner, reply: Reply, mtype: int, seq: int, result: Result, why: str = "") -> None:
         """End an upload: remember the answer (for a client that re-sends its last item), ACK it and,

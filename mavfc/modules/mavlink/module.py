@@ -244,6 +244,9 @@ class MavlinkModule(Module):
 
     # ------------------------------------------------------------------ Module hooks
     def on_params(self) -> None:
+        set_limits = getattr(self.mission, "set_limits", None)  # the default store's own parameters
+        if set_limits is not None:
+            set_limits(self.p("MIS_DIST_1WP"))
         self.rc_map = (int(self.p("RC_MAP_ROLL")), int(self.p("RC_MAP_PITCH")), int(self.p("RC_MAP_YAW")),
                        int(self.p("RC_MAP_THROTTLE")))
         mode = int(self.p("MAV_SIGN_CFG"))
