@@ -12,6 +12,7 @@ import mavfc.profiles  # noqa: F401  (registers the named gain profiles)
 from mavfc.modules.ahrs import AhrsModule
 from mavfc.modules.att_control import AttControlModule
 from mavfc.modules.base import Module
+from mavfc.modules.calibration import CalibrationModule
 from mavfc.modules.commander import CommanderModule
 from mavfc.modules.flight_mode_manager import FlightModeManagerModule
 from mavfc.modules.imu import ImuModule
@@ -20,6 +21,7 @@ from mavfc.modules.mixer import MixerModule
 from mavfc.modules.navigator import NavigatorModule
 from mavfc.modules.pos_control import PosControlModule
 from mavfc.modules.position_estimator import PositionEstimatorModule
+from mavfc.modules.pwm_out import PwmOutModule
 from mavfc.modules.rate_control import RateControlModule
 from mavfc.modules.sensors import SensorsModule
 from mavfc.modules.truth_estimator import TruthEstimatorModule
@@ -41,7 +43,11 @@ def flight_modules(feedback: str = "sensors") -> list[type[Module]]:
     if feedback == "estimator":
         mods += [PositionEstimatorModule]  # after the AHRS: same sensor_imu pass, this sample's attitude
     mods += [FlightModeManagerModule, NavigatorModule, PosControlModule, AttControlModule, RateControlModule,
-             MixerModule]
+             MixerModule, PwmOutModule]  # the output last: it writes this tick's actuator_motors
+    # 50 Hz, idle until the commander accepts a PREFLIGHT_CALIBRATION. It acts only on the commander's
+    # verdicts (vehicle_command_accepted), so it joins once the commander publishes them.
+    if feedback in ("sensors", "estimator") and "vehicle_command_accepted" in CommanderModule.PUBLISHES:
+        mods += [CalibrationModule]
     return mods
 
 

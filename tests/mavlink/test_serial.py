@@ -157,8 +157,12 @@ def test_serial_link(pty_pair: tuple[str, int]) -> None:
         assert link.stats.rx_errors > 0 and link.stats.rx_garbage_bytes > 100
         # PARAM download over the radio completes too, paced by the budget
         peer.send(M.MAVLink_param_request_list_message(1, 1))
-        pv = [m for m in _settle(peer, v, 150) if m.get_type() == "PARAM_VALUE"]
-        assert {p.param_index for p in pv} == set(range(len(v.ap.params)))
+        want = set(range(len(v.ap.params)))
+        got: set[int] = set()
+        deadline = time.monotonic() + 30.0  # ~400 parameters at 57600 baud take a few seconds of wall time
+        while got != want and time.monotonic() < deadline:
+            got |= {m.param_index for m in _settle(peer, v, 50) if m.get_type() == "PARAM_VALUE"}
+        assert got == want
     finally:
         v.close()
 
