@@ -14,6 +14,7 @@ from mavfc.modules.att_control import AttControlModule
 from mavfc.modules.base import Module
 from mavfc.modules.calibration import CalibrationModule
 from mavfc.modules.commander import CommanderModule
+from mavfc.modules.failure_injector import FailureInjectorModule
 from mavfc.modules.flight_mode_manager import FlightModeManagerModule
 from mavfc.modules.imu import ImuModule
 from mavfc.modules.land_detector import LandDetectorModule
@@ -37,7 +38,10 @@ def flight_modules(feedback: str = "sensors") -> list[type[Module]]:
     on the vehicle."""
     if feedback not in FEEDBACKS:
         raise ValueError(f"feedback must be one of {FEEDBACKS}, got {feedback!r}")
-    mods: list[type[Module]] = [CommanderModule, LandDetectorModule, SensorsModule, TruthEstimatorModule]
+    # The failure injector first: it puts its (free until used) proxies in front of the HAL sources
+    # before the driver modules take them.
+    mods: list[type[Module]] = [FailureInjectorModule, CommanderModule, LandDetectorModule, SensorsModule,
+                                TruthEstimatorModule]
     if feedback in ("sensors", "estimator"):
         mods += [ImuModule, AhrsModule]
     if feedback == "estimator":

@@ -115,3 +115,41 @@ def test_geofence_height_limit_holds_and_warning_only_acts_not() -> None:
     _go(sil, pilot, 8.0, (0.0, 0.0, -8.0))
     assert sil.bus.latest("vehicle_status").nav_state == NavState.POSCTL
     assert "Warning: geofence" in _said(texts)
+
+
+def _inject(sil: Sil, unit: int, kind: int, instance: float = 0.0) -> None:
+    from mavfc.msgs import CommandId, VehicleCommand
+
+    now = sil.clock.now_us()
+    sil.bus.publication("vehicle_command").publish(
+        VehicleCommand(now, now, CommandId.INJECT_FAILURE, float(unit), float(kind), instance))
+
+
+def test_injected_gps_off_trips_the_position_failsafe_and_ok_restores() -> None:
+    from mavfc.msgs import FailureType, FailureUnit
+
+    sil, pilot, texts = _fly(feedback="estimator", params={"SYS_FAILURE_EN": 1})
+    _run(sil, pilot, 8.0, sticks=False)
+    _inject(sil, FailureUnit.SENSOR_GPS, FailureType.OFF)
+    _run(sil, pilot, 7.0, sticks=False)
+    assert sil.bus.latest("vehicle_status").nav_state == NavState.ALTCTL
+    said = _said(texts)
+    assert "Failure injected: SENSOR_GPS OFF" in said and "position estimate lost" in said
+    _inject(sil, FailureUnit.SENSOR_GPS, FailureType.OK)
+    _run(sil, pilot, 3.0, sticks=False)
+    assert sil.bus.latest("vehicle_local_position").xy_valid and "Position estimate regained" in _said(texts)
+
+
+def test_injection_refused_without_sys_failure_en_and_motor_off_is_felt() -> None:
+    from mavfc.msgs import FailureType, FailureUnit
+
+    sil, pilot, texts = _fly()
+    _run(sil, pilot, 5.0, sticks=False)
+    _inject(sil, FailureUnit.SENSOR_GPS, FailureType.OFF)
+    _run(sil, pilot, 0.1, sticks=False)
+    assert "Failure injection disabled (SYS_FAILURE_EN = 0)" in _said(texts)
+    sil, pilot, texts = _fly(params={"SYS_FAILURE_EN": 1})
+    _run(sil, pilot, 5.0, sticks=False)
+    _inject(sil, FailureUnit.SYSTEM_MOTOR, FailureType.OFF, 1.0)
+    _run(sil, pilot, 0.5, sticks=False)
+    assert sil.sim.motor_command[0] == 0.0 and min(sil.sim.motor_command[1:]) > 0.0
