@@ -6,7 +6,8 @@ and instance; this module acts on its verdict only).
 
 It sits between the HAL and the drivers' modules: at construction (before them, so it is first in
 the stack) it puts a thin proxy in front of each HAL source. With no failure injected a proxy's
-``read`` / ``write`` *is* the device's own bound method, so the inner loop pays nothing. Per unit:
+``read`` / ``write`` *is* the device's own bound method: the inner loop pays one attribute lookup
+(about 20 ns per read, against a 19 us loop). Per unit:
 
 * ``OFF``: no data (``read`` returns None; a motor's output is 0);
 * ``STUCK``: the last value before the failure, with fresh timestamps (a frozen chip);
