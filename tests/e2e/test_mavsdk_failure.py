@@ -1,0 +1,39 @@
+"""MAVSDK's Failure plugin against mavfc in SIL, as against PX4 SITL: the plugin reads
+SYS_FAILURE_EN itself (DISABLED while 0, nothing sent); once set, the injected GPS failure takes the
+position estimate away (MAVSDK's own health report says so) and OK brings it back. (The vehicle's
+own refusal while SYS_FAILURE_EN = 0 is tested in tests/safety.)"""
+
+from __future__ import annotations
+
+import pytest
+
+from tests.e2e.conftest import Vehicle, wait_for
+
+mavsdk = pytest.importorskip("mavsdk")
+from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: E402
+from mavsdk.plugins.failure import Failure, FailureError, FailureResult, FailureType, FailureUnit  # noqa: E402
+from mavsdk.plugins.param import Param  # noqa: E402
+from mavsdk.plugins.telemetry import Telemetry  # noqa: E402
+
+
+def test_failure_plugin_gps_off_and_back(vehicle: Vehicle) -> None:
+    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    m.add_any_connection(f"udpin://127.0.0.1:{vehicle.client_port}")
+    system = m.first_autopilot(10.0)
+    assert system is not None
+    tel, param = Telemetry(system), Param(system)
+    wait_for(lambda: tel.health().is_global_position_ok, 15, "global position ok")
+    with pytest.raises(FailureError) as refused:
+        Failure(system).inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+    assert refused.value.result == FailureResult.DENIED  # the vehicle refused: SYS_FAILURE_EN = 0
+    param.set_param_int("SYS_FAILURE_EN", 1)
+    failure = Failure(system)  # the plugin reads SYS_FAILURE_EN when it starts
+    texts = vehicle.server.sil.bus.subscription("statustext")
+    failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+    wait_for(lambda: not tel.health().is_global_position_ok, 15, "GPS unhealthy on SYS_STATUS")
+    wait_for(lambda: not vehicle.server.sil.bus.latest("vehicle_local_position").xy_valid, 15,
+             "the estimator gives the position up (5 s without GPS)")
+    assert any(t.text == "Failure injected: SENSOR_GPS OFF" for t in texts.drain())
+    failure.inject(FailureUnit.SENSOR_GPS, FailureType.OK, 0)
+    wait_for(lambda: tel.health().is_global_position_ok, 15, "global position back")
+    del m
