@@ -5,6 +5,8 @@ own refusal while SYS_FAILURE_EN = 0 is tested in tests/safety.)"""
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from tests.e2e.conftest import Vehicle, wait_for
@@ -25,11 +27,21 @@ def test_failure_plugin_gps_off_and_back(vehicle: Vehicle) -> None:
     wait_for(lambda: tel.health().is_global_position_ok, 15, "global position ok")
     with pytest.raises(FailureError) as refused:
         Failure(system).inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
-    assert refused.value.result == FailureResult.DENIED  # the vehicle refused: SYS_FAILURE_EN = 0
+    # DENIED: the vehicle refused (SYS_FAILURE_EN = 0); DISABLED: MAVSDK read the parameter first
+    # and refused locally, as it does with PX4. Which one depends on which message arrives first.
+    assert refused.value.result in (FailureResult.DENIED, FailureResult.DISABLED)
     param.set_param_int("SYS_FAILURE_EN", 1)
-    failure = Failure(system)  # the plugin reads SYS_FAILURE_EN when it starts
+    failure = Failure(system)
     texts = vehicle.server.sil.bus.subscription("statustext")
-    failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+    deadline = time.monotonic() + 10.0
+    while True:  # until the plugin has read the new SYS_FAILURE_EN
+        try:
+            failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+            break
+        except FailureError as exc:
+            if exc.result != FailureResult.DISABLED or time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)
     wait_for(lambda: not tel.health().is_global_position_ok, 15, "GPS unhealthy on SYS_STATUS")
     wait_for(lambda: not vehicle.server.sil.bus.latest("vehicle_local_position").xy_valid, 15,
              "the estimator gives the position up (5 s without GPS)")
