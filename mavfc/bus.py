@@ -127,6 +127,13 @@ class Bus:
     def add_trigger(self, name: str, callback: Callable[[], None]) -> None:
         self._get(name).callbacks.append(callback)
 
+    def swap_triggers(self, name: str, callbacks: list[Callable[[], None]]) -> list[Callable[[], None]]:
+        """Replace the trigger list of ``name`` and return the old one. The loop accounting swaps
+        in timed wrappers for one sampled tick, so the inner loop pays nothing on the others."""
+        t = self._get(name)
+        old, t.callbacks = t.callbacks, callbacks
+        return old
+
     def latest(self, name: str) -> Any:
         return self._get(name).last
 

@@ -8,10 +8,17 @@ Two kinds of module run here (PX4 work queues + ArduPilot's scheduler table, in 
 
 ``tick()`` takes no time argument: time comes from the injected clock. In SIL the simulator
 advances a :class:`~mavfc.clock.LockstepClock` and calls ``tick()`` once per control period; on
-hardware a runner sleeps until :meth:`Autopilot.next_due_us`.
+hardware the app's runner (:mod:`mavfc.app.runner`) sleeps until :meth:`Autopilot.next_due_us`.
 
 Every ``run()`` is guarded: an exception in one module is counted, reported once as a STATUSTEXT
 and does not take the vehicle down.
+
+Loop accounting (:meth:`Autopilot.loop_stats`, what a ``top`` shows): every *scheduled* run is
+timed (two ``perf_counter_ns`` calls; a scheduled run includes the trigger chain it sets off, so
+the IMU module's time is the whole inner loop). The *triggered* modules are timed only on one tick
+in ``sample_every``: their timed wrappers are swapped onto the bus for that tick, so the inner
+loop pays nothing on the others. Rates come from run counts (scheduled) and the trigger topic's
+publication count (triggered), over windows of the autopilot's own clock.
 """
 
 from __future__ import annotations
@@ -20,6 +27,7 @@ import math
 import time
 import traceback
 from collections.abc import Callable, Iterable, Sequence
+from typing import NamedTuple
 
 from mavfc.bus import Bus
 from mavfc.clock import Clock
@@ -28,15 +36,64 @@ from mavfc.modules.base import Module, ModuleContext
 from mavfc.msgs import ParameterUpdate, StatusText
 from mavfc.params import PROFILES, ParamRegistry
 
+WINDOW_US = 1_000_000  # achieved rates and mean times are over windows of this much autopilot time
+SAMPLE_EVERY = 64  # time the triggered modules on one tick in this many (0: never)
+
+
+class ModuleLoopStats(NamedTuple):
+    """One module's loop accounting (last complete window; since boot before the first one)."""
+
+    name: str
+    trigger: str  # the topic that runs it; "" for a scheduled module
+    target_hz: float  # scheduled: its rate; triggered: nan (it runs at its trigger topic's rate)
+    rate_hz: float  # achieved, on the autopilot clock
+    runs: int  # since boot (triggered: publications of its trigger topic)
+    time_us: float  # mean per run, including the triggered modules the run set off (triggered: sampled)
+    self_us: float  # mean per sampled run without those (nan until sampled)
+    max_us: float  # longest timed run since boot (triggered: of the sampled runs)
+    overruns: int  # scheduled runs that took longer than the module's period
+    skipped: int  # periods the scheduler skipped because it had fallen behind
+    errors: int  # exceptions caught around run()
+
+
+class LoopStats(NamedTuple):
+    timestamp_us: int
+    window_s: float  # what the rates and means are over
+    ticks: int  # since boot
+    load: float  # fraction of the window spent in scheduled runs (their trigger chains included)
+    late: int  # ticks a real-time runner started more than one period late (since boot)
+    sample_every: int
+    modules: tuple[ModuleLoopStats, ...]
+
 
 class _Scheduled:
-    __slots__ = ("module", "period_us", "next_us", "run")
+    __slots__ = ("module", "period_us", "next_us", "run", "budget_ns", "runs", "ns", "max_ns", "overruns",
+                 "skipped", "self_n", "self_ns", "snap", "win")
 
-    def __init__(self, module: Module, run: Callable[[], None]) -> None:
+    def __init__(self, module: Module) -> None:
         self.module = module
-        self.run = run
+        self.run: Callable[[], None] = module.run
         self.period_us = 0
         self.next_us = 0
+        self.budget_ns = 1 << 62
+        self.runs = self.ns = self.max_ns = self.overruns = self.skipped = self.self_n = self.self_ns = 0
+        self.snap = (0, 0, 0, 0)  # runs, ns, self_n, self_ns at the start of the current window
+        self.win: tuple[float, float, float] | None = None  # rate_hz, time_us, self_us of the last window
+
+
+class _Triggered:
+    __slots__ = ("module", "topic", "n", "incl_ns", "self_ns", "max_ns", "snap", "win")
+
+    def __init__(self, module: Module, topic: str) -> None:
+        self.module = module
+        self.topic = topic
+        self.n = self.incl_ns = self.self_ns = self.max_ns = 0
+        self.snap = (0, 0, 0, 0)  # generation, n, incl_ns, self_ns
+        self.win: tuple[float, float, float] | None = None
+
+
+def _mean_us(ns: int, n: int) -> float:
+    return ns / n / 1000.0 if n else math.nan
 
 
 class Autopilot:
@@ -62,6 +119,17 @@ class Autopilot:
         self._param_pub = self.bus.publication("parameter_update")
         self._text_pub = self.bus.publication("statustext")
         self._owner: dict[Callable[[], None], Module] = {}
+        self._triggered: list[_Triggered] = []
+        self._timed: dict[Callable[[], None], Callable[[], None]] = {}  # plain trigger -> timed wrapper
+        self._trigger_topics: list[str] = []
+        self._child_ns = 0  # time spent in timed triggered modules below the current one (sampled ticks)
+        self.sample_every = SAMPLE_EVERY
+        self._countdown = SAMPLE_EVERY
+        self.ticks = 0
+        self.late = 0  # counted by a real-time runner
+        self._boot_us = self._window_start_us = clock.now_us()
+        self._window_end_us = self._boot_us + WINDOW_US
+        self._last_window_s = 0.0
         self.bus.on_error = self._trigger_error
         for m in self.modules:
             m.on_params()
@@ -69,8 +137,15 @@ class Autopilot:
                 # The bus catches the exception itself (no wrapper frame on the inner loop).
                 self._owner[m.run] = m
                 self.bus.add_trigger(m.TRIGGER, m.run)
+                tr = _Triggered(m, m.TRIGGER)
+                self._triggered.append(tr)
+                self._timed[m.run] = self._timed_trigger(tr)
+                if m.TRIGGER not in self._trigger_topics:
+                    self._trigger_topics.append(m.TRIGGER)
             else:
-                self._scheduled.append(_Scheduled(m, self._guard(m)))
+                s = _Scheduled(m)
+                s.run = self._guard(s)
+                self._scheduled.append(s)
         self._update_periods()
         self.params.on_change(self._on_param_change)
 
@@ -81,16 +156,49 @@ class Autopilot:
             raise ValueError("; ".join(bad))
 
     # ------------------------------------------------------------------ guards and params
-    def _guard(self, m: Module) -> Callable[[], None]:
+    def _guard(self, s: _Scheduled) -> Callable[[], None]:
+        m = s.module
         run = m.run
+        clock_ns = time.perf_counter_ns
 
         def guarded() -> None:
+            t0 = clock_ns()
             try:
                 run()
             except Exception as exc:  # noqa: BLE001 - a module must never take the vehicle down
                 self._report(m, exc)
+            dt = clock_ns() - t0
+            s.runs += 1
+            s.ns += dt
+            if dt > s.max_ns:
+                s.max_ns = dt
+            if dt > s.budget_ns:
+                s.overruns += 1
 
         return guarded
+
+    def _timed_trigger(self, tr: _Triggered) -> Callable[[], None]:
+        """The wrapper used on sampled ticks: inclusive and self time (children subtracted)."""
+        run = tr.module.run
+        clock_ns = time.perf_counter_ns
+
+        def timed() -> None:
+            outer = self._child_ns
+            self._child_ns = 0
+            t0 = clock_ns()
+            try:
+                run()
+            finally:  # an exception still reaches the bus, which reports it through _trigger_error
+                dt = clock_ns() - t0
+                tr.n += 1
+                tr.incl_ns += dt
+                tr.self_ns += dt - self._child_ns
+                if dt > tr.max_ns:
+                    tr.max_ns = dt
+                self._child_ns = outer + dt
+
+        self._owner[timed] = tr.module
+        return timed
 
     def _trigger_error(self, callback: Callable[[], None], exc: Exception) -> None:
         m = self._owner.get(callback)
@@ -126,17 +234,95 @@ class Autopilot:
             if period != s.period_us:
                 s.period_us = period
                 s.next_us = now
+                s.budget_ns = period * 1000 if period else 1 << 62
 
     # ------------------------------------------------------------------ running
     def tick(self) -> None:
         """Run every scheduled module that is due (in declaration order)."""
         now = self.clock.now_us()
+        self.ticks += 1
+        if now >= self._window_end_us:
+            self._roll_window(now)
+        self._countdown -= 1
+        if self._countdown == 0:
+            self._sampled_tick(now)
+            return
         for s in self._scheduled:
             if s.period_us and now >= s.next_us:
                 s.run()
                 s.next_us += s.period_us
                 if s.next_us <= now:  # fell behind by more than a period: skip, do not burst
+                    s.skipped += (now - s.next_us) // s.period_us + 1
                     s.next_us = now + s.period_us
+
+    def _sampled_tick(self, now: int) -> None:
+        """The same tick with every triggered module timed (self time of scheduled runs too)."""
+        self._countdown = self.sample_every
+        bus, timed = self.bus, self._timed
+        plain = {}
+        for name in self._trigger_topics:
+            cbs = bus.swap_triggers(name, [])
+            plain[name] = cbs
+            bus.swap_triggers(name, [timed.get(cb, cb) for cb in cbs])
+        clock_ns = time.perf_counter_ns
+        try:
+            for s in self._scheduled:
+                if s.period_us and now >= s.next_us:
+                    self._child_ns = 0
+                    t0 = clock_ns()
+                    s.run()
+                    s.self_ns += clock_ns() - t0 - self._child_ns
+                    s.self_n += 1
+                    s.next_us += s.period_us
+                    if s.next_us <= now:
+                        s.skipped += (now - s.next_us) // s.period_us + 1
+                        s.next_us = now + s.period_us
+        finally:
+            for name, cbs in plain.items():
+                bus.swap_triggers(name, cbs)
+
+    def _roll_window(self, now: int) -> None:
+        span_s = (now - self._window_start_us) / 1e6
+        self._window_start_us = now
+        self._window_end_us = now + WINDOW_US
+        self._last_window_s = span_s
+        for s in self._scheduled:
+            runs, ns, self_n, self_ns = s.snap
+            s.win = ((s.runs - runs) / span_s, _mean_us(s.ns - ns, s.runs - runs),
+                     _mean_us(s.self_ns - self_ns, s.self_n - self_n))
+            s.snap = (s.runs, s.ns, s.self_n, s.self_ns)
+        for tr in self._triggered:
+            gen, n, incl, self_ns = tr.snap
+            g = self.bus.generation(tr.topic)
+            tr.win = ((g - gen) / span_s, _mean_us(tr.incl_ns - incl, tr.n - n),
+                      _mean_us(tr.self_ns - self_ns, tr.n - n))
+            tr.snap = (g, tr.n, tr.incl_ns, tr.self_ns)
+
+    def loop_stats(self) -> LoopStats:
+        """Per-module accounting over the last complete window (since boot before the first one)."""
+        now = self.clock.now_us()
+        since_boot_s = max((now - self._boot_us) / 1e6, 1e-9)
+        window_s = self._last_window_s if self._last_window_s > 0 else since_boot_s
+        out = []
+        busy_us = 0.0
+        for s in self._scheduled:
+            if s.win is not None:
+                rate, t_us, self_us = s.win
+            else:
+                rate, t_us, self_us = s.runs / since_boot_s, _mean_us(s.ns, s.runs), _mean_us(s.self_ns, s.self_n)
+            if rate > 0 and t_us == t_us:
+                busy_us += rate * t_us
+            out.append(ModuleLoopStats(s.module.NAME, "", s.module.rate_hz(), rate, s.runs, t_us, self_us,
+                                       s.max_ns / 1000.0, s.overruns, s.skipped, s.module.errors))
+        for tr in self._triggered:
+            if tr.win is not None:
+                rate, t_us, self_us = tr.win
+            else:
+                rate = self.bus.generation(tr.topic) / since_boot_s
+                t_us, self_us = _mean_us(tr.incl_ns, tr.n), _mean_us(tr.self_ns, tr.n)
+            out.append(ModuleLoopStats(tr.module.NAME, tr.topic, math.nan, rate, self.bus.generation(tr.topic),
+                                       t_us, self_us, tr.max_ns / 1000.0, 0, 0, tr.module.errors))
+        return LoopStats(now, window_s, self.ticks, busy_us / 1e6, self.late, self.sample_every, tuple(out))
 
     def next_due_us(self) -> int:
         due = [s.next_us for s in self._scheduled if s.period_us]
@@ -147,15 +333,6 @@ class Autopilot:
             if m.NAME == name:
                 return m
         raise KeyError(name)
-
-    def run_realtime(self, should_stop: Callable[[], bool] = lambda: False) -> None:
-        """Hardware runner: sleep until the next module is due. Sleeping belongs here, in the
-        runner, never in a module."""
-        while not should_stop():
-            delay = (self.next_due_us() - self.clock.now_us()) / 1e6
-            if delay > 0:
-                time.sleep(min(delay, 0.01))
-            self.tick()
 
 
 def module_graph(module_types: Iterable[type[Module]]) -> list[tuple[str, str, str]]:

@@ -1,6 +1,7 @@
 """The standard module set, in run order. One list for SIL, HIL and the Pi.
 
-Scheduled modules run in list order within a tick (commander first, so the mode flags are fresh;
+Scheduled modules run in list order within a tick (health monitor and commander first, so device
+health and the mode flags are fresh;
 then the estimators, whose publications trigger the control chain). Triggered modules run in list
 order on their topic: the setpoint producers on ``vehicle_local_position`` (flight-mode manager,
 navigator) come before the position controller that consumes their output.
@@ -14,6 +15,7 @@ from mavfc.modules.att_control import AttControlModule
 from mavfc.modules.base import Module
 from mavfc.modules.commander import CommanderModule
 from mavfc.modules.flight_mode_manager import FlightModeManagerModule
+from mavfc.modules.health import HealthModule
 from mavfc.modules.imu import ImuModule
 from mavfc.modules.land_detector import LandDetectorModule
 from mavfc.modules.mixer import MixerModule
@@ -35,7 +37,9 @@ def flight_modules(feedback: str = "sensors") -> list[type[Module]]:
     on the vehicle."""
     if feedback not in FEEDBACKS:
         raise ValueError(f"feedback must be one of {FEEDBACKS}, got {feedback!r}")
-    mods: list[type[Module]] = [CommanderModule, LandDetectorModule, SensorsModule, TruthEstimatorModule]
+    # health before the commander: its pre-arm checks see this tick's device health
+    mods: list[type[Module]] = [HealthModule, CommanderModule, LandDetectorModule, SensorsModule,
+                                TruthEstimatorModule]
     if feedback in ("sensors", "estimator"):
         mods += [ImuModule, AhrsModule]
     if feedback == "estimator":

@@ -34,18 +34,31 @@ class SilConfig:
     wind_gust_sigma_m_s: float = 0.0
 
 
+def make_simulator(cfg: SilConfig) -> Simulator:
+    """The plant and sensor models a :class:`SilConfig` describes (shared by ``Sil`` and ``mavfc sil``)."""
+    if cfg.physics_hz % cfg.rate_hz:
+        raise ValueError(f"physics rate {cfg.physics_hz} Hz must be a multiple of the control rate "
+                         f"{cfg.rate_hz} Hz (lockstep needs an integer ratio)")
+    lat, lon, alt = cfg.home
+    return Simulator(SimulatorConfig(
+        physics_hz=cfg.physics_hz, imu_hz=cfg.rate_hz, seed=cfg.seed, integrator=cfg.integrator,
+        sensor_noise=cfg.feedback != "truth", home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+        wind_ned_m_s=cfg.wind_ned_m_s, wind_gust_sigma_m_s=cfg.wind_gust_sigma_m_s))
+
+
+def site_params(sim: Simulator) -> dict[str, float]:
+    """What an operator sets for the flying site: the simulated field's declination."""
+    return {"ATT_MAG_DECL": sim.params.mag.declination_deg}
+
+
 class Sil:
+    """The flight stack on the simulator, nothing else (experiments, benchmarks, module tests).
+    ``mavfc sil`` is the vehicle app (:mod:`mavfc.app`) on the same simulator instead."""
+
     def __init__(self, cfg: SilConfig | None = None, extra_modules: Sequence[type[Module]] = (),
                  peer_clock: Clock | None = None, params: ParamRegistry | None = None) -> None:
         self.cfg = cfg = cfg or SilConfig()
-        if cfg.physics_hz % cfg.rate_hz:
-            raise ValueError(f"physics rate {cfg.physics_hz} Hz must be a multiple of the control rate "
-                             f"{cfg.rate_hz} Hz (lockstep needs an integer ratio)")
-        lat, lon, alt = cfg.home
-        self.sim = Simulator(SimulatorConfig(
-            physics_hz=cfg.physics_hz, imu_hz=cfg.rate_hz, seed=cfg.seed, integrator=cfg.integrator,
-            sensor_noise=cfg.feedback != "truth", home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
-            wind_ned_m_s=cfg.wind_ned_m_s, wind_gust_sigma_m_s=cfg.wind_gust_sigma_m_s))
+        self.sim = make_simulator(cfg)
         self.clock = LockstepClock()
         self._modules = [*flight_modules(cfg.feedback), *extra_modules]
         self._peer_clock = peer_clock
@@ -54,9 +67,8 @@ class Sil:
 
     def _boot(self, params: ParamRegistry | None) -> None:
         cfg = self.cfg
-        # What an operator sets for the flying site: the simulated field's declination.
-        site = {"ATT_MAG_DECL": self.sim.params.mag.declination_deg}
-        overrides = {"IMU_RATE_HZ": cfg.rate_hz, **feedback_overrides(cfg.feedback), **site, **cfg.params}
+        overrides = {"IMU_RATE_HZ": cfg.rate_hz, **feedback_overrides(cfg.feedback), **site_params(self.sim),
+                     **cfg.params}
         self.ap = Autopilot(self.sim.hal(), self.clock, self._modules, params=params, profile=cfg.profile,
                             param_overrides=overrides, peer_clock=self._peer_clock)
         self.bus = self.ap.bus

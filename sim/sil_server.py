@@ -10,32 +10,37 @@ MAVLink on PX4 SITL's ports so QGroundControl and MAVSDK connect as they would t
   atomically on every change, so it survives a restart or a PREFLIGHT_REBOOT_SHUTDOWN.
 * The simulator publishes its ground truth as SIM_STATE from its own component id on every link
   (50 Hz on the wall clock), so any client can judge the autopilot's estimate.
+
+A thin composition: the vehicle app (:mod:`mavfc.app`: boot, parameter file, mission store,
+reboot, shutdown, lockstep pacing) on the simulator's HAL. Only what is simulator-specific lives
+here: the plant, SIM_STATE, the PX4 SITL port plan and the options.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import signal
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
-from mavfc.clock import WallClock
+from mavfc.app.runner import run_app, run_lockstep
+from mavfc.app.vehicle import AppConfig, VehicleApp
+from mavfc.bus import Bus
+from mavfc.clock import LockstepClock, WallClock
 from mavfc.frames import euler_from_q, local_ned_to_global, q_rotate_inv
+from mavfc.loop import Autopilot
 from mavfc.mavlink_dialect import mavlink as M
-from mavfc.modules.mavlink.mission_proto import MissionProtocol
-from mavfc.modules.mavlink.module import MavlinkConfig, SerialLinkSpec, make_mavlink_module, sitl_links
-from mavfc.msgs import CommandResult
-from mavfc.params import ParamRegistry
-from mavfc.stack import FEEDBACKS, flight_modules
+from mavfc.modules.mavlink.module import SerialLinkSpec, sitl_links
+from mavfc.stack import FEEDBACKS
 
-from .sil import Sil, SilConfig
+from .sil import SilConfig, make_simulator, site_params
+from .sitl import Simulator
 
 SIM_COMPID = 51  # MAV_COMP_ID_USER27: the simulator's own component (not the autopilot's 1)
 SIM_STATE_HZ = 50.0
 GRAVITY = 9.80665
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)
 
 
 def register_sil(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -80,14 +85,15 @@ def parse_serial(text: str) -> SerialLinkSpec:
     return SerialLinkSpec(dev, int(baud))
 
 
-def sim_state_message(sil: Sil) -> Any:
-    s = sil.sim.state
+def sim_state_message(sim: Simulator) -> Any:
+    """SIM_STATE: the simulator's ground truth, for any client to judge the estimate against."""
+    s = sim.state
     q = s.q_wxyz
     roll, pitch, yaw = euler_from_q(q)
-    a = sil.sim.dynamics.last_accel_ned
+    a = sim.dynamics.last_accel_ned
     fx, fy, fz = q_rotate_inv(q, (a[0], a[1], a[2] - GRAVITY))  # specific force, body FRD
-    lat0, lon0, alt0 = sil.cfg.home
-    lat, lon, alt = local_ned_to_global(s.position_ned, lat0, lon0, alt0)
+    c = sim.config
+    lat, lon, alt = local_ned_to_global(s.position_ned, c.home_lat_deg, c.home_lon_deg, c.home_alt_m)
     vn, ve, vd = s.velocity_ned
     p, qr, r = s.rates_frd
     return M.MAVLink_sim_state_message(
@@ -96,7 +102,10 @@ def sim_state_message(sil: Sil) -> Any:
 
 
 class SilServer:
-    """Owns the Sil, the MAVLink links and the pacing. ``step()`` is one control tick."""
+    """The vehicle app on the simulator's HAL, plus SIM_STATE. ``step()`` is one control tick.
+
+    ``server.sil`` is the server itself (``.ap``, ``.bus``, ``.sim``, ``.cfg``), the shape tests
+    and tools used before the app moved into :mod:`mavfc.app`."""
 
     def __init__(self, instance: int = 0, speed: float = 1.0, home: tuple[float, float, float] | None = None,
                  seed: int | None = None, serial: list[SerialLinkSpec] | None = None,
@@ -104,72 +113,70 @@ class SilServer:
                  feedback: str = "estimator", host: str = "127.0.0.1", links: tuple[Any, ...] | None = None) -> None:
         self.instance = instance
         self.speed = speed
-        self.state_dir = Path(state_dir) if state_dir is not None else Path(".mavfc") / f"instance{instance}"
-        self.state_dir.mkdir(parents=True, exist_ok=True)
-        self.param_file = Path(param_file) if param_file is not None else self.state_dir / "params.txt"
+        self.cfg = SilConfig(rate_hz=rate_hz, seed=instance if seed is None else seed, feedback=feedback,
+                             home=home or DEFAULT_HOME)
+        self.sim = make_simulator(self.cfg)
+        self.clock = LockstepClock()
         self.wall = WallClock()
         specs = links if links is not None else (*sitl_links(instance, host), *(serial or []))
-        mission_factory = MissionProtocol.factory(storage_path=self.state_dir / "mission.json")
-        self.mav_type = make_mavlink_module(MavlinkConfig(links=tuple(specs), wall_clock=self.wall,
-                                                          mission_factory=mission_factory))
-        cfg = SilConfig(rate_hz=rate_hz, seed=instance if seed is None else seed, feedback=feedback,
-                        home=home or (47.397742, 8.545594, 488.0), params={"MAV_SYS_ID": instance + 1})
-        self.cfg = cfg
-        self.sil = Sil(cfg, extra_modules=[self.mav_type], peer_clock=self.wall, params=self._load_params())
-        self._after_boot()
+        self.app = VehicleApp(
+            AppConfig(sysid=instance + 1, rate_hz=rate_hz,
+                      state_dir=Path(state_dir) if state_dir is not None else Path(".mavfc") / f"instance{instance}",
+                      param_file=Path(param_file) if param_file is not None else None, links=tuple(specs),
+                      feedback=feedback, param_overrides=site_params(self.sim), name="mavfc sil"),
+            self.sim.hal(), self.clock, peer_clock=self.wall, wall=self.wall)
+        self.state_dir = self.app.state_dir
+        self.param_file = self.app.param_file
         self._next_sim_state = 0
-        self.reboots = 0
 
-    # ------------------------------------------------------------------ boot / reboot
-    def _load_params(self) -> ParamRegistry:
-        reg = ParamRegistry()
-        for m in [*flight_modules(self.cfg.feedback), self.mav_type]:
-            reg.declare(m.PARAMS)
-        if self.param_file.exists():
-            for problem in reg.load(self.param_file):
-                print(f"mavfc sil: {self.param_file}: {problem}", file=sys.stderr)
-        return reg
+    # what callers used to reach through the in-process Sil
+    @property
+    def sil(self) -> SilServer:
+        return self
 
-    def _after_boot(self) -> None:
-        self.sil.ap.params.autosave_path = self.param_file
-        self.mav = self.sil.ap.module("mavlink")
-        self._acks = self.sil.bus.subscription("vehicle_command_ack")
-        self._reboot_at_us = -1
+    @property
+    def ap(self) -> Autopilot:
+        return self.app.ap
+
+    @property
+    def bus(self) -> Bus:
+        return self.app.bus
+
+    @property
+    def mav(self) -> Any:
+        return self.app.mav
+
+    @property
+    def reboots(self) -> int:
+        return self.app.reboots
+
+    @property
+    def t_s(self) -> float:
+        return self.clock.now_us() * 1e-6
 
     def reboot(self) -> None:
-        self.sil.reboot(self._load_params())
-        self._after_boot()
-        self.reboots += 1
+        self.app.reboot()
 
     # ------------------------------------------------------------------ running
-    def step(self) -> None:
-        self.sil.step()
+    def _send_sim_state(self) -> None:
         now_wall = self.wall.now_us()
         if now_wall >= self._next_sim_state:
             self._next_sim_state = now_wall + int(1e6 / SIM_STATE_HZ)
-            self.mav.send_from(SIM_COMPID, sim_state_message(self.sil))
-        for ack in self._acks.drain():
-            if ack.command == 246 and ack.result == CommandResult.ACCEPTED:
-                self._reboot_at_us = now_wall + 300_000  # let the ACK go out first
-        if 0 <= self._reboot_at_us <= now_wall:
-            self.reboot()
+            self.app.mav.send_from(SIM_COMPID, sim_state_message(self.sim))
+
+    def step(self) -> None:
+        t = self.clock.now_us() + self.app.period_us
+        self.sim.step_to(t)
+        self.clock.set_us(t)
+        self.app.step()
+        self._send_sim_state()
 
     def run(self, duration_s: float | None = None, should_stop: Any = lambda: False) -> None:
-        t0_wall = time.monotonic()
-        t0_sim = self.sil.t_s
-        speed = self.speed
-        while not should_stop():
-            self.step()
-            sim_elapsed = self.sil.t_s - t0_sim
-            if duration_s is not None and sim_elapsed >= duration_s:
-                break
-            if speed != math.inf:
-                ahead = t0_wall + sim_elapsed / speed - time.monotonic()
-                if ahead > 0.002:
-                    time.sleep(ahead)
+        run_lockstep(self.app, self.clock, self.sim.step_to, speed=self.speed, duration_s=duration_s,
+                     should_stop=should_stop, after_step=self._send_sim_state)
 
     def close(self) -> None:
-        self.mav.close()
+        self.app.shutdown()
 
 
 def cmd_sil(args: argparse.Namespace) -> int:
@@ -177,12 +184,12 @@ def cmd_sil(args: argparse.Namespace) -> int:
         speed = parse_speed(args.speed)
         home = parse_home(args.home)
         serial = [parse_serial(s) for s in args.serial]
-    except ValueError as exc:
+        server = SilServer(args.instance, speed, home, args.seed, serial,
+                           Path(args.state_dir) if args.state_dir else None,
+                           Path(args.param_file) if args.param_file else None, args.rate, args.feedback, args.host)
+    except (ValueError, OSError) as exc:  # a bad option, a port already in use
         print(f"mavfc sil: {exc}", file=sys.stderr)
         return 2
-    server = SilServer(args.instance, speed, home, args.seed, serial,
-                       Path(args.state_dir) if args.state_dir else None,
-                       Path(args.param_file) if args.param_file else None, args.rate, args.feedback, args.host)
     n = args.instance
     api = 14540 + n if n <= 9 else 14549
     print(f"mavfc sil: instance {n}, sysid {n + 1}, speed {args.speed}, home {home}, state in {server.state_dir}")
@@ -191,15 +198,5 @@ def cmd_sil(args: argparse.Namespace) -> int:
     for s in serial:
         print(f"  serial: {s.device} at {s.baud} baud")
     sys.stdout.flush()
-    stop = {"flag": False}
-
-    def on_signal(signum: int, frame: Any) -> None:
-        stop["flag"] = True
-
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
-    try:
-        server.run(args.duration, lambda: stop["flag"])
-    finally:
-        server.close()
+    run_app(server.app, lambda stop: server.run(args.duration, stop))
     return 0

@@ -36,6 +36,7 @@ from mavfc.hal.base import (
     MagSample,
     TruthState,
 )
+from mavfc.msgs import DeviceHealth
 
 from .dynamics import Dynamics, QuadState, Wind, rotor_power_w
 from .sensors import BaroModel, BatteryModel, GpsModel, ImuModel, MagModel
@@ -47,6 +48,7 @@ T = TypeVar("T")
 
 US_PER_S = 1_000_000
 _ZERO4: Vec4 = (0.0, 0.0, 0.0, 0.0)
+_SIM_HEALTH = tuple(DeviceHealth(name, "sim", True, True, True) for name in ("imu", "mag", "baro", "gps", "motors"))
 
 
 @dataclass(frozen=True)
@@ -174,7 +176,8 @@ class Simulator:
         self._bat_src: _LatestSource[BatterySample] = _LatestSource()
         self._truth_src = _TruthSource(self)
         self._hal = Hal(imu=self._imu_src, mag=self._mag_src, baro=self._baro_src, gps=self._gps_src,
-                        truth=self._truth_src, battery=self._bat_src, motors=_MotorSink(self))
+                        truth=self._truth_src, battery=self._bat_src, motors=_MotorSink(self),
+                        health=self.health)
 
         self._t_us = 0
         self._cmd: Vec4 = _ZERO4
@@ -190,6 +193,11 @@ class Simulator:
     def hal(self) -> Hal:
         """The HAL this simulator implements (the same object on every call)."""
         return self._hal
+
+    def health(self) -> tuple[DeviceHealth, ...]:
+        """The HAL's health callable: every simulated device is present and healthy (the models
+        cannot fail; fault injection belongs to the chip emulators)."""
+        return _SIM_HEALTH
 
     def set_motors(self, control: Sequence[float], armed: bool) -> None:
         """Per-motor normalised thrust in [0, 1] (mixer order). Disarmed -> every command 0, so the
