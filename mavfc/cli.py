@@ -1,6 +1,7 @@
-"""The ``mavfc`` command. Subcommands are plugins found through the ``mavfc.commands`` entry-point
-group: the simulator package contributes ``sil``, ``experiment`` and ``bench``, so the autopilot
-itself never imports the simulator and a Pi install without it simply lacks those commands.
+"""The ``mavfc`` command. ``params`` and ``run`` (the vehicle on the Pi's drivers) are built in;
+the other subcommands are plugins found through the ``mavfc.commands`` entry-point group: the
+simulator package contributes ``sil``, ``experiment`` and ``bench``, so the autopilot itself never
+imports the simulator and a Pi install without it simply lacks those commands.
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ import argparse
 import sys
 from importlib.metadata import entry_points
 
+from mavfc.app.command import register_run
 from mavfc.params import ParamRegistry
 
 
@@ -19,6 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     params = sub.add_parser("params", help="list the parameters (name, default, range, unit, description)")
     params.add_argument("--markdown", action="store_true", help="print a Markdown table")
     params.set_defaults(func=_cmd_params)
+    register_run(sub)
     for ep in sorted(entry_points(group="mavfc.commands"), key=lambda e: e.name):
         try:
             register = ep.load()

@@ -25,21 +25,18 @@ from pathlib import Path
 from typing import Any
 
 from mavfc.app.runner import run_app, run_lockstep
+from mavfc.app.sim_state import SIM_COMPID, SIM_STATE_HZ
+from mavfc.app.sim_state import sim_state_message as truth_message
 from mavfc.app.vehicle import AppConfig, VehicleApp
 from mavfc.bus import Bus
 from mavfc.clock import LockstepClock, WallClock
-from mavfc.frames import euler_from_q, local_ned_to_global, q_rotate_inv
 from mavfc.loop import Autopilot
-from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.module import SerialLinkSpec, sitl_links
 from mavfc.stack import FEEDBACKS
 
 from .sil import SilConfig, make_simulator, site_params
 from .sitl import Simulator
 
-SIM_COMPID = 51  # MAV_COMP_ID_USER27: the simulator's own component (not the autopilot's 1)
-SIM_STATE_HZ = 50.0
-GRAVITY = 9.80665
 DEFAULT_HOME = (47.397742, 8.545594, 488.0)
 
 
@@ -87,18 +84,7 @@ def parse_serial(text: str) -> SerialLinkSpec:
 
 def sim_state_message(sim: Simulator) -> Any:
     """SIM_STATE: the simulator's ground truth, for any client to judge the estimate against."""
-    s = sim.state
-    q = s.q_wxyz
-    roll, pitch, yaw = euler_from_q(q)
-    a = sim.dynamics.last_accel_ned
-    fx, fy, fz = q_rotate_inv(q, (a[0], a[1], a[2] - GRAVITY))  # specific force, body FRD
-    c = sim.config
-    lat, lon, alt = local_ned_to_global(s.position_ned, c.home_lat_deg, c.home_lon_deg, c.home_alt_m)
-    vn, ve, vd = s.velocity_ned
-    p, qr, r = s.rates_frd
-    return M.MAVLink_sim_state_message(
-        q[0], q[1], q[2], q[3], roll, pitch, yaw, fx, fy, fz, p, qr, r, lat, lon, alt, 0.0, 0.0, vn, ve, vd,
-        int(round(lat * 1e7)), int(round(lon * 1e7)))
+    return truth_message(sim.truth())
 
 
 class SilServer:

@@ -1,0 +1,213 @@
+"""``mavfc run --config FILE.toml [--emulate]``: the vehicle app on the Pi's drivers.
+
+On hardware the drivers open ``smbus2.SMBus`` and ``serial.Serial`` and the app runs on the
+monotonic clock. With ``--emulate`` the very same drivers (same I2C transactions, same PWM
+writes) talk to chip emulators fed by the simulator's physics, advanced in lockstep; the
+emulation is found through the ``mavfc.emulators`` entry point (name ``chips``), so ``mavfc``
+never imports the simulator and a Pi install without it refuses ``--emulate`` with what to install.
+
+Boot: read the file (errors name file and key, exit 2), build the HAL (each device's probe result
+is printed; a missing IMU or PWM board stops the boot, exit 2; a missing optional sensor is a
+warning and an unhealthy device, which the pre-arm checks then name), boot the app, run until
+SIGINT/SIGTERM, then motors to the disarmed pulse.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from collections.abc import Callable
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Any, Protocol, TextIO
+
+from mavfc.clock import Clock, LockstepClock, MonotonicClock, WallClock
+from mavfc.hal.base import Hal
+from mavfc.hal.config import HardwareConfig
+
+from .config import ConfigError, VehicleConfig
+from .runner import StopFn, run_app, run_lockstep, run_realtime
+from .sim_state import SIM_COMPID, SIM_STATE_HZ, sim_state_message
+from .vehicle import AppConfig, VehicleApp
+
+EMULATOR_GROUP = "mavfc.emulators"
+EMULATOR_NAME = "chips"
+SIM_DISTRIBUTION = "mavfc-sim"  # what provides the emulators (the packaging engineer's name for it)
+DEFAULT_HOME = (47.397742, 8.545594, 488.0)
+REQUIRED = ("imu", "motors")  # without these the vehicle cannot fly: a failed probe stops the boot
+
+
+class BootError(Exception):
+    """The vehicle cannot boot; the message is ready to print (``mavfc run`` exits 2)."""
+
+
+class Emulation(Protocol):
+    """What ``make_emulation(hw, *, seed, home, rate_hz)`` returns (``sim/chips/emulation.py``)."""
+
+    def open_i2c(self, bus: int) -> Any: ...
+
+    def open_serial(self, device: str, baud: int) -> Any: ...
+
+    def step_to(self, t_us: int) -> None: ...
+
+    def truth(self) -> Any: ...
+
+
+EmulationFactory = Callable[..., Emulation]
+HalBuilder = Callable[..., Hal]  # build_pi_hal(hw, *, open_i2c, open_serial, clock) -> Hal
+
+
+def find_emulation() -> EmulationFactory | None:
+    """The ``chips`` factory of the ``mavfc.emulators`` entry-point group, or None if not installed."""
+    for ep in entry_points(group=EMULATOR_GROUP):
+        if ep.name == EMULATOR_NAME:
+            try:
+                return ep.load()  # type: ignore[no-any-return]
+            except ImportError:
+                return None
+    return None
+
+
+def emulation_refused() -> str:
+    return f"mavfc run --emulate needs the simulator: pip install {SIM_DISTRIBUTION}"
+
+
+def _pi_hal_builder() -> HalBuilder:
+    try:
+        from mavfc.hal.pi import build_pi_hal
+    except ImportError as exc:
+        raise BootError(f"the Raspberry Pi HAL is not available in this install ({exc})") from None
+    return build_pi_hal  # type: ignore[no-any-return]
+
+
+def _driver_error_types() -> tuple[type[BaseException], ...]:
+    try:
+        from mavfc.drivers.base import DriverError
+    except ImportError:
+        return ()
+    return (DriverError,)
+
+
+def _open_i2c(bus: int) -> Any:
+    import smbus2
+
+    return smbus2.SMBus(bus)
+
+
+def _open_serial(device: str, baud: int) -> Any:
+    import serial
+
+    return serial.Serial(device, baud, timeout=0)
+
+
+def build_hal(cfg: VehicleConfig, *, open_i2c: Callable[[int], Any], open_serial: Callable[[str, int], Any],
+              clock: Clock, build: HalBuilder | None = None, out: TextIO = sys.stdout) -> Hal:
+    """The HAL the file describes, with each device's probe result printed. Raises BootError."""
+    builder = build if build is not None else _pi_hal_builder()
+    try:
+        hal = builder(cfg.hardware, open_i2c=open_i2c, open_serial=open_serial, clock=clock)
+    except _driver_error_types() as exc:
+        raise BootError(f"{cfg.source}: {exc}") from None
+    except OSError as exc:
+        hint = " (is I2C enabled? sudo raspi-config -> Interface Options -> I2C)" if "i2c" in str(exc).lower() else ""
+        raise BootError(f"{cfg.source}: {exc}{hint}") from None
+    devices = tuple(hal.health()) if hal.health is not None else ()
+    failed_required = []
+    for d in devices:
+        state = "ok" if d.present and d.healthy else f"FAILED ({d.reason or 'not responding'})"
+        print(f"  probe {d.name:7s} {d.chip:10s} {state}", file=out)
+        if not (d.present and d.healthy):
+            if d.name in REQUIRED:
+                failed_required.append(f"{d.name} ({d.chip}): {d.reason or 'not responding'}")
+            else:
+                print(f"mavfc run: warning: {d.name} ({d.chip}) failed its probe: {d.reason or 'not responding'}; "
+                      "flying without it is refused by the pre-arm checks that need it", file=sys.stderr)
+    missing = [n for n in REQUIRED if getattr(hal, n) is None]
+    if failed_required or missing:
+        if hal.shutdown is not None:
+            hal.shutdown()
+        what = "; ".join(failed_required + [f"{n}: absent from the HAL" for n in missing])
+        raise BootError(f"{cfg.source}: required device failed: {what}")
+    return hal
+
+
+class VehicleRun:
+    """A booted ``mavfc run``: the HAL, the app, and (with an emulation) the lockstep plant."""
+
+    def __init__(self, cfg: VehicleConfig, *, emulation_factory: EmulationFactory | None = None,
+                 speed: float = 1.0, seed: int = 0, home: tuple[float, float, float] = DEFAULT_HOME,
+                 state_dir: Path | None = None, build: HalBuilder | None = None, out: TextIO = sys.stdout) -> None:
+        self.cfg = cfg
+        self.speed = speed
+        self.emu: Emulation | None = None
+        clock: Clock
+        if emulation_factory is not None:
+            self.emu = emulation_factory(cfg.hardware, seed=seed, home=home, rate_hz=cfg.rate_hz)
+            clock = self.lockstep = LockstepClock()
+            peer: Clock = WallClock()  # peer timeouts stay real at any --speed
+            open_i2c, open_serial = self.emu.open_i2c, self.emu.open_serial
+        else:
+            clock = peer = MonotonicClock()
+            open_i2c, open_serial = _open_i2c, _open_serial
+        self.clock = clock
+        self.wall = peer
+        print(f"mavfc run: {cfg.source}: sysid {cfg.sysid}, {cfg.rate_hz} Hz"
+              + (f", emulated chips, speed {speed:g}" if self.emu is not None else ""), file=out)
+        self.hal = build_hal(cfg, open_i2c=open_i2c, open_serial=open_serial, clock=clock, build=build, out=out)
+        sd = state_dir if state_dir is not None else (cfg.state_dir / "emulated" if self.emu else cfg.state_dir)
+        app_cfg = AppConfig(sysid=cfg.sysid, rate_hz=cfg.rate_hz, state_dir=sd,
+                            param_file=cfg.param_file if state_dir is None and self.emu is None else None,
+                            log_dir=cfg.log_dir, links=cfg.links, feedback="estimator",
+                            param_defaults=cfg.params, name="mavfc run")
+        try:
+            self.app = VehicleApp(app_cfg, self.hal, clock, peer_clock=None if self.emu is None else peer,
+                                  wall=peer)
+        except ValueError as exc:  # a [params] entry the declarations refuse
+            if self.hal.shutdown is not None:
+                self.hal.shutdown()
+            raise ConfigError(f"{cfg.source}: [params] {exc}") from None
+        except OSError as exc:  # a link that cannot open (port in use)
+            if self.hal.shutdown is not None:
+                self.hal.shutdown()
+            raise BootError(f"{cfg.source}: [[link]]: {exc}") from None
+        for link in self.app.mav.links:
+            print(f"  link    {link.describe()}", file=out)
+        print(f"  state in {self.app.state_dir}", file=out)
+        out.flush()
+        self._next_truth_us = 0
+
+    def _send_truth(self) -> None:
+        if self.emu is None:
+            return
+        now = self.wall.now_us()
+        if now >= self._next_truth_us:
+            self._next_truth_us = now + int(1e6 / SIM_STATE_HZ)
+            self.app.mav.send_from(SIM_COMPID, sim_state_message(self.emu.truth()))
+
+    def run(self, duration_s: float | None = None, should_stop: StopFn = lambda: False) -> None:
+        if self.emu is not None:
+            run_lockstep(self.app, self.lockstep, self.emu.step_to, speed=self.speed, duration_s=duration_s,
+                         should_stop=should_stop, after_step=self._send_truth)
+        else:
+            run_realtime(self.app, should_stop, duration_s)
+
+    def close(self) -> None:
+        self.app.shutdown()
+
+
+def run_vehicle(cfg: VehicleConfig, *, emulation_factory: EmulationFactory | None = None, speed: float = 1.0,
+                duration_s: float | None = None, should_stop: StopFn | None = None, **kwargs: Any) -> VehicleRun:
+    """Boot and run until a signal, ``should_stop()`` or ``duration_s``; the safe state on every exit.
+    Returns the (shut down) run for inspection."""
+    vr = VehicleRun(cfg, emulation_factory=emulation_factory, speed=speed, **kwargs)
+    run_app(vr.app, lambda stop: vr.run(duration_s, stop), should_stop)
+    return vr
+
+
+def with_links(cfg: VehicleConfig, links: tuple[Any, ...]) -> VehicleConfig:
+    """The same vehicle on other links (tests on free ports)."""
+    return dataclasses.replace(cfg, links=links)
+
+
+__all__ = ["BootError", "Emulation", "HardwareConfig", "VehicleRun", "build_hal", "find_emulation", "run_vehicle",
+           "with_links"]
