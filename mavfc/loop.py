@@ -123,8 +123,7 @@ class Autopilot:
         self._timed: dict[Callable[[], None], Callable[[], None]] = {}  # plain trigger -> timed wrapper
         self._trigger_topics: list[str] = []
         self._child_ns = 0  # time spent in timed triggered modules below the current one (sampled ticks)
-        self.sample_every = SAMPLE_EVERY
-        self._countdown = SAMPLE_EVERY
+        self._sample_every = self._countdown = SAMPLE_EVERY
         self.ticks = 0
         self.late = 0  # counted by a real-time runner
         self._boot_us = self._window_start_us = clock.now_us()
@@ -255,9 +254,18 @@ class Autopilot:
                     s.skipped += (now - s.next_us) // s.period_us + 1
                     s.next_us = now + s.period_us
 
+    @property
+    def sample_every(self) -> int:
+        """Time the triggered modules on one tick in this many (0: never)."""
+        return self._sample_every
+
+    @sample_every.setter
+    def sample_every(self, every: int) -> None:
+        self._sample_every = self._countdown = max(0, int(every))
+
     def _sampled_tick(self, now: int) -> None:
         """The same tick with every triggered module timed (self time of scheduled runs too)."""
-        self._countdown = self.sample_every
+        self._countdown = self._sample_every
         bus, timed = self.bus, self._timed
         plain = {}
         for name in self._trigger_topics:

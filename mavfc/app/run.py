@@ -101,8 +101,9 @@ def _open_serial(device: str, baud: int) -> Any:
 
 
 def build_hal(cfg: VehicleConfig, *, open_i2c: Callable[[int], Any], open_serial: Callable[[str, int], Any],
-              clock: Clock, build: HalBuilder | None = None, out: TextIO = sys.stdout) -> Hal:
+              clock: Clock, build: HalBuilder | None = None, out: TextIO | None = None) -> Hal:
     """The HAL the file describes, with each device's probe result printed. Raises BootError."""
+    out = out if out is not None else sys.stdout
     builder = build if build is not None else _pi_hal_builder()
     try:
         hal = builder(cfg.hardware, open_i2c=open_i2c, open_serial=open_serial, clock=clock)
@@ -136,7 +137,8 @@ class VehicleRun:
 
     def __init__(self, cfg: VehicleConfig, *, emulation_factory: EmulationFactory | None = None,
                  speed: float = 1.0, seed: int = 0, home: tuple[float, float, float] = DEFAULT_HOME,
-                 state_dir: Path | None = None, build: HalBuilder | None = None, out: TextIO = sys.stdout) -> None:
+                 state_dir: Path | None = None, build: HalBuilder | None = None, out: TextIO | None = None) -> None:
+        out = out if out is not None else sys.stdout
         self.cfg = cfg
         self.speed = speed
         self.emu: Emulation | None = None
