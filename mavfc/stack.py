@@ -1,10 +1,10 @@
 """The standard module set, in run order. One list for SIL, HIL and the Pi.
 
 Scheduled modules run in list order within a tick (health monitor and commander first, so device
-health and the mode flags are fresh;
-then the estimators, whose publications trigger the control chain). Triggered modules run in list
-order on their topic: the setpoint producers on ``vehicle_local_position`` (flight-mode manager,
-navigator) come before the position controller that consumes their output.
+health and the mode flags are fresh; then the estimators, whose publications trigger the control
+chain). Triggered modules run in list order on their topic: the setpoint producers on
+``vehicle_local_position`` (flight-mode manager, navigator) come before the position controller
+that consumes their output.
 """
 
 from __future__ import annotations

@@ -145,7 +145,10 @@ class VehicleRun:
         clock: Clock
         if emulation_factory is not None:
             self.emu = emulation_factory(cfg.hardware, seed=seed, home=home, rate_hz=cfg.rate_hz)
-            clock = self.lockstep = LockstepClock()
+            # The emulated chips sample on the emulation's own lockstep clock as the physics steps;
+            # the drivers and the app must read that same clock (else a fresh one).
+            emu_clock = getattr(self.emu, "clock", None)
+            clock = self.lockstep = emu_clock if isinstance(emu_clock, LockstepClock) else LockstepClock()
             peer: Clock = WallClock()  # peer timeouts stay real at any --speed
             open_i2c, open_serial = self.emu.open_i2c, self.emu.open_serial
         else:
