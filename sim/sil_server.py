@@ -24,9 +24,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mavfc.app.ground_truth import SIM_COMPID, SIM_STATE_HZ
+from mavfc.app.ground_truth import sim_state_message as truth_message
 from mavfc.app.runner import run_app, run_lockstep
-from mavfc.app.sim_state import SIM_COMPID, SIM_STATE_HZ
-from mavfc.app.sim_state import sim_state_message as truth_message
 from mavfc.app.vehicle import AppConfig, VehicleApp
 from mavfc.bus import Bus
 from mavfc.clock import LockstepClock, WallClock

@@ -26,8 +26,8 @@ from mavfc.hal.base import Hal
 from mavfc.hal.config import HardwareConfig
 
 from .config import ConfigError, VehicleConfig
+from .ground_truth import SIM_COMPID, SIM_STATE_HZ, sim_state_message
 from .runner import StopFn, run_app, run_lockstep, run_realtime
-from .sim_state import SIM_COMPID, SIM_STATE_HZ, sim_state_message
 from .vehicle import AppConfig, VehicleApp
 
 EMULATOR_GROUP = "mavfc.emulators"
