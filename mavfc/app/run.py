@@ -24,6 +24,7 @@ from typing import Any, Protocol, TextIO
 from mavfc.clock import Clock, LockstepClock, MonotonicClock, WallClock
 from mavfc.hal.base import Hal
 from mavfc.hal.config import HardwareConfig
+from mavfc.loop import format_loop_stats
 
 from .config import ConfigError, VehicleConfig
 from .ground_truth import SIM_COMPID, SIM_STATE_HZ, sim_state_message
@@ -199,13 +200,19 @@ class VehicleRun:
     def close(self) -> None:
         self.app.shutdown()
 
+    def summary(self) -> str:
+        return format_loop_stats(self.app.ap.loop_stats())
+
 
 def run_vehicle(cfg: VehicleConfig, *, emulation_factory: EmulationFactory | None = None, speed: float = 1.0,
                 duration_s: float | None = None, should_stop: StopFn | None = None, **kwargs: Any) -> VehicleRun:
     """Boot and run until a signal, ``should_stop()`` or ``duration_s``; the safe state on every exit.
     Returns the (shut down) run for inspection."""
     vr = VehicleRun(cfg, emulation_factory=emulation_factory, speed=speed, **kwargs)
-    run_app(vr.app, lambda stop: vr.run(duration_s, stop), should_stop)
+    try:
+        run_app(vr.app, lambda stop: vr.run(duration_s, stop), should_stop)
+    finally:
+        print(vr.summary(), file=sys.stderr)
     return vr
 
 
