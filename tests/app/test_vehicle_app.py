@@ -131,3 +131,43 @@ def test_sigterm_stops_the_loop_and_shuts_down(tmp_path: Path) -> None:
     assert 0 < clock.now_us() < 60_000_000  # ended by the signal, not the duration
     assert rec.events.index("hal.shutdown") < rec.events.index("module closed")
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+class _Blocking(Module):
+    """Blocks the loop once, as a stuck bus transaction would."""
+
+    NAME = "blocking"
+    RATE_HZ = 250.0
+
+    def __init__(self, ctx) -> None:  # type: ignore[no-untyped-def]
+        super().__init__(ctx)
+        self.runs = 0
+
+    def run(self) -> None:
+        self.runs += 1
+        if self.runs == 10:
+            import time
+
+            time.sleep(0.03)  # 7 periods
+
+
+def test_realtime_runner_paces_on_the_monotonic_clock_and_counts_late_ticks(tmp_path: Path) -> None:
+    from mavfc.app.runner import run_realtime
+    from mavfc.clock import MonotonicClock
+
+    clock = MonotonicClock()
+    hal = Hal(motors=None)
+    app = VehicleApp(AppConfig(state_dir=tmp_path, rate_hz=250), hal, clock, extra_modules=[_Blocking])
+    run_app(app, lambda stop: run_realtime(app, stop, duration_s=0.3))
+    st = app.ap.loop_stats()
+    blocking = next(m for m in st.modules if m.name == "blocking")
+    assert 0.3e6 <= clock.now_us() < 2e6
+    assert st.late >= 1 and blocking.overruns == 1 and blocking.max_us >= 30_000
+    assert blocking.runs < 0.3 * 250 + 5  # paced: no burst to catch up after the stall
+
+
+def test_sil_refuses_a_rate_the_physics_cannot_lockstep(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    from mavfc.cli import main
+
+    assert main(["sil", "--rate", "300", "--state-dir", str(tmp_path)]) == 2
+    assert "must be a multiple of the control rate" in capsys.readouterr().err
