@@ -135,8 +135,9 @@ _HARDWARE: dict[str, tuple[type, dict[str, Check]]] = {
         "rate_hz": _number(0.1, 25.0)}),
     "pwm": (PwmConfig, {
         "chip": _one_of("pca9685"), "bus": _BUS, "address": _ADDRESS, "frequency_hz": _integer(24, 1526),
-        "channels": _channels, "min_us": _integer(500, 2500), "max_us": _integer(500, 2500),
-        "disarmed_us": _integer(0, 2500)}),
+        # the ranges of the PWM_MAIN_MIN/MAX/DIS parameters these become the defaults of
+        "channels": _channels, "min_us": _integer(800, 1400), "max_us": _integer(1600, 2200),
+        "disarmed_us": _integer(0, 2200)}),
 }
 
 _VEHICLE: dict[str, Check] = {"sysid": _integer(1, 254), "rate_hz": _divides_second(50, 1000),
@@ -207,8 +208,6 @@ def parse_config(text: str, source: str = "<string>", base_dir: Path | None = No
         if name in doc:
             hw[name] = cls(**_check_table(_table(doc, name, source), checks, source, f"[{name}]"))
     pwm = hw.get("pwm")
-    if pwm is not None and not pwm.min_us < pwm.max_us:
-        raise ConfigError(f"{source}: [pwm] max_us: expected more than min_us ({pwm.min_us}), got {pwm.max_us}")
     if pwm is not None and pwm.disarmed_us > pwm.min_us:
         raise ConfigError(f"{source}: [pwm] disarmed_us: expected at most min_us ({pwm.min_us}) so a disarmed "
                           f"ESC never spins, got {pwm.disarmed_us}")

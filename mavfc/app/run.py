@@ -36,6 +36,7 @@ EMULATOR_NAME = "chips"
 SIM_DISTRIBUTION = "mavfc-sim"  # what provides the emulators (the packaging engineer's name for it)
 DEFAULT_HOME = (47.397742, 8.545594, 488.0)
 REQUIRED = ("imu", "motors")  # without these the vehicle cannot fly: a failed probe stops the boot
+SLOW_TO_START = ("gps",)  # configured in the background after boot: not reporting yet is not a failure
 
 
 class BootError(Exception):
@@ -116,14 +117,19 @@ def build_hal(cfg: VehicleConfig, *, open_i2c: Callable[[int], Any], open_serial
     devices = tuple(hal.health()) if hal.health is not None else ()
     failed_required = []
     for d in devices:
-        state = "ok" if d.present and d.healthy else f"FAILED ({d.reason or 'not responding'})"
-        print(f"  probe {d.name:7s} {d.chip:10s} {state}", file=out)
-        if not (d.present and d.healthy):
+        reason = d.reason or "not responding"
+        if d.present and d.healthy:
+            state = "ok"
+        elif d.name in SLOW_TO_START and d.name not in REQUIRED:
+            state = f"starting ({reason})"  # a receiver is configured over seconds, on the run
+        else:
+            state = f"FAILED ({reason})"
             if d.name in REQUIRED:
-                failed_required.append(f"{d.name} ({d.chip}): {d.reason or 'not responding'}")
+                failed_required.append(f"{d.name} ({d.chip}): {reason}")
             else:
-                print(f"mavfc run: warning: {d.name} ({d.chip}) failed its probe: {d.reason or 'not responding'}; "
-                      "flying without it is refused by the pre-arm checks that need it", file=sys.stderr)
+                print(f"mavfc run: warning: {d.name} ({d.chip}) failed its probe: {reason}; "
+                      "the pre-arm checks refuse what needs it", file=sys.stderr)
+        print(f"  probe {d.name:7s} {d.chip:10s} {state}", file=out)
     missing = [n for n in REQUIRED if getattr(hal, n) is None]
     if failed_required or missing:
         if hal.shutdown is not None:
@@ -138,7 +144,10 @@ class VehicleRun:
 
     def __init__(self, cfg: VehicleConfig, *, emulation_factory: EmulationFactory | None = None,
                  speed: float = 1.0, seed: int = 0, home: tuple[float, float, float] = DEFAULT_HOME,
-                 state_dir: Path | None = None, build: HalBuilder | None = None, out: TextIO | None = None) -> None:
+                 state_dir: Path | None = None, build: HalBuilder | None = None, out: TextIO | None = None,
+                 feedback: str = "estimator") -> None:
+        """``feedback="sensors"`` takes the position from ``hal.truth`` (a motion-capture rig, or the
+        emulation's truth in tests); the default, as on a vehicle, uses no truth at all."""
         out = out if out is not None else sys.stdout
         self.cfg = cfg
         self.speed = speed
@@ -163,7 +172,7 @@ class VehicleRun:
         sd = state_dir if state_dir is not None else (cfg.state_dir / "emulated" if self.emu else cfg.state_dir)
         app_cfg = AppConfig(sysid=cfg.sysid, rate_hz=cfg.rate_hz, state_dir=sd,
                             param_file=cfg.param_file if state_dir is None and self.emu is None else None,
-                            log_dir=cfg.log_dir, links=cfg.links, feedback="estimator",
+                            log_dir=cfg.log_dir, links=cfg.links, feedback=feedback,
                             param_defaults=cfg.params, name="mavfc run")
         try:
             self.app = VehicleApp(app_cfg, self.hal, clock, peer_clock=None if self.emu is None else peer,

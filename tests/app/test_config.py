@@ -46,7 +46,7 @@ def test_optional_devices_absent_unless_present() -> None:
     ("[imu]\nchip = 'icm20602'\n", "pi.toml: [imu] chip: expected one of 'mpu6050', got 'icm20602'"),
     ("[baro]\naddress = 0x68\n", "pi.toml: [baro] address: expected one of 0x76, 0x77, got 104"),
     ("[pwm]\nchannels = [0, 1, 1, 3]\n", "pi.toml: [pwm] channels: expected a list of 4 distinct PCA9685 channels"),
-    ("[pwm]\nmin_us = 2000\nmax_us = 1000\n", "pi.toml: [pwm] max_us: expected more than min_us (2000), got 1000"),
+    ("[pwm]\nmin_us = 2000\n", "pi.toml: [pwm] min_us: expected an integer 800..1400, got 2000"),
     ("[pwm]\ndisarmed_us = 1100\n", "pi.toml: [pwm] disarmed_us: expected at most min_us (1000)"),
     ("[gps]\nbaud = 12345\n", "pi.toml: [gps] baud: expected one of 4800, 9600"),
     ("[vehicle]\nrate_hz = 300\n", "pi.toml: [vehicle] rate_hz: expected an integer 50..1000 that divides 1000000"),

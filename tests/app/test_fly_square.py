@@ -126,3 +126,16 @@ def test_run_path_flies_square_on_sim_hal(tmp_path: Path, sil_square: SquareResu
     emu, _ = fly_emulated(tmp_path, factory, build=build)
     print(f"\nsil: {sil_square}\nrun (sim HAL): {emu}")
     _check(emu, sil_square)
+
+
+def test_emulated_chips_fly_square_like_sil(tmp_path: Path, sil_square: SquareResult) -> None:
+    """``mavfc run --config paper-build.toml --emulate``: the Pi HAL's drivers (MPU-6050, PCA9685
+    and whatever optional chips are emulated) over the emulated buses, in lockstep with the
+    simulator, driven over MAVLink like ``mavfc sil``."""
+    emulation = pytest.importorskip("sim.chips.emulation")
+    pytest.importorskip("mavfc.hal.pi")
+    emu, vr = fly_emulated(tmp_path, emulation.make_emulation)
+    health = {d.name: d for d in vr.hal.health()} if vr.hal.health else {}
+    print(f"\nsil: {sil_square}\nrun --emulate: {emu}\nhealth: {health}")
+    assert health["imu"].healthy and health["motors"].healthy and health["imu"].chip == "mpu6050"
+    _check(emu, sil_square)
