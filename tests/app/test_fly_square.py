@@ -128,14 +128,65 @@ def test_run_path_flies_square_on_sim_hal(tmp_path: Path, sil_square: SquareResu
     _check(emu, sil_square)
 
 
+def _slow_sensor_drivers() -> bool:
+    import importlib.util
+
+    return all(importlib.util.find_spec(m) is not None for m in (
+        "mavfc.drivers.bmp280", "mavfc.drivers.qmc5883l", "mavfc.drivers.gps", "sim.chips.gps"))
+
+
 def test_emulated_chips_fly_square_like_sil(tmp_path: Path, sil_square: SquareResult) -> None:
-    """``mavfc run --config paper-build.toml --emulate``: the Pi HAL's drivers (MPU-6050, PCA9685
-    and whatever optional chips are emulated) over the emulated buses, in lockstep with the
-    simulator, driven over MAVLink like ``mavfc sil``."""
+    """``mavfc run --config paper-build.toml --emulate`` exactly: every chip of the paper's build
+    behind its driver (MPU-6050, PCA9685, BMP280, QMC5883L, u-blox GPS) on emulated buses, no truth
+    in the loop, driven over MAVLink like ``mavfc sil``."""
     emulation = pytest.importorskip("sim.chips.emulation")
     pytest.importorskip("mavfc.hal.pi")
+    if not _slow_sensor_drivers():
+        pytest.skip("the BMP280 / QMC5883L / GPS drivers and emulators are not on this branch")
     emu, vr = fly_emulated(tmp_path, emulation.make_emulation)
-    health = {d.name: d for d in vr.hal.health()} if vr.hal.health else {}
+    health = {d.name: d for d in vr.hal.health()}
     print(f"\nsil: {sil_square}\nrun --emulate: {emu}\nhealth: {health}")
-    assert health["imu"].healthy and health["motors"].healthy and health["imu"].chip == "mpu6050"
+    assert all(d.present and d.healthy for d in health.values()), health
+    assert health["imu"].chip == "mpu6050" and health["motors"].chip == "pca9685"
     _check(emu, sil_square)
+
+
+def test_emulated_imu_and_pwm_fly_square_with_mocap_position(tmp_path: Path, sil_square: SquareResult) -> None:
+    """The inner loop through the real drivers (MPU-6050 in, PCA9685 out, over emulated I2C), the
+    position from the emulation's truth as a motion-capture rig would give it: flies on a branch
+    that has only the IMU and PWM drivers."""
+    emulation = pytest.importorskip("sim.chips.emulation")
+    pi = pytest.importorskip("mavfc.hal.pi")
+    from mavfc.hal.config import HardwareConfig
+
+    made: list = []
+
+    def factory(hw, **kw):  # type: ignore[no-untyped-def]
+        made.append(emulation.make_emulation(hw, **kw))
+        return made[-1]
+
+    def build(hw, **kw):  # type: ignore[no-untyped-def]
+        hal = pi.build_pi_hal(hw, **kw)
+        hal.truth = made[-1].truth_source
+        return hal
+
+    port = free_udp_port()
+    cfg = load_config(EXAMPLE)
+    import dataclasses
+
+    cfg = dataclasses.replace(cfg, hardware=HardwareConfig(imu=cfg.hardware.imu, pwm=cfg.hardware.pwm),
+                              links=(UdpLinkSpec(0, ("127.0.0.1", port), "127.0.0.1", profile="onboard"),))
+    vr = VehicleRun(cfg, emulation_factory=factory, speed=SPEED, seed=0, home=HOME, state_dir=tmp_path / "emu",
+                    build=build, feedback="sensors")
+    stop = threading.Event()
+    t, errors = _in_thread(vr.run, stop)
+    try:
+        res = fly_square(port, SPEED)
+    finally:
+        stop.set()
+        t.join(5)
+        vr.close()
+    assert not errors, errors
+    print(f"\nsil: {sil_square}\nrun --emulate (IMU + PWM drivers, mocap position): {res}")
+    assert made[-1].imu_chip is not None and vr.hal.imu is not None and type(vr.hal.imu).__name__ == "Mpu6050"
+    _check(res, sil_square)
