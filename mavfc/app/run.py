@@ -169,7 +169,7 @@ class VehicleRun:
         print(f"mavfc run: {cfg.source}: sysid {cfg.sysid}, {cfg.rate_hz} Hz"
               + (f", emulated chips, speed {speed:g}" if self.emu is not None else ""), file=out)
         self.hal = build_hal(cfg, open_i2c=open_i2c, open_serial=open_serial, clock=clock, build=build, out=out)
-        sd = state_dir if state_dir is not None else (cfg.state_dir / "emulated" if self.emu else cfg.state_dir)
+        sd = Path(state_dir) if state_dir is not None else (cfg.state_dir / "emulated" if self.emu else cfg.state_dir)
         app_cfg = AppConfig(sysid=cfg.sysid, rate_hz=cfg.rate_hz, state_dir=sd,
                             param_file=cfg.param_file if state_dir is None and self.emu is None else None,
                             log_dir=cfg.log_dir, links=cfg.links, feedback=feedback,

@@ -65,7 +65,7 @@ class AppConfig:
 
     @property
     def params_path(self) -> Path:
-        return self.param_file if self.param_file is not None else self.state_dir / "params.txt"
+        return Path(self.param_file) if self.param_file is not None else Path(self.state_dir) / "params.txt"
 
 
 class VehicleApp:
