@@ -23,7 +23,7 @@ def test_rates_and_times_of_the_stack_in_sil() -> None:
     assert by["imu"].rate_hz == 250 and by["imu"].trigger == "" and by["imu"].target_hz == 250
     assert by["commander"].rate_hz == 50 and by["health"].rate_hz == 10
     # due at 0 when booted, first ticked at 4 ms: that one period is the only one skipped
-    assert by["imu"].runs == 625 and by["imu"].overruns == 0 and by["imu"].skipped == 1
+    assert by["imu"].runs == 625 and by["imu"].skipped == 1  # (overruns are wall time: not asserted here)
     ahrs = by["ahrs"]
     assert ahrs.trigger == "sensor_imu" and ahrs.rate_hz == 250 and math.isnan(ahrs.target_hz)
     assert ahrs.runs == 625
