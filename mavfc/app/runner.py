@@ -49,7 +49,7 @@ def stop_on_signals() -> Iterator[Callable[[], bool]]:
 
 def run_realtime(app: VehicleApp, should_stop: StopFn, duration_s: float | None = None) -> None:
     """Hardware pacing on the app's (monotonic) clock."""
-    clock, ap = app.clock, app.ap
+    clock = app.clock
     t_end = None if duration_s is None else clock.now_us() + int(duration_s * 1e6)
     while not should_stop():
         now = clock.now_us()

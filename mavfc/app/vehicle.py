@@ -138,7 +138,10 @@ class VehicleApp:
 
     @property
     def period_us(self) -> int:
-        return 1_000_000 // int(self.ap.params.get("IMU_RATE_HZ"))
+        """The tick period, fixed by the config: a GCS changing IMU_RATE_HZ in flight must not move
+        the lockstep grid (the plant needs whole physics steps); it takes effect at the next boot
+        only as far as the platform allows (the rate is a platform fact, re-applied at boot)."""
+        return 1_000_000 // self.cfg.rate_hz
 
     # ------------------------------------------------------------------ exit
     def _motors_safe(self) -> None:

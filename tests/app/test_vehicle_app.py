@@ -171,3 +171,13 @@ def test_sil_refuses_a_rate_the_physics_cannot_lockstep(capsys: pytest.CaptureFi
 
     assert main(["sil", "--rate", "300", "--state-dir", str(tmp_path)]) == 2
     assert "must be a multiple of the control rate" in capsys.readouterr().err
+
+
+def test_inner_loop_rate_changed_from_a_gcs_does_not_break_lockstep(tmp_path: Path) -> None:
+    rec = _Recorder()
+    app, clock = _app(tmp_path, rec)
+    _step(app, clock, rec, 0.2)
+    assert app.ap.params.set("IMU_RATE_HZ", 300).ok  # 3333 us: not on the 1 kHz physics grid
+    run_lockstep(app, clock, rec.sim.step_to, speed=math.inf, duration_s=0.5)
+    assert clock.now_us() % 4000 == 0 and app.ap.module("imu").errors == 0
+    app.shutdown()
