@@ -22,9 +22,12 @@ from pathlib import Path
 from typing import Any, Protocol, TextIO
 
 from mavfc.clock import Clock, LockstepClock, MonotonicClock, WallClock
+from mavfc.drivers.base import DriverError
 from mavfc.hal.base import Hal
 from mavfc.hal.config import HardwareConfig
+from mavfc.hal.pi import build_pi_hal, open_smbus, open_uart
 from mavfc.loop import format_loop_stats
+from mavfc.modules.pwm_out import pwm_param_overrides
 
 from .config import ConfigError, VehicleConfig
 from .ground_truth import SIM_COMPID, SIM_STATE_HZ, sim_state_message
@@ -74,46 +77,24 @@ def emulation_refused() -> str:
     return f"mavfc run --emulate needs the simulator: pip install {SIM_DISTRIBUTION}"
 
 
-def _pi_hal_builder() -> HalBuilder:
-    try:
-        from mavfc.hal.pi import build_pi_hal
-    except ImportError as exc:
-        raise BootError(f"the Raspberry Pi HAL is not available in this install ({exc})") from None
-    return build_pi_hal  # type: ignore[no-any-return]
-
-
-def _driver_error_types() -> tuple[type[BaseException], ...]:
-    try:
-        from mavfc.drivers.base import DriverError
-    except ImportError:
-        return ()
-    return (DriverError,)
-
-
-def _open_i2c(bus: int) -> Any:
-    import smbus2
-
-    return smbus2.SMBus(bus)
-
-
-def _open_serial(device: str, baud: int) -> Any:
-    import serial
-
-    return serial.Serial(device, baud, timeout=0)
+def _hint(message: str) -> str:
+    low = message.lower()
+    if "/dev/i2c" in low and ("no such file" in low or "errno 2" in low):
+        return "; is I2C enabled? (sudo raspi-config -> Interface Options -> I2C, then reboot)"
+    if "/dev/i2c" in low and ("permission" in low or "errno 13" in low):
+        return "; is the user in the i2c group? (sudo usermod -aG i2c $USER, then log in again)"
+    return ""
 
 
 def build_hal(cfg: VehicleConfig, *, open_i2c: Callable[[int], Any], open_serial: Callable[[str, int], Any],
               clock: Clock, build: HalBuilder | None = None, out: TextIO | None = None) -> Hal:
     """The HAL the file describes, with each device's probe result printed. Raises BootError."""
     out = out if out is not None else sys.stdout
-    builder = build if build is not None else _pi_hal_builder()
+    builder = build if build is not None else build_pi_hal
     try:
         hal = builder(cfg.hardware, open_i2c=open_i2c, open_serial=open_serial, clock=clock)
-    except _driver_error_types() as exc:
-        raise BootError(f"{cfg.source}: {exc}") from None
-    except OSError as exc:
-        hint = " (is I2C enabled? sudo raspi-config -> Interface Options -> I2C)" if "i2c" in str(exc).lower() else ""
-        raise BootError(f"{cfg.source}: {exc}{hint}") from None
+    except (DriverError, OSError) as exc:
+        raise BootError(f"{cfg.source}: {exc}{_hint(str(exc))}") from None
     devices = tuple(hal.health()) if hal.health is not None else ()
     failed_required = []
     for d in devices:
@@ -163,7 +144,7 @@ class VehicleRun:
             open_i2c, open_serial = self.emu.open_i2c, self.emu.open_serial
         else:
             clock = peer = MonotonicClock()
-            open_i2c, open_serial = _open_i2c, _open_serial
+            open_i2c, open_serial = open_smbus, open_uart
         self.clock = clock
         self.wall = peer
         print(f"mavfc run: {cfg.source}: sysid {cfg.sysid}, {cfg.rate_hz} Hz"
@@ -173,7 +154,8 @@ class VehicleRun:
         app_cfg = AppConfig(sysid=cfg.sysid, rate_hz=cfg.rate_hz, state_dir=sd,
                             param_file=cfg.param_file if state_dir is None and self.emu is None else None,
                             log_dir=cfg.log_dir, links=cfg.links, feedback=feedback,
-                            param_defaults=cfg.params, name="mavfc run")
+                            param_defaults={**pwm_param_overrides(cfg.hardware.pwm), **cfg.params},
+                            name="mavfc run")
         try:
             self.app = VehicleApp(app_cfg, self.hal, clock, peer_clock=None if self.emu is None else peer,
                                   wall=peer)

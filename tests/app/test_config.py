@@ -96,7 +96,7 @@ def test_unknown_param_in_params_table_is_a_config_error(tmp_path: Path, capsys:
     import mavfc.app.run as run
 
     monkeypatch.setattr(run, "find_emulation", lambda: factory)
-    monkeypatch.setattr(run, "_pi_hal_builder", lambda: lambda hw, **kw: made[-1].sim.hal())
+    monkeypatch.setattr(run, "build_pi_hal", lambda hw, **kw: made[-1].sim.hal())
     assert main(["run", "--config", str(f), "--emulate", "--duration", "0.1"]) == 2
     assert "pi.toml: [params] unknown parameter ATT_MAG_DEC" in capsys.readouterr().err
 
