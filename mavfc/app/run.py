@@ -149,7 +149,10 @@ class VehicleRun:
         self.wall = peer
         print(f"mavfc run: {cfg.source}: sysid {cfg.sysid}, {cfg.rate_hz} Hz"
               + (f", emulated chips, speed {speed:g}" if self.emu is not None else ""), file=out)
-        self.hal = build_hal(cfg, open_i2c=open_i2c, open_serial=open_serial, clock=clock, build=build, out=out)
+        def open_hal() -> Hal:
+            return build_hal(cfg, open_i2c=open_i2c, open_serial=open_serial, clock=clock, build=build, out=out)
+
+        hal = open_hal()
         sd = Path(state_dir) if state_dir is not None else (cfg.state_dir / "emulated" if self.emu else cfg.state_dir)
         app_cfg = AppConfig(sysid=cfg.sysid, rate_hz=cfg.rate_hz, state_dir=sd,
                             param_file=cfg.param_file if state_dir is None and self.emu is None else None,
@@ -157,21 +160,25 @@ class VehicleRun:
                             param_defaults={**pwm_param_overrides(cfg.hardware.pwm), **cfg.params},
                             name="mavfc run")
         try:
-            self.app = VehicleApp(app_cfg, self.hal, clock, peer_clock=None if self.emu is None else peer,
-                                  wall=peer)
+            self.app = VehicleApp(app_cfg, hal, clock, peer_clock=None if self.emu is None else peer, wall=peer,
+                                  hal_factory=open_hal)
         except ValueError as exc:  # a [params] entry the declarations refuse
-            if self.hal.shutdown is not None:
-                self.hal.shutdown()
+            if hal.shutdown is not None:
+                hal.shutdown()
             raise ConfigError(f"{cfg.source}: [params] {exc}") from None
         except OSError as exc:  # a link that cannot open (port in use)
-            if self.hal.shutdown is not None:
-                self.hal.shutdown()
+            if hal.shutdown is not None:
+                hal.shutdown()
             raise BootError(f"{cfg.source}: [[link]]: {exc}") from None
         for link in self.app.mav.links:
             print(f"  link    {link.describe()}", file=out)
         print(f"  state in {self.app.state_dir}", file=out)
         out.flush()
         self._next_truth_us = 0
+
+    @property
+    def hal(self) -> Hal:
+        return self.app.hal
 
     def _send_truth(self) -> None:
         if self.emu is None:

@@ -10,8 +10,8 @@ emulators, or the simulator):
   half a file;
 * **missions** stored by the MAVLink mission protocol in ``STATE_DIR/mission.json`` (atomic too);
 * **reboot** on an accepted PREFLIGHT_REBOOT_SHUTDOWN: motors to the disarmed output, links
-  closed, a new bus and new modules with the parameters reloaded from the file. The HAL (drivers,
-  open buses) is kept: a reboot of the autopilot, not of the computer;
+  closed, the HAL opened again if the app has a ``hal_factory`` (the drivers re-probe their
+  chips), then a new bus and new modules with the parameters reloaded from the file;
 * **shutdown**: ``hal.shutdown()`` first (every motor to the disarmed pulse, buses released),
   then the links. The runner calls it on every exit, including after an unhandled error.
 """
@@ -72,9 +72,14 @@ class VehicleApp:
     """Owns the Autopilot across reboots. ``step()`` is one tick; the runner calls it."""
 
     def __init__(self, cfg: AppConfig, hal: Hal, clock: Clock, *, peer_clock: Clock | None = None,
-                 wall: Clock | None = None, extra_modules: Sequence[type[Module]] = ()) -> None:
+                 wall: Clock | None = None, extra_modules: Sequence[type[Module]] = (),
+                 hal_factory: Callable[[], Hal] | None = None) -> None:
+        """``hal_factory``: how to open the HAL again on a reboot (the drivers re-probe and
+        reconfigure their chips, as after a power cycle). Without one the HAL is kept (the
+        simulator's)."""
         self.cfg = cfg
         self.hal = hal
+        self._hal_factory = hal_factory
         self.clock = clock
         self.wall = wall if wall is not None else WallClock()
         self.peer_clock = peer_clock
@@ -121,9 +126,14 @@ class VehicleApp:
         self._reboot_at_us = -1
 
     def reboot(self) -> None:
-        """PREFLIGHT_REBOOT_SHUTDOWN: restart the autopilot with the parameters in the file."""
+        """PREFLIGHT_REBOOT_SHUTDOWN: restart the autopilot with the parameters in the file. A
+        HAL that cannot be opened again (a required chip gone) raises: the vehicle stays down."""
         self._motors_safe()
         self._close_modules()
+        if self._hal_factory is not None:
+            if self.hal.shutdown is not None:
+                self.hal.shutdown()
+            self.hal = self._hal_factory()
         self.boot()
         self.reboots += 1
         print(f"{self.cfg.name}: rebooted ({self.reboots})", file=sys.stderr)
