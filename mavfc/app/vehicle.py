@@ -31,7 +31,7 @@ from mavfc.modules.base import Module
 from mavfc.modules.mavlink.links import Link
 from mavfc.modules.mavlink.mission_proto import MissionProtocol
 from mavfc.modules.mavlink.module import LinkSpec, MavlinkConfig, make_mavlink_module
-from mavfc.msgs import CommandResult
+from mavfc.msgs import CommandId
 from mavfc.params import ParamRegistry
 from mavfc.stack import feedback_overrides, flight_modules
 
@@ -40,13 +40,11 @@ _ZERO4 = (0.0, 0.0, 0.0, 0.0)
 
 
 def reboot_trigger(bus: Bus) -> Callable[[], bool]:
-    """The one place that decides the app reboots: a function returning True once per accepted
-    PREFLIGHT_REBOOT_SHUTDOWN. Today the commander's ``vehicle_command_ack`` for MAV_CMD 246;
-    when the commander publishes ``vehicle_command_accepted``, the body becomes
-    ``acc = bus.subscription("vehicle_command_accepted")`` and
-    ``return lambda: any(a.command == CommandId.REBOOT_SHUTDOWN for a in acc.drain())``."""
-    acks = bus.subscription("vehicle_command_ack")
-    return lambda: any(a.command == 246 and a.result == CommandResult.ACCEPTED for a in acks.drain())
+    """The one place that decides the app reboots: a function returning True once per
+    PREFLIGHT_REBOOT_SHUTDOWN the commander accepted (``vehicle_command_accepted``; the commander
+    alone decides, and refuses it while armed)."""
+    accepted = bus.subscription("vehicle_command_accepted")
+    return lambda: any(a.command == CommandId.REBOOT_SHUTDOWN for a in accepted.drain())
 
 
 @dataclass(frozen=True)

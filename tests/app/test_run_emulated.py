@@ -13,7 +13,7 @@ import pytest
 from mavfc.app.config import load_config, parse_config
 from mavfc.app.run import BootError, VehicleRun, run_vehicle
 from mavfc.hal.config import HardwareConfig, PwmConfig
-from mavfc.msgs import VehicleCommand
+from mavfc.msgs import CommandId, VehicleCommand
 
 emulation = pytest.importorskip("sim.chips.emulation")
 EXAMPLE = Path(__file__).resolve().parents[2] / "mavfc" / "app" / "examples" / "paper-build.toml"
@@ -59,7 +59,7 @@ def test_reboot_reprobes_the_chips(tmp_path: Path) -> None:
         vr.run(0.3)
         first_hal = vr.hal
         now = vr.clock.now_us()
-        vr.app.bus.publication("vehicle_command").publish(VehicleCommand(now, now, 246, 1.0))
+        vr.app.bus.publication("vehicle_command").publish(VehicleCommand(now, now, CommandId.REBOOT_SHUTDOWN, 1.0))
         deadline = time.monotonic() + 10
         vr.run(None, lambda: vr.app.reboots == 1 or time.monotonic() > deadline)
         assert vr.app.reboots == 1 and vr.hal is not first_hal

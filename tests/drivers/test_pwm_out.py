@@ -131,7 +131,7 @@ def test_only_accepted_commands_count():
     from mavfc.msgs import VehicleCommand
 
     ap, chip, clock = make()
-    ap.bus.publication("vehicle_command").publish(VehicleCommand(0, 0, 209, 1.0, 0.0, 50.0, 2.0))
+    ap.bus.publication("vehicle_command").publish(VehicleCommand(0, 0, CommandId.MOTOR_TEST, 1.0, 0.0, 50.0, 2.0))
     tick(ap, clock)
     assert pulses(chip) == pytest.approx([900] * 4, abs=RES)
     accept(ap, CommandId.MOTOR_TEST, 9.0, 0.0, 50.0, 2.0)  # no motor 9

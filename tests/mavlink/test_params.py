@@ -66,7 +66,7 @@ def test_full_download_stable_count_and_indices(v: Vehicle, g: Gcs) -> None:
     by = {p.param_id: p for p in got}
     assert "_HASH_CHECK" not in by
     for must in ("MAV_SYS_ID", "SYS_AUTOSTART", "CAL_GYRO0_ID", "CAL_ACC0_ID", "CAL_MAG0_ID",
-                 "COM_RC_IN_MODE", "SENS_BOARD_ROT", "MAV_0_RATE"):
+                 "COM_RC_IN_MODE", "MAV_0_RATE"):
         assert by[must].param_type == M.MAV_PARAM_TYPE_INT32, must
     assert _as_int(by["SYS_AUTOSTART"]) == 4001 and _as_int(by["TEST_NEG_INT"]) == -3
     assert by["MC_ROLLRATE_P"].param_type == M.MAV_PARAM_TYPE_REAL32

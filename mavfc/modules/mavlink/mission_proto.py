@@ -22,7 +22,8 @@ What a client sees (contract section 7; MAVSDK 4.1, ``mavsdk_server`` 4.0.5 and 
   upload finishing meanwhile cannot mix two missions. Params come back as stored (NaN included);
   the frame comes back as 5/6 in ITEM_INT and 0/3 in ITEM.
 * **MISSION_CLEAR_ALL** per type, 255 = all three. **MISSION_SET_CURRENT** publishes
-  ``VehicleCommand(224, param1=local index)`` on ``vehicle_command`` (the navigator indexes its
+  ``VehicleCommand(SET_MISSION_CURRENT, param1=local index)`` on ``vehicle_command`` for the
+  commander to decide (the navigator indexes its
   local list, which differs from MAVLink seqs once DO items fold in or DO_JUMP unrolls; see
   :meth:`index_for_seq`) and answers MISSION_CURRENT with the requested seq, as MAVSDK waits for.
 * **Progress**: this object has a ``mission_current()`` hook, so the MAVLink module streams our
@@ -54,18 +55,19 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from mavfc.clock import Clock
+from mavfc.durable import read_with_fallback, write_atomic
 from mavfc.lib import mission_items as mi
 from mavfc.lib.mission_items import MISSION_TYPES, RawItem, Result
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.streams import mission_state
-from mavfc.msgs import Mission, MissionItem, NavState, StatusText, VehicleCommand
+from mavfc.modules.navigator import TAKEOFF_ALT_PARAM
+from mavfc.msgs import CommandId, Mission, MissionItem, NavState, StatusText, VehicleCommand
 from mavfc.params import Param
 
 Reply = Callable[[Any], None]
@@ -76,7 +78,6 @@ STORE_FORMAT = "mavfc-mission"
 STORE_VERSION = 1
 _TYPE_KEYS = {mi.MISSION: "mission", mi.FENCE: "fence", mi.RALLY: "rally"}
 _TYPE_NAMES = {mi.MISSION: "Mission", mi.FENCE: "Geofence", mi.RALLY: "Rally point"}
-CMD_DO_SET_MISSION_CURRENT = 224
 REPUBLISH_TOLERANCE_M = 0.05  # re-convert after a home/origin change moves an item by more than this
 _SEV_CRITICAL, _SEV_WARNING, _SEV_INFO = 2, 4, 6
 
@@ -123,7 +124,7 @@ def _moved(a: tuple[MissionItem, ...], b: tuple[MissionItem, ...], tol: float) -
 class MissionProtocol:
     """See the module docstring. ``handle`` and ``poll`` are what the MAVLink module calls."""
 
-    SUBSCRIBES: tuple[str, ...] = ("vehicle_local_position", "home_position", "mission_progress",
+    SUBSCRIBES: tuple[str, ...] = ("vehicle_local_position", "home_position", "mission_progress", "navigator_defaults",
                                    "vehicle_status", "mission")
     PUBLISHES: tuple[str, ...] = ("mission", "vehicle_command", "statustext")
     PARAMS: tuple[Param, ...] = ()
@@ -144,6 +145,7 @@ class MissionProtocol:
         self._download_timeout_us = int(download_timeout_s * 1e6)
         self._lpos = bus.subscription("vehicle_local_position")
         self._home = bus.subscription("home_position")
+        self._nav_defaults = bus.subscription("navigator_defaults")
         self._progress = bus.subscription("mission_progress")
         self._status = bus.subscription("vehicle_status")
         self._mission_topic = bus.subscription("mission")
@@ -425,7 +427,7 @@ class MissionProtocol:
             self._pending_start = index
         self._override = (seq, self._progress_key())
         now = self._now()
-        self._cmd_pub.publish(VehicleCommand(now, now, CMD_DO_SET_MISSION_CURRENT, float(index),
+        self._cmd_pub.publish(VehicleCommand(now, now, CommandId.SET_MISSION_CURRENT, float(index),
                                              source_system=partner[0], source_component=partner[1]))
         reply(self.mission_current())
 
@@ -449,23 +451,22 @@ class MissionProtocol:
         home_alt = home.alt_amsl_m if home is not None and home.valid else NAN
         return ref, home_alt
 
-    def _param(self, name: str, default: float) -> float:
-        p = self.params
-        try:
-            return float(p.get(name)) if p is not None and name in p else default
-        except (KeyError, TypeError, ValueError):
-            return default
+    def _defaults(self) -> tuple[float, float]:
+        """(takeoff altitude, cruise speed) from their owner, the navigator (``navigator_defaults``).
+        Without a navigator nothing flies the mission; its declared takeoff default still places a
+        TAKEOFF item, and no cruise speed is assumed."""
+        d = self._nav_defaults.latest()
+        return (d.takeoff_alt_m, d.cruise_speed_m_s) if d is not None else (TAKEOFF_ALT_PARAM.default, NAN)
 
     def _convert(self) -> mi.Conversion:
         (lat, lon, alt), home_alt = self._reference()
-        return mi.convert(self._lists[mi.MISSION], lat, lon, alt, home_alt,
-                          takeoff_alt_m=self._param("MIS_TAKEOFF_ALT", 2.5),
-                          default_speed_m_s=self._param("MPC_XY_CRUISE", NAN))
+        takeoff, cruise = self._defaults()
+        return mi.convert(self._lists[mi.MISSION], lat, lon, alt, home_alt, takeoff_alt_m=takeoff,
+                          default_speed_m_s=cruise)
 
     def _key(self) -> tuple[Any, ...]:
         (lat, lon, alt), home_alt = self._reference()
-        return _nan_free((lat, lon, alt, home_alt, self._param("MIS_TAKEOFF_ALT", 2.5),
-                          self._param("MPC_XY_CRUISE", NAN)))
+        return _nan_free((lat, lon, alt, home_alt, *self._defaults()))
 
     def _publish_mission(self, start_index: int) -> bool:
         """Convert and publish the stored mission (True), or keep it pending until the origin is known."""
@@ -576,34 +577,27 @@ class MissionProtocol:
             return
         data = {"format": STORE_FORMAT, "version": STORE_VERSION, "mission_id": self._mission_id,
                 **{key: [mi.item_to_json(it) for it in self._lists[t]] for t, key in _TYPE_KEYS.items()}}
-        tmp = None
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-            with os.fdopen(fd, "w") as f:
-                json.dump(data, f, indent=1, allow_nan=False)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, path)
-            tmp = None
+        try:  # on disk (file and directory) before the MISSION_ACK goes out; the old file kept as .bak
+            write_atomic(path, json.dumps(data, indent=1, allow_nan=False).encode())
         except (OSError, ValueError) as exc:
             self.save_errors += 1
             self._text(_SEV_CRITICAL, f"Mission storage: cannot write {path}: {exc}")
-        finally:
-            if tmp is not None and os.path.exists(tmp):
-                os.unlink(tmp)
 
     def _load(self) -> None:
         path = self.storage_path
-        if path is None or not path.exists():
+        if path is None:
             return
-        try:
-            data = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            self._text(_SEV_WARNING, f"Mission storage: cannot read {path}: {exc}; starting empty")
-            return
-        if not isinstance(data, dict) or data.get("format") != STORE_FORMAT:
-            self._text(_SEV_WARNING, f"Mission storage: {path} is not a mavfc mission file; starting empty")
+
+        def parse(text: str) -> dict[str, Any]:
+            data = json.loads(text)  # a truncated file is not valid JSON
+            if not isinstance(data, dict) or data.get("format") != STORE_FORMAT:
+                raise ValueError("not a mavfc mission file")
+            return data
+
+        data, problem = read_with_fallback(path, parse)
+        if problem:
+            self._text(_SEV_WARNING, f"Mission storage: {problem}")
+        if data is None:
             return
         for t, key in _TYPE_KEYS.items():
             try:
