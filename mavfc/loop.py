@@ -73,10 +73,11 @@ def format_loop_stats(st: LoopStats) -> str:
         return format(x, spec) if x == x else "-"
 
     lines = [f"loop: {st.ticks} ticks, load {100 * st.load:.1f}% over {st.window_s:g} s, {st.late} late ticks",
-             f"{'module':20s} {'trigger':24s} {'rate Hz':>8s} {'target':>7s} {'us/run':>8s} {'self us':>8s} "
+             f"{'module':20s} {'trigger':24s} {'rate Hz':>8s} {'target':>8s} {'us/run':>8s} {'self us':>8s} "
              f"{'max us':>8s} {'overrun':>7s} {'skipped':>7s} {'errors':>6s}"]
     for m in st.modules:
-        lines.append(f"{m.name:20s} {m.trigger or '(scheduled)':24s} {f(m.rate_hz, '8.1f')} {f(m.target_hz, '7.0f')} "
+        target = f"{m.target_hz:g} Hz" if m.target_hz == m.target_hz else "-"
+        lines.append(f"{m.name:20s} {m.trigger or '(scheduled)':24s} {f(m.rate_hz, '8.1f')} {target:>8s} "
                      f"{f(m.time_us, '8.1f')} {f(m.self_us, '8.1f')} {f(m.max_us, '8.0f')} {m.overruns:7d} "
                      f"{m.skipped:7d} {m.errors:6d}")
     return "\n".join(lines)

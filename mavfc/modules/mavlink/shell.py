@@ -37,6 +37,7 @@ from typing import Any
 
 from mavfc.bus import Bus
 from mavfc.clock import Clock
+from mavfc.loop import LoopStats, format_loop_stats
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.links import Link, Priority
 from mavfc.msgs import TOPICS, NavState
@@ -259,7 +260,10 @@ class Shell:
             return "top: no module information\n"
         stats = getattr(ap, "loop_stats", None)
         if callable(stats):
-            return _format_stats(stats())
+            st = stats()
+            if isinstance(st, LoopStats):  # the Autopilot's typed records
+                return format_loop_stats(st) + "\n"
+            return _format_stats(st)
         lines = [f"{'module':<22}{'runs on':<28}{'errors':>7}"]
         for m in getattr(ap, "modules", ()):
             how = f"{m.rate_hz():g} Hz" if m.TRIGGER is None else f"on {m.TRIGGER}"
