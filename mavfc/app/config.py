@@ -12,8 +12,8 @@ wrong wiring. Every key is known or refused, and every error names the file, the
 and what was expected (:class:`ConfigError`; ``mavfc run`` prints it and exits 2). Relative
 paths are relative to the file's directory, so a systemd unit need not set a working directory.
 
-TOML is read with ``tomllib`` (Python >= 3.11); on 3.10 the ``tomli`` backport is used if
-installed, else the error says to install it.
+TOML is read with ``tomllib`` (Python >= 3.11). On 3.10 ``mavfc run --config`` refuses with a
+message saying so rather than pulling in a dependency for one file format.
 """
 
 from __future__ import annotations
@@ -28,13 +28,10 @@ from mavfc.hal.config import BaroConfig, GpsConfig, HardwareConfig, ImuConfig, M
 from mavfc.lib.board_rotation import ROTATIONS_DEG
 from mavfc.modules.mavlink.module import LinkSpec, SerialLinkSpec, UdpLinkSpec
 
-try:  # Python >= 3.11
+try:  # Python >= 3.11 (Raspberry Pi OS Bookworm has 3.11)
     import tomllib as _toml
-except ModuleNotFoundError:  # pragma: no cover - Python 3.10
-    try:
-        import tomli as _toml  # type: ignore[no-redef]
-    except ModuleNotFoundError:
-        _toml = None  # type: ignore[assignment]
+except ModuleNotFoundError:  # pragma: no cover - Python 3.10: no TOML reader in the standard library
+    _toml = None  # type: ignore[assignment]
 
 
 class ConfigError(ValueError):
@@ -170,8 +167,6 @@ def load_config(path: str | Path) -> VehicleConfig:
     """Read and check a config file; raises :class:`ConfigError` naming the file and key."""
     source = str(path)
     p = Path(path)
-    if _toml is None:  # pragma: no cover - Python 3.10 without tomli
-        raise ConfigError(f"{source}: reading TOML on Python 3.10 needs tomli: pip install tomli")
     try:
         text = p.read_bytes().decode("utf-8")
     except OSError as exc:
@@ -182,6 +177,8 @@ def load_config(path: str | Path) -> VehicleConfig:
 
 
 def parse_config(text: str, source: str = "<string>", base_dir: Path | None = None) -> VehicleConfig:
+    if _toml is None:  # pragma: no cover - Python 3.10
+        raise ConfigError(f"{source}: reading the config needs Python >= 3.11 (tomllib)")
     try:
         doc = _toml.loads(text)
     except _toml.TOMLDecodeError as exc:
