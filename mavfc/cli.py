@@ -35,10 +35,10 @@ def build_parser() -> argparse.ArgumentParser:
 def all_params() -> ParamRegistry:
     """Every parameter the full vehicle declares (flight stack + MAVLink), for docs and GCS tools."""
     from mavfc.modules.mavlink.module import MavlinkModule
-    from mavfc.stack import flight_modules
+    from mavfc.stack import FEEDBACKS, flight_modules
 
     reg = ParamRegistry()
-    for m in [*flight_modules("estimator"), *flight_modules("truth"), MavlinkModule]:
+    for m in [*(mt for fb in FEEDBACKS for mt in flight_modules(fb)), MavlinkModule]:
         reg.declare(m.PARAMS)
     return reg
 

@@ -1,0 +1,452 @@
+"""Error-state Kalman filter (ESKF): attitude, velocity, position, gyro bias, accelerometer bias and
+the barometer offset estimated together from IMU + GPS + baro + magnetometer heading (+ optional
+external vision position / yaw), as PX4's EKF2 and ArduPilot's EKF3 do. Plain floats.
+
+Why one filter: with a separate AHRS and position filter, the AHRS corrects its tilt from the
+accelerometer direction, which is wrong in accelerated flight unless the position filter's
+acceleration is fed back, and that filter's horizontal "bias" state then absorbs the AHRS's tilt
+error: the two loops feed each other. Here the tilt is a state of the navigation filter; GPS
+velocity observes it (a tilt error ``dtheta`` makes the velocity drift at ``g x dtheta``), and
+the accelerometer is only integrated, never trusted as a gravity reference, so acceleration
+does not pull the attitude.
+
+**Nominal state** (propagated per IMU sample, cheap): ``p`` (NED, m), ``v`` (NED, m/s), ``q``
+(body FRD -> NED), ``bg`` (rad/s), ``ba`` (m/s^2, body), ``c`` (baro offset: ``-alt_baro = p_d +
+c``)::
+
+    w = gyro - bg,  f = accel - ba,  a = R(q) f + (0, 0, g)
+    p += v dt + a dt^2 / 2,   v += a dt,   q <- q (x) Exp(w dt)
+
+**Error state** (16): ``dp, dv, dtheta, dbg, dba, dc`` with the attitude error in the *world*
+frame (``q_true = Exp(dtheta) (x) q``), so its block of F is the identity (sparser than the body
+form). Over an interval ``T`` with mean world specific force ``s = R f``::
+
+    dp' = dp + T dv
+    dv' = dv - T [s]x dtheta - T R dba
+    dtheta' = dtheta - T R dbg
+    dbg, dba, dc: random walks
+
+The nominal state above runs every IMU sample (~2.6 us). The covariance is propagated at
+``pred_rate_hz`` (default 100 Hz, as EKF2 runs its filter at a lower rate than the IMU), ``P <- F
+P F^T + Q``, as two passes of a row operation that touches only rows 0-8 (the only rows of F that
+differ from I), written as list comprehensions. Everything is plain floats. numpy is measured
+faster for this 16x16 step (about 10 us against 35-74 us, ``tests/lib/test_lib_eskf.py::
+test_cost`` with ``-s``), but numpy is not a run-time dependency of mavfc (the Pi install), so
+the plain version is the one used; the test checks it against ``F @ P @ F.T``.
+
+**Measurements** (scalar, sequential; sparse rows ``H`` as ``((index, value), ...)``):
+GPS position and velocity, GPS altitude (weighted low: it only steers the baro offset), baro
+height, magnetometer heading (tilt-compensated, declination applied by the caller), vision
+position and yaw.
+
+**Delay compensation.** A measurement taken at ``t_m = t - T`` is compared with the state at
+``t_m`` from a short history of the filter's own (corrected) states, and the correction is made
+to the *current* state with ``H_eff = H Phi(-T)``: position ``dp - T dv``, velocity ``dv + T
+([s]x dtheta + R dba)``. The history is kept corrected in O(1) per update: each entry stores the
+running sums ``S1 = sum(dp - t_c dv)`` and ``S2 = sum(dv)`` of the corrections at the time it was
+stored; the corrected state at ``t_k`` is ``p_k + (S1 - S1_k) + t_k (S2 - S2_k)``, ``v_k + (S2 -
+S2_k)``.
+
+**Gating, resets, validity**: a measurement with ``y^2 > gate^2 S`` is rejected (GPS horizontal
+position and velocity as pairs). GPS position rejected for ``reset_timeout_s`` while fixes keep
+coming resets the horizontal position and velocity to GPS; a baro rejected that long is
+re-referenced (``c += y``). ``xy_valid`` / ``z_valid`` need an accepted aid within
+``noaid_timeout_s``. Without any horizontal aid the filter fuses its last known position (PX4's
+"fake position", noise ``fake_pos_noise_m``) so the tilt and velocity stay bounded on the ground.
+Non-finite inputs are ignored; a non-finite state restarts the filter.
+"""
+
+from __future__ import annotations
+
+import math
+from bisect import bisect_left
+from dataclasses import dataclass
+
+from mavfc.lib.eskf_aids import _P_MIN, EskfAids
+from mavfc.lib.eskf_math import N_STATES as _N
+from mavfc.lib.eskf_math import (  # noqa: F401  (re-exported for tests and callers)
+    Quat,
+    Vec3,
+    _euler,
+    _eye_diag,
+    _mag_heading,
+    _q_from_euler,
+    _rot,
+    _wrap,
+    propagate_covariance,
+)
+
+_G = 9.80665
+_isfinite = math.isfinite
+_sqrt = math.sqrt
+_DT_MAX_S = 0.05
+_HISTORY_MARGIN_US = 150_000
+# initial 1-sigma uncertainties
+_INIT_POS = 0.5
+_INIT_VEL = 0.3
+_INIT_TILT = 0.05  # rad (the first accelerometer sample levels it)
+_INIT_YAW = 0.5  # rad (0.05 with a magnetometer)
+
+
+@dataclass
+class EskfConfig:
+    """Tuning (the module copies the ``EKF2_*`` parameters here). Noise values are 1-sigma;
+    process noises are densities."""
+
+    gyro_noise: float = 5e-4  # rad/s/sqrt(Hz): gyro white noise (+ model error)
+    accel_noise: float = 0.005  # m/s^2/sqrt(Hz): accelerometer white noise (+ DLPF lag, vibration), horizontal
+    accel_noise_z: float = 0.005  # the same, vertical (sets how far the height trusts the IMU over the baro)
+    gyro_bias_noise: float = 1e-5  # rad/s^2/sqrt(Hz): gyro bias random walk
+    accel_bias_noise: float = 3e-4  # m/s^3/sqrt(Hz): accelerometer bias random walk
+    baro_bias_noise: float = 0.002  # m/s/sqrt(Hz): baro offset random walk
+    gps_delay_s: float = 0.12
+    gps_pos_noise_m: float = 1.0  # white-noise stand-in for the receiver's slowly wandering bias: weighted low
+    gps_vel_noise_m_s: float = 0.03  # Doppler velocity is unbiased: it carries the position between fixes
+    gps_vz_noise_m_s: float = 0.06
+    gps_alt_noise_m: float = 1.0
+    baro_noise_m: float = 0.15
+    heading_noise_rad: float = 0.05
+    ev_delay_s: float = 0.0
+    ev_pos_noise_m: float = 0.1
+    ev_yaw_noise_rad: float = 0.05
+    fake_pos_noise_m: float = 0.5
+    gate_sigma: float = 5.0
+    reset_timeout_s: float = 2.0
+    noaid_timeout_s: float = 5.0
+    pred_rate_hz: float = 100.0
+    gyro_bias_init: float = 0.004  # rad/s: 1-sigma at start (a calibrated MEMS gyro)
+    accel_bias_init: float = 0.02  # m/s^2: 1-sigma at start (a calibrated accelerometer). Horizontally the
+    # bias is unobservable until the vehicle turns, so this prior is what the filter believes then
+
+
+class Eskf(EskfAids):
+    """The filter; see the module docstring. Times are integer microseconds (sample times)."""
+
+    def __init__(self, cfg: EskfConfig | None = None) -> None:
+        self.cfg = EskfConfig()
+        self.configure(cfg or EskfConfig())
+        self.reset()
+
+    # ------------------------------------------------------------------ setup
+    def configure(self, cfg: EskfConfig) -> None:
+        """New tuning without losing the state (parameters may change in flight)."""
+        self.cfg = cfg
+        self._gps_delay_us = int(round(max(0.0, cfg.gps_delay_s) * 1e6))
+        self._ev_delay_us = int(round(max(0.0, cfg.ev_delay_s) * 1e6))
+        self._keep_us = max(self._gps_delay_us, self._ev_delay_us) + _HISTORY_MARGIN_US
+        self._pred_us = int(1e6 / max(1.0, cfg.pred_rate_hz))
+        self._gate2 = cfg.gate_sigma ** 2
+        self._reset_us = int(cfg.reset_timeout_s * 1e6)
+        self._noaid_us = int(cfg.noaid_timeout_s * 1e6)
+
+    def reset(self) -> None:
+        """Back to uninitialised (boot), counters cleared."""
+        self._restart()
+        self.gps_pos_rejects = self.gps_vel_rejects = self.gps_alt_rejects = 0
+        self.baro_rejects = self.heading_rejects = self.ev_rejects = 0
+        self.xy_resets = self.baro_rerefs = 0
+        self.bad_inputs = self.divergences = 0
+
+    def _restart(self) -> None:
+        self._t_us = -1
+        self._t0_us = 0
+        self._p = [0.0, 0.0, 0.0]
+        self._v = [0.0, 0.0, 0.0]
+        self._q: Quat = (1.0, 0.0, 0.0, 0.0)
+        self._bg = [0.0, 0.0, 0.0]
+        self._ba = [0.0, 0.0, 0.0]
+        self._c = 0.0
+        self._R = _rot(self._q)
+        self._rates: Vec3 = (0.0, 0.0, 0.0)
+        self._acc: Vec3 = (0.0, 0.0, 0.0)  # kinematic acceleration, NED
+        self._s: Vec3 = (0.0, 0.0, -_G)  # last world specific force
+        self._sacc = [0.0, 0.0, 0.0]  # sum of s * dt since the last covariance step
+        self._tacc = 0.0
+        self._next_pred_us = 0
+        self.P = _eye_diag([_INIT_POS ** 2] * 3 + [_INIT_VEL ** 2] * 3 + [_INIT_TILT ** 2] * 2 + [_INIT_YAW ** 2]
+                           + [self.cfg.gyro_bias_init ** 2] * 3 + [self.cfg.accel_bias_init ** 2] * 3 + [1.0])
+        self._S1: Vec3 = (0.0, 0.0, 0.0)
+        self._S2: Vec3 = (0.0, 0.0, 0.0)
+        self._hist_t: list[int] = []
+        self._hist: list[tuple[float, Vec3, Vec3, Vec3, Vec3]] = []
+        self._aligned = False
+        self._h_init = False  # horizontal position from an aid (GPS / vision)
+        self._v_init = False
+        self._baro_init = False
+        self._ref_alt = math.nan
+        self._h_aid_us = self._v_aid_us = -1
+        self._gps_pos_ok_us = self._baro_ok_us = -1
+        self._fake_next_us = 0
+        self._fake_pos: tuple[float, float] | None = None
+        self._baro_acc: list = [0, 0.0, 0.0, 0]
+        self._mag_acc: list = [0, 0.0, 0]
+        self._yaw_aligned = False
+
+    # ------------------------------------------------------------------ outputs
+    @property
+    def initialised(self) -> bool:
+        return self._aligned
+
+    @property
+    def q(self) -> Quat:
+        return self._q
+
+    @property
+    def rates(self) -> Vec3:
+        """Bias-corrected body rates of the last IMU sample (rad/s, FRD)."""
+        return self._rates
+
+    @property
+    def position(self) -> Vec3:
+        p = self._p
+        return (p[0], p[1], p[2])
+
+    @property
+    def velocity(self) -> Vec3:
+        v = self._v
+        return (v[0], v[1], v[2])
+
+    @property
+    def acceleration(self) -> Vec3:
+        return self._acc
+
+    @property
+    def gyro_bias(self) -> Vec3:
+        b = self._bg
+        return (b[0], b[1], b[2])
+
+    @property
+    def accel_bias(self) -> Vec3:
+        b = self._ba
+        return (b[0], b[1], b[2])
+
+    @property
+    def baro_offset(self) -> float:
+        return self._c
+
+    @property
+    def ref_alt_amsl_m(self) -> float:
+        return self._ref_alt
+
+    @property
+    def xy_valid(self) -> bool:
+        return self._h_init and self._t_us - self._h_aid_us <= self._noaid_us
+
+    @property
+    def z_valid(self) -> bool:
+        return self._v_init and self._t_us - self._v_aid_us <= self._noaid_us
+
+    def variances(self) -> list[float]:
+        return [self.P[i][i] for i in range(_N)]
+
+    # ------------------------------------------------------------------ prediction
+    def align(self, accel: Vec3, mag: Vec3 | None = None, mag_decl_rad: float = 0.0) -> bool:
+        """Level from one accelerometer sample at rest (and head from the magnetometer)."""
+        ax, ay, az = accel
+        n = _sqrt(ax * ax + ay * ay + az * az)
+        if not (0.5 * _G < n < 1.5 * _G):
+            return False
+        roll = math.atan2(-ay, -az)
+        pitch = math.atan2(ax, _sqrt(ay * ay + az * az))
+        yaw = 0.0
+        if mag is not None and _isfinite(mag[0] + mag[1] + mag[2]):
+            yaw_m = _mag_heading(_q_from_euler(roll, pitch, 0.0), mag)
+            if yaw_m is not None:
+                yaw = yaw_m + mag_decl_rad
+                self.P[8][8] = 0.05 ** 2
+                self._yaw_aligned = True
+        self._q = _q_from_euler(roll, pitch, yaw)
+        self._R = _rot(self._q)
+        self._aligned = True
+        return True
+
+    def predict(self, t_us: int, gyro: Vec3, accel: Vec3) -> None:
+        """One IMU sample (FRD, rad/s and specific force m/s^2), taken at ``t_us``."""
+        if not self._aligned:
+            return
+        gx, gy, gz = gyro
+        ax, ay, az = accel
+        if not _isfinite(gx + gy + gz + ax + ay + az):
+            self.bad_inputs += 1
+            return
+        if self._t_us < 0:
+            self._t_us = self._t0_us = t_us
+            self._next_pred_us = t_us + self._pred_us
+            self._push_history()
+            return
+        dt = (t_us - self._t_us) * 1e-6
+        if dt <= 0.0:
+            return
+        if dt > _DT_MAX_S:
+            dt = _DT_MAX_S
+        self._t_us = t_us
+        bg, ba = self._bg, self._ba
+        wx, wy, wz = gx - bg[0], gy - bg[1], gz - bg[2]
+        fx, fy, fz = ax - ba[0], ay - ba[1], az - ba[2]
+        R = self._R
+        sx = R[0] * fx + R[1] * fy + R[2] * fz
+        sy = R[3] * fx + R[4] * fy + R[5] * fz
+        sz = R[6] * fx + R[7] * fy + R[8] * fz
+        axn, ayn, azn = sx, sy, sz + _G
+        p, v = self._p, self._v
+        h2 = 0.5 * dt * dt
+        p[0] += v[0] * dt + axn * h2
+        p[1] += v[1] * dt + ayn * h2
+        p[2] += v[2] * dt + azn * h2
+        v[0] += axn * dt
+        v[1] += ayn * dt
+        v[2] += azn * dt
+        # q <- q (x) Exp(w dt), second-order accurate for the small rotations of one sample
+        hx, hy, hz = 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt
+        c = 1.0 - 0.5 * (hx * hx + hy * hy + hz * hz)
+        q0, q1, q2, q3 = self._q
+        n0 = q0 * c - q1 * hx - q2 * hy - q3 * hz
+        n1 = q0 * hx + q1 * c + q2 * hz - q3 * hy
+        n2 = q0 * hy - q1 * hz + q2 * c + q3 * hx
+        n3 = q0 * hz + q1 * hy - q2 * hx + q3 * c
+        inv = 1.0 / _sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
+        self._q = (n0 * inv, n1 * inv, n2 * inv, n3 * inv)
+        self._R = _rot(self._q)
+        self._rates = (wx, wy, wz)
+        self._acc = (axn, ayn, azn)
+        self._s = (sx, sy, sz)
+        sa = self._sacc
+        sa[0] += sx * dt
+        sa[1] += sy * dt
+        sa[2] += sz * dt
+        self._tacc += dt
+        self._push_history()
+        if t_us >= self._next_pred_us:
+            self._next_pred_us += self._pred_us
+            if self._next_pred_us <= t_us:
+                self._next_pred_us = t_us + self._pred_us
+            self._predict_covariance()
+            if self._h_init and t_us - self._h_aid_us <= self._noaid_us:
+                self._fake_pos = None
+            elif t_us >= self._fake_next_us:
+                self._fake_next_us = t_us + 100_000
+                self._fuse_fake_position()
+        if not _isfinite(p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + n0):
+            self.divergences += 1
+            self._restart()
+
+    def _predict_covariance(self) -> None:
+        T = self._tacc
+        if T <= 0.0:
+            return
+        inv = 1.0 / T
+        sa = self._sacc
+        s = (sa[0] * inv, sa[1] * inv, sa[2] * inv)
+        cfg = self.cfg
+        qv = cfg.accel_noise ** 2 * T
+        qvz = cfg.accel_noise_z ** 2 * T
+        qt = cfg.gyro_noise ** 2 * T
+        qg = cfg.gyro_bias_noise ** 2 * T
+        qa = cfg.accel_bias_noise ** 2 * T
+        qc = cfg.baro_bias_noise ** 2 * T
+        k = T * T / 3.0
+        self.P = propagate_covariance(self.P, T, s, self._R, [qv * k, qv * k, qvz * k, qv, qv, qvz, qt, qt, qt,
+                                                              qg, qg, qg, qa, qa, qa, qc])
+        self._sacc = [0.0, 0.0, 0.0]
+        self._tacc = 0.0
+
+    # ------------------------------------------------------------------ history (delay compensation)
+    def _push_history(self) -> None:
+        ht, h = self._hist_t, self._hist
+        ht.append(self._t_us)
+        h.append(((self._t_us - self._t0_us) * 1e-6, self.position, self.velocity, self._S1, self._S2))
+        if len(ht) > 64 and ht[0] < self._t_us - self._keep_us - 100_000:
+            k = bisect_left(ht, self._t_us - self._keep_us)
+            del ht[:k]
+            del h[:k]
+
+    def _state_at(self, t_us: int) -> tuple[Vec3, Vec3]:
+        """Corrected position and velocity at ``t_us`` (nearest stored sample at or after it)."""
+        ht = self._hist_t
+        if not ht or t_us >= self._t_us:
+            return self.position, self.velocity
+        k = min(bisect_left(ht, t_us), len(ht) - 1)
+        tk, p, v, s1, s2 = self._hist[k]
+        S1, S2 = self._S1, self._S2
+        d2 = (S2[0] - s2[0], S2[1] - s2[1], S2[2] - s2[2])
+        return ((p[0] + S1[0] - s1[0] + tk * d2[0], p[1] + S1[1] - s1[1] + tk * d2[1],
+                 p[2] + S1[2] - s1[2] + tk * d2[2]), (v[0] + d2[0], v[1] + d2[1], v[2] + d2[2]))
+
+    def _delay(self, t_sample_us: int) -> float:
+        return max(0.0, (self._t_us - t_sample_us) * 1e-6)
+
+    # ------------------------------------------------------------------ the update
+    def _innov(self, H: tuple[tuple[int, float], ...], r: float) -> tuple[list[float], float]:
+        P = self.P
+        if len(H) == 1:
+            i, h = H[0]
+            ph = [h * x for x in P[i]]
+        else:
+            ph = [0.0] * _N
+            for i, h in H:
+                ph = [a + h * b for a, b in zip(ph, P[i])]
+        return ph, sum(h * ph[i] for i, h in H) + r
+
+    def _update(self, ph: list[float], s: float, y: float) -> None:
+        """Apply ``K = P H^T / S`` with innovation ``y``: covariance, then inject into the nominal state."""
+        inv = 1.0 / s
+        P = self.P
+        for i in range(_N):
+            k = ph[i] * inv
+            if k:
+                P[i] = [a - k * b for a, b in zip(P[i], ph)]
+        for i in range(_N):
+            if P[i][i] < _P_MIN:
+                P[i][i] = _P_MIN
+        k = y * inv
+        self._inject([k * x for x in ph])
+
+    def _inject(self, dx: list[float]) -> None:
+        p, v = self._p, self._v
+        dp, dv = dx[0:3], dx[3:6]
+        for i in range(3):
+            p[i] += dp[i]
+            v[i] += dv[i]
+        ts = (self._t_us - self._t0_us) * 1e-6
+        S1, S2 = self._S1, self._S2
+        self._S1 = (S1[0] + dp[0] - ts * dv[0], S1[1] + dp[1] - ts * dv[1], S1[2] + dp[2] - ts * dv[2])
+        self._S2 = (S2[0] + dv[0], S2[1] + dv[1], S2[2] + dv[2])
+        ex, ey, ez = dx[6], dx[7], dx[8]
+        if ex or ey or ez:  # q <- Exp(dtheta) (x) q (world-frame error)
+            q0, q1, q2, q3 = self._q
+            hx, hy, hz = 0.5 * ex, 0.5 * ey, 0.5 * ez
+            n0 = q0 - hx * q1 - hy * q2 - hz * q3
+            n1 = q1 + hx * q0 + hy * q3 - hz * q2
+            n2 = q2 - hx * q3 + hy * q0 + hz * q1
+            n3 = q3 + hx * q2 - hy * q1 + hz * q0
+            inv = 1.0 / _sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
+            self._q = (n0 * inv, n1 * inv, n2 * inv, n3 * inv)
+            self._R = _rot(self._q)
+        bg, ba = self._bg, self._ba
+        for i in range(3):
+            bg[i] += dx[9 + i]
+            ba[i] += dx[12 + i]
+        self._c += dx[15]
+
+    def _scalar(self, H: tuple[tuple[int, float], ...], r: float, y: float) -> bool:
+        ph, s = self._innov(H, r)
+        if y * y > self._gate2 * s:
+            return False
+        self._update(ph, s, y)
+        return True
+
+    def _vel_row(self, i: int, T: float) -> tuple[tuple[int, float], ...]:
+        """``H_eff`` of velocity axis ``i`` measured ``T`` s ago: ``dv + T ([s]x dtheta + R dba)``."""
+        s0, s1, s2 = self._s
+        R = self._R
+        if i == 0:
+            th = ((7, -T * s2), (8, T * s1))
+        elif i == 1:
+            th = ((6, T * s2), (8, -T * s0))
+        else:
+            th = ((6, -T * s1), (7, T * s0))
+        return ((3 + i, 1.0), *th, (12, T * R[3 * i]), (13, T * R[3 * i + 1]), (14, T * R[3 * i + 2]))
+
+    # ------------------------------------------------------------------ aids
+ESTIMATORS: dict[str, type[Eskf]] = {"eskf": Eskf}
+"""Strategy registry of the combined estimator. Add an entry to add a strategy."""
