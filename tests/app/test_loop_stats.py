@@ -15,7 +15,7 @@ from sim.sil import Sil, SilConfig
 
 
 def test_rates_and_times_of_the_stack_in_sil() -> None:
-    sil = Sil(SilConfig(rate_hz=250, feedback="estimator"))
+    sil = Sil(SilConfig(rate_hz=250, feedback="madgwick"))  # AHRS + position filter: two modules on sensor_imu
     sil.run_for(2.5)
     st = sil.ap.loop_stats()
     by = {m.name: m for m in st.modules}
