@@ -158,7 +158,7 @@ class VehicleRun:
                             param_file=cfg.param_file if state_dir is None and self.emu is None else None,
                             log_dir=cfg.log_dir, links=cfg.links, feedback=feedback,
                             param_defaults={**pwm_param_overrides(cfg.hardware.pwm), **cfg.params},
-                            name="mavfc run")
+                            name="mavfc run", board="RPI-EMULATED" if self.emu is not None else "RPI")
         try:
             self.app = VehicleApp(app_cfg, hal, clock, peer_clock=None if self.emu is None else peer, wall=peer,
                                   hal_factory=open_hal)

@@ -28,6 +28,7 @@ from mavfc.clock import Clock, WallClock
 from mavfc.hal.base import Hal
 from mavfc.loop import Autopilot
 from mavfc.modules.base import Module
+from mavfc.modules.logger import LoggerConfig, LoggerModule
 from mavfc.modules.mavlink.links import Link
 from mavfc.modules.mavlink.mission_proto import MissionProtocol
 from mavfc.modules.mavlink.module import LinkSpec, MavlinkConfig, make_mavlink_module
@@ -53,13 +54,14 @@ class AppConfig:
     rate_hz: int = 250  # inner loop (IMU_RATE_HZ)
     state_dir: Path = Path(".mavfc")
     param_file: Path | None = None  # None: STATE_DIR/params.txt
-    log_dir: Path | None = None  # created at boot; the flight logger writes there
+    log_dir: Path | None = None  # ULog flight logs (the logger module) and MAVLink log download; None: no logs
     links: tuple[LinkSpec | Link, ...] = ()
     feedback: str = "estimator"  # a real vehicle has no truth: always "estimator" outside SIL
     profile: str = "default"
     param_defaults: Mapping[str, float] = field(default_factory=dict)  # before the file (site values)
     param_overrides: Mapping[str, float] = field(default_factory=dict)  # after the file (platform facts)
     name: str = "mavfc"  # prefix of the messages on stderr
+    board: str = "SITL"  # the hardware name the flight logs carry (ver_hw)
 
     @property
     def params_path(self) -> Path:
@@ -83,13 +85,19 @@ class VehicleApp:
         self.peer_clock = peer_clock
         self.state_dir = Path(cfg.state_dir)
         self.state_dir.mkdir(parents=True, exist_ok=True)
-        if cfg.log_dir is not None:
-            Path(cfg.log_dir).mkdir(parents=True, exist_ok=True)
         self.param_file = Path(cfg.params_path)
         mission_factory = MissionProtocol.factory(storage_path=self.state_dir / "mission.json")
+        logging: list[type[Module]] = []
+        log_store = None
+        if cfg.log_dir is not None:
+            Path(cfg.log_dir).mkdir(parents=True, exist_ok=True)
+            log_cfg = LoggerConfig(log_dir=Path(cfg.log_dir), ver_hw=cfg.board)
+            logging, log_store = [LoggerModule.configure(log_cfg)], log_cfg.store()
         self.mav_type = make_mavlink_module(MavlinkConfig(links=tuple(cfg.links), wall_clock=self.wall,
-                                                          mission_factory=mission_factory))
-        self.module_types: list[type[Module]] = [*flight_modules(cfg.feedback), *extra_modules, self.mav_type]
+                                                          mission_factory=mission_factory, log_store=log_store))
+        # the logger after the flight modules (a tick's samples are all published), the links last
+        self.module_types: list[type[Module]] = [*flight_modules(cfg.feedback), *extra_modules, *logging,
+                                                 self.mav_type]
         self.reboots = 0
         self._closed = False
         self.boot()

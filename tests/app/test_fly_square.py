@@ -82,7 +82,8 @@ def fly_emulated(tmp_path: Path, factory, build=None) -> tuple[SquareResult, Veh
     cfg = load_config(EXAMPLE)
     import dataclasses
 
-    cfg = dataclasses.replace(cfg, links=(UdpLinkSpec(0, ("127.0.0.1", port), "127.0.0.1", profile="onboard"),))
+    cfg = dataclasses.replace(cfg, links=(UdpLinkSpec(0, ("127.0.0.1", port), "127.0.0.1", profile="onboard"),),
+                              log_dir=tmp_path / "logs")
     vr = VehicleRun(cfg, emulation_factory=factory, speed=SPEED, seed=0, home=HOME, state_dir=tmp_path / "emu",
                     build=build)
     stop = threading.Event()
@@ -175,7 +176,8 @@ def test_emulated_imu_and_pwm_fly_square_with_mocap_position(tmp_path: Path, sil
     import dataclasses
 
     cfg = dataclasses.replace(cfg, hardware=HardwareConfig(imu=cfg.hardware.imu, pwm=cfg.hardware.pwm),
-                              links=(UdpLinkSpec(0, ("127.0.0.1", port), "127.0.0.1", profile="onboard"),))
+                              links=(UdpLinkSpec(0, ("127.0.0.1", port), "127.0.0.1", profile="onboard"),),
+                              log_dir=None)
     vr = VehicleRun(cfg, emulation_factory=factory, speed=SPEED, seed=0, home=HOME, state_dir=tmp_path / "emu",
                     build=build, feedback="sensors")
     stop = threading.Event()

@@ -22,7 +22,7 @@ EXAMPLE = Path(__file__).resolve().parents[2] / "mavfc" / "app" / "examples" / "
 def _cfg(**pwm: int):  # type: ignore[no-untyped-def]
     cfg = load_config(EXAMPLE)
     hw = HardwareConfig(imu=cfg.hardware.imu, pwm=dataclasses.replace(cfg.hardware.pwm, **pwm))
-    return dataclasses.replace(cfg, hardware=hw, links=())
+    return dataclasses.replace(cfg, hardware=hw, links=(), log_dir=None)  # never beside the example file
 
 
 def _factory(made: list):  # type: ignore[no-untyped-def]
@@ -91,3 +91,13 @@ def test_pwm_config_defaults_match_the_parameter_ranges() -> None:
     d = PwmConfig()
     c = parse_config(f"[pwm]\nmin_us = {d.min_us}\nmax_us = {d.max_us}\ndisarmed_us = {d.disarmed_us}\n")
     assert c.hardware.pwm == d
+
+
+def test_log_dir_adds_the_flight_logger_and_log_download(tmp_path: Path) -> None:
+    cfg = dataclasses.replace(_cfg(), log_dir=tmp_path / "logs")
+    vr = run_vehicle(cfg, emulation_factory=_factory([]), speed=math.inf, duration_s=0.2, state_dir=tmp_path / "s")
+    names = [m.NAME for m in vr.app.ap.modules]
+    assert names.index("logger") < names.index("mavlink") and (tmp_path / "logs").is_dir()
+    assert vr.app.mav.config.log_store is not None
+    assert "logger" not in [m.NAME for m in run_vehicle(_cfg(), emulation_factory=_factory([]), speed=math.inf,
+                                                        duration_s=0.1, state_dir=tmp_path / "t").app.ap.modules]
