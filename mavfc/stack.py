@@ -1,9 +1,10 @@
 """The standard module set, in run order. One list for SIL, HIL and the Pi.
 
-Scheduled modules run in list order within a tick (commander first, so the mode flags are fresh;
-then the estimators, whose publications trigger the control chain). Triggered modules run in list
-order on their topic: the setpoint producers on ``vehicle_local_position`` (flight-mode manager,
-navigator) come before the position controller that consumes their output.
+Scheduled modules run in list order within a tick (health monitor and commander first, so device
+health and the mode flags are fresh; then the estimators, whose publications trigger the control
+chain). Triggered modules run in list order on their topic: the setpoint producers on
+``vehicle_local_position`` (flight-mode manager, navigator) come before the position controller
+that consumes their output.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from mavfc.modules.commander import CommanderModule
 from mavfc.modules.ekf import EkfModule
 from mavfc.modules.failure_injector import FailureInjectorModule
 from mavfc.modules.flight_mode_manager import FlightModeManagerModule
+from mavfc.modules.health import HealthModule
 from mavfc.modules.imu import ImuModule
 from mavfc.modules.land_detector import LandDetectorModule
 from mavfc.modules.mixer import MixerModule
@@ -45,8 +47,9 @@ def flight_modules(feedback: str = "sensors") -> list[type[Module]]:
     if feedback not in FEEDBACKS:
         raise ValueError(f"feedback must be one of {FEEDBACKS}, got {feedback!r}")
     # The failure injector first: it puts its (free until used) proxies in front of the HAL sources
-    # before the driver modules take them.
-    mods: list[type[Module]] = [FailureInjectorModule, CommanderModule, LandDetectorModule, SensorsModule,
+    # before the driver modules take them. Health before the commander: its pre-arm checks see this
+    # tick's device health.
+    mods: list[type[Module]] = [FailureInjectorModule, HealthModule, CommanderModule, LandDetectorModule, SensorsModule,
                                 TruthEstimatorModule]
     est = ESTIMATOR if feedback == "estimator" else feedback
     if est == "eskf":
