@@ -7,23 +7,36 @@ import argparse
 import json
 import math
 import sys
+import time
 from pathlib import Path
 
 from mavfc.stack import FEEDBACKS
 
-from .sil import SilConfig
+from .experiments import EXPERIMENTS as EXPERIMENT_NAMES
+from .sweep import ENGINES, RunSpec, SweepError, parse_seeds, parse_vector3, sil_config, spec_description, sweep
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     ex = sub.add_parser("experiment", help="fly the paper's experiments in SIL and compare with the paper")
-    ex.add_argument("name", choices=["all", "rate-step", "angle-step", "position-hold", "trajectory",
-                                     "altitude-hold"])
-    ex.add_argument("--seed", type=int, default=0)
-    ex.add_argument("--out", default="experiments_out", help="directory for CSV and PNG files")
+    ex.add_argument("name", choices=["all", *EXPERIMENT_NAMES])
+    seeds = ex.add_mutually_exclusive_group()
+    seeds.add_argument("--seed", type=int, default=0)
+    seeds.add_argument("--seeds", default=None, metavar="A-B|A,B,C",
+                       help="sweep: fly each experiment once per seed (e.g. 0-19 or 0,3,7) and report the worst, "
+                       "p95 and median of every metric; exits non-zero if the worst misses a target")
+    ex.add_argument("--jobs", type=int, default=1, help="sweep: runs in parallel (separate processes)")
+    ex.add_argument("--engine", choices=list(ENGINES), default="local",
+                    help="sweep: local process pool, or dask (a cluster at --scheduler, else a local one)")
+    ex.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="sweep with --engine dask: the Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    ex.add_argument("--wind", default=None, metavar="N,E,D", help="mean wind (air velocity NED, m/s)")
+    ex.add_argument("--gust", type=float, default=0.0, metavar="SIGMA",
+                    help="gust standard deviation per axis, m/s (Gauss-Markov, 2 s correlation time)")
+    ex.add_argument("--out", default="experiments_out", help="directory for CSV and PNG files (single seed)")
     ex.add_argument("--rate", type=int, default=250, help="inner-loop rate in Hz (100 = the paper)")
     ex.add_argument("--profile", choices=["default", "paper"], default="default")
     ex.add_argument("--feedback", choices=list(FEEDBACKS), default="truth")
-    ex.add_argument("--json", action="store_true", help="print the metrics as a JSON list")
+    ex.add_argument("--json", action="store_true", help="print the metrics as JSON")
     ex.add_argument("--no-baseline", action="store_true",
                     help="with --profile default, skip flying the paper profile for comparison")
     ex.add_argument("--no-plots", action="store_true")
@@ -45,28 +58,50 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     register_sil(sub)
 
 
-def _physics_hz(rate: int) -> int:
-    """Physics at 1 kHz or the control rate if faster; always an integer multiple of the control rate."""
-    for hz in (1000, 2000, 4000):
-        if hz >= rate and hz % rate == 0:
-            return hz
-    return rate
+def _experiment_options(args: argparse.Namespace) -> dict[str, object]:
+    """The RunSpec fields shared by every run (ValueError with a user-facing message if bad)."""
+    if args.rate <= 0:
+        raise ValueError(f"--rate {args.rate}: must be a positive number of Hz")
+    if not (math.isfinite(args.gust) and args.gust >= 0.0):
+        raise ValueError(f"--gust {args.gust}: must be a finite standard deviation >= 0 m/s")
+    wind = parse_vector3(args.wind, "--wind") if args.wind is not None else (0.0, 0.0, 0.0)
+    return {"rate_hz": args.rate, "profile": args.profile, "feedback": args.feedback,
+            "baseline": args.profile == "default" and not args.no_baseline,
+            "wind_ned_m_s": wind, "wind_gust_sigma_m_s": args.gust}
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
-    from .experiments import EXPERIMENTS, RUNNERS, compare_with_baseline, write_csv, write_plot
+    names = list(EXPERIMENT_NAMES) if args.name == "all" else [args.name]
+    try:
+        options = _experiment_options(args)
+        if args.seeds is None:
+            if args.jobs != 1 or args.engine != "local" or args.scheduler is not None:
+                raise ValueError("--jobs, --engine and --scheduler are for sweeps: give --seeds A-B")
+        else:
+            seeds = parse_seeds(args.seeds)
+            if args.jobs < 1:
+                raise ValueError(f"--jobs {args.jobs}: must be at least 1")
+            if args.scheduler is not None and args.engine != "dask":
+                raise ValueError("--scheduler is for --engine dask")
+    except ValueError as exc:
+        print(f"mavfc experiment: {exc}", file=sys.stderr)
+        return 2
+    if args.seeds is not None:
+        return _cmd_sweep(args, names, seeds, options)
+    return _cmd_single(args, names, options)
 
-    names = list(EXPERIMENTS) if args.name == "all" else [args.name]
+
+def _cmd_single(args: argparse.Namespace, names: list[str], options: dict[str, object]) -> int:
+    from .experiments import RUNNERS, compare_with_baseline, write_csv, write_plot
+
     out = Path(args.out)
     metrics = []
     for name in names:
-        cfg = SilConfig(rate_hz=args.rate, physics_hz=_physics_hz(args.rate), seed=args.seed,
-                        feedback=args.feedback, profile=args.profile)
-        run = RUNNERS[name](cfg)
+        spec = RunSpec(name, args.seed, **options)  # type: ignore[arg-type]
+        run = RUNNERS[name](sil_config(spec))
         base = None
-        if args.profile == "default" and not args.no_baseline:
-            base = RUNNERS[name](SilConfig(rate_hz=args.rate, physics_hz=_physics_hz(args.rate), seed=args.seed,
-                                           feedback=args.feedback, profile="paper"))
+        if spec.baseline:
+            base = RUNNERS[name](sil_config(spec, "paper"))
             run.metrics += compare_with_baseline(run, base)
         write_csv(run, out)
         if base is not None:
@@ -79,7 +114,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         print(json.dumps([m.as_dict() for m in metrics], indent=1))
     else:
         print(f"mavfc experiments: profile {args.profile}, feedback {args.feedback}, {args.rate} Hz, "
-              f"seed {args.seed}; files in {out}/")
+              f"seed {args.seed}{_wind_text(options)}; files in {out}/")
         print(f"{'experiment':14s} {'metric':34s} {'value':>10s} {'unit':6s} {'paper':>7s} {'target':>8s}  pass")
         for m in metrics:
             paper = f"{m.paper:g}" if m.paper is not None else "-"
@@ -87,6 +122,45 @@ def cmd_experiment(args: argparse.Namespace) -> int:
             mark = "" if m.target is None or m.better == "info" else ("yes" if m.passed else "NO")
             print(f"{m.experiment:14s} {m.metric:34s} {m.value:10.4f} {m.unit:6s} {paper:>7s} {target:>8s}  {mark}")
         print("ALL TARGETS MET" if ok else "SOME TARGETS MISSED")
+    return 0 if ok else 1
+
+
+def _wind_text(options: dict[str, object]) -> str:
+    wind, gust = options["wind_ned_m_s"], options["wind_gust_sigma_m_s"]
+    if wind == (0.0, 0.0, 0.0) and not gust:
+        return ", no wind"
+    return f", wind NED {wind} m/s, gust sigma {gust} m/s"
+
+
+def _cmd_sweep(args: argparse.Namespace, names: list[str], seeds: list[int], options: dict[str, object]) -> int:
+    t0 = time.perf_counter()
+    try:
+        specs, summaries = sweep(names, seeds, jobs=args.jobs, engine=args.engine, scheduler=args.scheduler,
+                                 **options)
+    except SweepError as exc:
+        print(f"mavfc experiment: {exc}", file=sys.stderr)
+        return 1
+    wall = time.perf_counter() - t0
+    ok = all(s.passed for s in summaries)
+    if args.json:
+        print(json.dumps({"seeds": seeds, "experiments": names, "config": spec_description(specs[0]),
+                          "engine": args.engine, "jobs": args.jobs, "runs": len(specs), "wall_s": wall,
+                          "pass": ok, "metrics": [s.as_dict() for s in summaries]}, indent=1))
+        return 0 if ok else 1
+    seed_text = args.seeds if len(seeds) > 1 else str(seeds[0])
+    print(f"mavfc experiment sweep: profile {args.profile}, feedback {args.feedback}, {args.rate} Hz, "
+          f"{len(seeds)} seeds ({seed_text}){_wind_text(options)}; {len(specs)} runs on {args.engine} "
+          f"with {args.jobs} jobs in {wall:.1f} s")
+    print(f"{'experiment':14s} {'metric':34s} {'unit':6s} {'paper':>7s} {'target':>8s} {'worst':>10s} "
+          f"{'(seed)':>6s} {'p95':>10s} {'median':>10s}  pass")
+    for s in summaries:
+        paper = f"{s.paper:g}" if s.paper is not None else "-"
+        target = f"{s.target:.4g}" if s.target is not None and math.isfinite(s.target) else "-"
+        mark = "" if s.target is None or s.better == "info" else ("yes" if s.passed else "NO")
+        st = s.stats
+        print(f"{s.experiment:14s} {s.metric:34s} {s.unit:6s} {paper:>7s} {target:>8s} {st['worst']:10.4f} "
+              f"{s.worst_seed:6d} {st['p95']:10.4f} {st['median']:10.4f}  {mark}")
+    print("ALL TARGETS MET (worst case)" if ok else "SOME TARGETS MISSED (worst case)")
     return 0 if ok else 1
 
 

@@ -1,0 +1,41 @@
+"""The same sweep on Dask, the distributed engine for more than one machine: a local cluster of
+two worker processes stands in for the machines, reached through its scheduler address as a
+remote one would be (``--engine dask --scheduler ADDRESS``)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from sim.sweep import RunSpec, run_one, run_specs
+
+distributed = pytest.importorskip("dask.distributed", reason="Dask is optional: pip install \"./sim[dist]\"")
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as c:
+        yield c
+
+
+def test_dask_sweep_equals_the_single_runs_exactly(cluster):
+    specs = [RunSpec("rate-step", seed, feedback="estimator") for seed in (0, 1)]
+    alone = [run_one(s) for s in specs]
+    assert alone[0] != alone[1]
+    assert run_specs(specs, jobs=2, engine="dask", scheduler=cluster.scheduler_address) == alone
+
+
+def test_cli_on_a_dask_scheduler(cluster, capsys):
+    from mavfc.cli import main
+
+    rc = main(["experiment", "rate-step", "--feedback", "estimator", "--no-baseline", "--json", "--seeds", "0,1",
+               "--engine", "dask", "--scheduler", cluster.scheduler_address])
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["engine"] == "dask" and rep["runs"] == 2
+    err = next(m for m in rep["metrics"] if m["metric"] == "rate_error_max")
+    single = {str(s): next(m["value"] for m in run_one(RunSpec("rate-step", s, feedback="estimator"))
+                           if m["metric"] == "rate_error_max") for s in (0, 1)}
+    assert err["values"] == single
+    assert rc == (0 if rep["pass"] else 1)
