@@ -8,8 +8,9 @@
   bits through a Python float: the int patterns that are *signalling* NaNs as floats
   (2139095041..2143289343 and -8388607..-4194305) get quieted by the float round trip; keep int
   parameters out of those ranges.
-* A list request streams PARAM_VALUE at ``link.param_rate_hz`` and only while the link budget
-  has room, so a parameter download cannot starve the heartbeat on a radio.
+* A list request streams PARAM_VALUE at half the link's byte budget (at least ``link.param_rate_hz``,
+  at most 20 per run) and only while the budget has room, so a parameter download cannot starve
+  the heartbeat on a radio and takes ~0.1 s on UDP.
 * PARAM_SET is validated by the registry (type, finiteness, range). On refusal we send
   PARAM_ERROR (MAVSDK v4 maps it at once), then the *old* value in PARAM_VALUE (QGC reverts its
   field from it), and a STATUSTEXT saying why (QGC ignores PARAM_ERROR). Unknown names get
@@ -38,6 +39,9 @@ _INT_TYPES = {
     M.MAV_PARAM_TYPE_UINT32: ("<I", 4), M.MAV_PARAM_TYPE_INT32: ("<i", 4),
 }
 HASH_CHECK = "_HASH_CHECK"
+PARAM_VALUE_BYTES = 37.0  # a MAVLink 2 PARAM_VALUE frame at most (25-byte payload + header + CRC)
+PARAM_BUDGET_SHARE = 0.5  # of a link's byte budget for a list download (the rest: heartbeat, streams)
+MAX_PARAMS_PER_RUN = 20.0  # PX4 sends at most 20 per mavlink iteration on UDP/USB: no datagram storm
 
 
 def int_to_wire(v: int) -> float:
@@ -176,7 +180,11 @@ class ParamProtocol:
         for lid in list(self._lists):
             st = self._lists[lid]
             link, idx, credit = st
-            credit = min(credit + link.param_rate_hz * dt, max(1.0, link.param_rate_hz * 0.05))
+            # Half the link's byte budget, or its own param rate if higher, at most PX4's 20 per run
+            # (its UDP/USB burst): the budget follows MAV_i_RATE, and a fast link is not held to a
+            # fixed rate (500/s made a 180-parameter download on UDP take 0.36 s).
+            rate = max(link.param_rate_hz, PARAM_BUDGET_SHARE * link.budget_bytes_s / PARAM_VALUE_BYTES)
+            credit = min(credit + rate * dt, max(1.0, min(MAX_PARAMS_PER_RUN, rate * 0.05)))
             n = len(self.params)
             while credit >= 1.0 and idx < n:
                 if names is None:
