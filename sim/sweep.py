@@ -157,7 +157,7 @@ def _dask_map(fn: Callable[[RunSpec], Any], specs: Sequence[RunSpec], jobs: int,
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address=":0")
     try:
         with Client(cluster if cluster is not None else scheduler) as client:
             futures = client.map(fn, list(specs), pure=False)

@@ -16,7 +16,7 @@ distributed = pytest.importorskip("dask.distributed", reason="Dask is optional: 
 @pytest.fixture(scope="module")
 def cluster():
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as c:
+                                  dashboard_address=":0") as c:
         yield c
 
 
@@ -39,3 +39,8 @@ def test_cli_on_a_dask_scheduler(cluster, capsys):
                            if m["metric"] == "rate_error_max") for s in (0, 1)}
     assert err["values"] == single
     assert rc == (0 if rep["pass"] else 1)
+
+
+def test_without_a_scheduler_a_local_dask_cluster_is_started():
+    spec = RunSpec("rate-step", 2, feedback="estimator")
+    assert run_specs([spec], jobs=1, engine="dask") == [run_one(spec)]
