@@ -35,6 +35,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 MAX_SEEDS = 100_000  # a typo guard: "0-1000000" is a mistake, not a sweep
+DASK_CONNECT_TIMEOUT_S = 10.0
 
 
 class SweepError(RuntimeError):
@@ -159,7 +160,11 @@ def _dask_map(fn: Callable[[RunSpec], Any], specs: Sequence[RunSpec], jobs: int,
         cluster = LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
                                dashboard_address=":0")
     try:
-        with Client(cluster if cluster is not None else scheduler) as client:
+        try:
+            client = Client(cluster if cluster is not None else scheduler, timeout=DASK_CONNECT_TIMEOUT_S)
+        except (OSError, TimeoutError) as exc:
+            raise SweepError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+        with client:
             futures = client.map(fn, list(specs), pure=False)
             return [_result(f.result, s) for f, s in zip(futures, specs)]
     finally:

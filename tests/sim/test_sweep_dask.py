@@ -44,3 +44,20 @@ def test_cli_on_a_dask_scheduler(cluster, capsys):
 def test_without_a_scheduler_a_local_dask_cluster_is_started():
     spec = RunSpec("rate-step", 2, feedback="estimator")
     assert run_specs([spec], jobs=1, engine="dask") == [run_one(spec)]
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(monkeypatch, capsys):
+    import socket
+
+    import sim.sweep
+    from mavfc.cli import main
+
+    monkeypatch.setattr(sim.sweep, "DASK_CONNECT_TIMEOUT_S", 1.0)
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))  # a port nobody listens on
+    port = s.getsockname()[1]
+    s.close()
+    rc = main(["experiment", "rate-step", "--no-baseline", "--seeds", "0", "--engine", "dask",
+               "--scheduler", f"tcp://127.0.0.1:{port}"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "cannot reach the Dask scheduler" in err and "Traceback" not in err
