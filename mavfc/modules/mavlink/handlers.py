@@ -80,6 +80,7 @@ class Host(Protocol):
     def gcs_heartbeat(self, link: Link, msg: Any) -> None: ...
     def log_handle(self, link: Link, msg: Any) -> bool: ...  # log download (log_proto.py)
     def shell_handle(self, link: Link, msg: Any) -> bool: ...  # SERIAL_CONTROL shell (shell.py)
+    def ftp_handle(self, link: Link, msg: Any) -> bool: ...  # MAVLink FTP (ftp.py)
     def statustext(self, severity: int, text: str) -> None: ...
 
     signing: Any  # signing.VehicleSigning
@@ -118,6 +119,7 @@ class Incoming:
         for mid in LOG_IDS:
             self.table[mid] = self.on_log
         self.table[M.MAVLINK_MSG_ID_SERIAL_CONTROL] = lambda link, msg: self.h.shell_handle(link, msg)
+        self.table[M.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL] = lambda link, msg: self.h.ftp_handle(link, msg)
         self.local_commands: dict[int, Callable[[Link, _LocalCommand], int | None]] = {
             CMD_SET_MESSAGE_INTERVAL: self.cmd_set_message_interval,
             CMD_GET_MESSAGE_INTERVAL: self.cmd_get_message_interval,

@@ -33,6 +33,7 @@ from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.mavlink import streams
 from mavfc.modules.mavlink.commands import CommandTracker
+from mavfc.modules.mavlink.ftp import FtpServer
 from mavfc.modules.mavlink.handlers import Incoming
 from mavfc.modules.mavlink.links import Link, Priority, SerialLink, UdpLink
 from mavfc.modules.mavlink.log_proto import LogProtocol
@@ -116,6 +117,7 @@ class MavlinkConfig:
     command_timeout_s: float = 5.0
     reject_text_interval_s: float = 2.0  # rate limit of "setpoint refused" STATUSTEXTs
     log_store: Any | None = None  # mavfc.log.store.LogStore served by log download; None = no logs
+    ftp: Any | None = None  # mavfc.modules.mavlink.ftp.FtpConfig (served roots); None = no FTP, not announced
     signing_key_path: str | None = None  # where the signing key persists (None: kept in memory only)
 
 
@@ -237,6 +239,9 @@ class MavlinkModule(Module):
         self.mission = factory(self.bus, self.params, self.sysid, self.compid)
         self.sctx.mission = self.mission
         self.sctx.extra_capabilities = int(getattr(self.mission, "capabilities", 0))
+        self.ftp = FtpServer(cfg.ftp, self.sysid, self.compid)  # MAVLink FTP over the served roots
+        if self.ftp.enabled:
+            self.sctx.extra_capabilities |= M.MAV_PROTOCOL_CAPABILITY_FTP
         self._replies: dict[int, Callable[[Any], None]] = {}
         unix = cfg.unix_clock
         self.signing = VehicleSigning(KeyStore(cfg.signing_key_path), unix.now_us if unix is not None else None)
@@ -292,6 +297,7 @@ class MavlinkModule(Module):
         # 4. parameter downloads, 5. mission protocol timers
         self.params_proto.poll(wall)
         self.log_proto.poll()  # log download bursts, within each link's budget
+        self.ftp.poll()  # FTP burst reads, within each link's budget
         self.shell.poll()
         try:
             out = self.mission.poll(wall)
@@ -336,6 +342,8 @@ class MavlinkModule(Module):
 
     def close(self) -> None:
         """Close every link (sockets, serial ports)."""
+        if hasattr(self, "ftp"):
+            self.ftp.close()
         for link in self.links:
             link.close()
 
@@ -430,6 +438,9 @@ class MavlinkModule(Module):
 
     def log_handle(self, link: Link, msg: Any) -> bool:
         return self.log_proto.handle(link, msg)
+
+    def ftp_handle(self, link: Link, msg: Any) -> bool:
+        return self.ftp.handle(link, msg)
 
     def shell_handle(self, link: Link, msg: Any) -> bool:
         return self.shell.handle(link, msg)
