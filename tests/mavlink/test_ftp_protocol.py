@@ -185,11 +185,15 @@ def test_read_write_crc_remove_rename(env: tuple[Client, Path, Path, Vehicle]) -
     assert (state / "params.txt").read_text() == "MC_ROLLRATE_P 0.15\n"
 
 
-def test_sessions_are_bounded(env: tuple[Client, Path, Path, Vehicle]) -> None:
+def test_one_session_per_link_as_px4(env: tuple[Client, Path, Path, Vehicle]) -> None:
     c, _, _, _ = env
-    sids = {c.call(F.OP_OPEN_FILE_RO, b"/state/params.txt")[1] for _ in range(F.MAX_SESSIONS)}
-    assert len(sids) == F.MAX_SESSIONS
+    assert c.call(F.OP_OPEN_FILE_RO, b"/state/params.txt")[1] == 0
     assert nak(c.call(F.OP_OPEN_FILE_RO, b"/state/params.txt")) == F.ERR_NO_SESSIONS_AVAILABLE
+    assert nak(c.call(F.OP_READ_FILE, session=1, size=4)) == F.ERR_INVALID_SESSION
+    assert ack(c.call(F.OP_READ_FILE, session=0, size=4)) == b"MC_R"
+    ack(c.call(F.OP_TERMINATE_SESSION))
+    assert c.call(F.OP_OPEN_FILE_RO, b"/state/params.txt", session=7)[1] == 7  # the client's id, echoed
+    assert ack(c.call(F.OP_READ_FILE, session=7, size=2)) == b"MC"
 
 
 def test_retry_gets_the_cached_answer(env: tuple[Client, Path, Path, Vehicle]) -> None:

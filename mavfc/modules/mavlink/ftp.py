@@ -56,8 +56,7 @@ OP_ACK, OP_NAK = 128, 129
 HEADER = struct.Struct("<HBBBBBxI")  # 12 bytes
 PAYLOAD_LEN = 251
 MAX_DATA = PAYLOAD_LEN - HEADER.size  # 239
-MAX_SESSIONS = 4
-BURST_FRAMES_PER_POLL = 400  # per MAVLink run (100 Hz): ~9.5 MB/s ceiling, the budget decides
+BURST_FRAMES_PER_POLL = 100  # per MAVLink run (100 Hz): ~2.4 MB/s ceiling; more overflows a Python client's socket
 IDS = (M.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL,)
 
 
@@ -99,12 +98,13 @@ class _Session:
     path: Path
     writable: bool
     link_id: int
+    sid: int = 0
     burst: tuple[int, int, int, int] | None = None  # (seq, offset, chunk, target) while streaming
 
 
 @dataclass
 class _LinkState:
-    last_seq: int = -1
+    last_request: bytes = b""  # the whole payload: a retry repeats it exactly (a new client's seq 0 does not)
     last_reply: Any = None
 
 
@@ -124,7 +124,7 @@ class FtpServer:
         self.config = config
         self.sysid, self.compid = sysid, compid
         self.roots = [(p.rstrip("/") or "/", d) for p, d in (config.roots if config else ())]
-        self.sessions: dict[int, _Session] = {}
+        self.sessions: dict[int, _Session] = {}  # by link id: one session per link, as PX4
         self._links: dict[int, _LinkState] = {}
         self._link_objs: dict[int, Link] = {}
         self.refused = 0
@@ -182,14 +182,14 @@ class FtpServer:
         st = self._links.setdefault(link.link_id, _LinkState())
         self._link_objs[link.link_id] = link
         target = (msg.get_srcSystem(), msg.get_srcComponent())
-        if seq == st.last_seq and st.last_reply is not None and opcode != OP_BURST_READ_FILE:
+        if payload == st.last_request and st.last_reply is not None and opcode != OP_BURST_READ_FILE:
             link.send(st.last_reply)  # a retry: the same answer, the operation is not repeated
             return True
         try:
             rsession, roffset, rdata = self._op(link, opcode, session, size, offset, data, seq, target)
             reply = self._frame(target, seq + 1, rsession, OP_ACK, opcode, roffset, rdata)
         except _NoReply:
-            st.last_seq, st.last_reply = -1, None
+            st.last_request, st.last_reply = b"", None
             return True
         except Refused as r:
             self.refused += 1
@@ -199,7 +199,7 @@ class FtpServer:
             reply = self._frame(target, seq + 1, session, OP_NAK, opcode, offset, bytes((_errno_code(exc),)))
         except UnicodeDecodeError:
             reply = self._frame(target, seq + 1, session, OP_NAK, opcode, offset, bytes((ERR_FAIL,)))
-        st.last_seq, st.last_reply = seq, reply
+        st.last_request, st.last_reply = payload, reply
         link.send(reply)
         return True
 
@@ -210,30 +210,34 @@ class FtpServer:
         return M.MAVLink_file_transfer_protocol_message(0, target[0], target[1], payload)
 
     def _session(self, sid: int, link: Link) -> _Session:
-        s = self.sessions.get(sid)
-        if s is None:
+        s = self.sessions.get(link.link_id)
+        if s is None or sid != s.sid:
             raise Refused(ERR_INVALID_SESSION)
         return s
 
-    def _open(self, path: Path, flags: int, writable: bool, link: Link) -> int:
-        if len(self.sessions) >= MAX_SESSIONS:
+    def _open(self, path: Path, flags: int, writable: bool, link: Link, sid: int) -> int:
+        """One session per link, as PX4 has one per MAVLink instance; a second open is refused
+        until it is terminated or reset. Its id is the one the open request carried: MAVSDK 4.1
+        always uses 0 and ignores the id in the ACK, pymavlink's mavftp picks a new id after each
+        session and expects it echoed (ArduPilot's behaviour); PX4 answers 0, which is what both
+        send when they start."""
+        if link.link_id in self.sessions:
             raise Refused(ERR_NO_SESSIONS_AVAILABLE)
         if path.is_dir():
             raise Refused(ERR_FAIL)
         fd = os.open(path, flags, 0o644)
-        sid = next(i for i in range(MAX_SESSIONS) if i not in self.sessions)
-        self.sessions[sid] = _Session(fd, path, writable, link.link_id)
+        self.sessions[link.link_id] = _Session(fd, path, writable, link.link_id, sid)
         return sid
 
-    def _close(self, sid: int) -> None:
-        s = self.sessions.pop(sid, None)
+    def _close(self, link_id: int) -> None:
+        s = self.sessions.pop(link_id, None)
         if s is not None:
             with contextlib.suppress(OSError):
                 os.close(s.fd)
 
     def close(self) -> None:
-        for sid in list(self.sessions):
-            self._close(sid)
+        for link_id in list(self.sessions):
+            self._close(link_id)
 
     def _op(self, link: Link, op: int, sid: int, size: int, offset: int, data: bytes, seq: int,
             target: tuple[int, int]) -> tuple[int, int, bytes]:
@@ -242,22 +246,22 @@ class FtpServer:
             raise Refused(ERR_UNKNOWN_COMMAND)
         if op == OP_TERMINATE_SESSION:
             self._session(sid, link)
-            self._close(sid)
+            self._close(link.link_id)
             return sid, 0, b""
         if op == OP_RESET_SESSIONS:
-            self.close()
+            self._close(link.link_id)
             return sid, 0, b""
         if op == OP_LIST_DIRECTORY:
             return sid, offset, self._list(data, offset)
         if op == OP_OPEN_FILE_RO:
             path = self._real(data)
-            new = self._open(path, os.O_RDONLY, False, link)
-            return new, 0, struct.pack("<I", os.fstat(self.sessions[new].fd).st_size & 0xFFFFFFFF)
+            new = self._open(path, os.O_RDONLY, False, link, sid)
+            return new, 0, struct.pack("<I", os.fstat(self.sessions[link.link_id].fd).st_size & 0xFFFFFFFF)
         if op in (OP_CREATE_FILE, OP_OPEN_FILE_WO):
             path = self._real(data, writing=True)
             self._not_active(path)
             flags = os.O_WRONLY | os.O_CREAT | (os.O_TRUNC if op == OP_CREATE_FILE else 0)
-            return self._open(path, flags, True, link), 0, b""
+            return self._open(path, flags, True, link, sid), 0, b""
         if op == OP_READ_FILE:
             s = self._session(sid, link)
             chunk = os.pread(s.fd, min(size or MAX_DATA, MAX_DATA), offset)
@@ -343,7 +347,7 @@ class FtpServer:
 
     # ------------------------------------------------------------------ bursts (each MAVLink run)
     def poll(self) -> None:
-        for sid, s in list(self.sessions.items()):
+        for s in list(self.sessions.values()):
             if s.burst is None:
                 continue
             link = self._link_objs.get(s.link_id)
@@ -351,7 +355,7 @@ class FtpServer:
                 s.burst = None
                 continue
             try:
-                self._burst(sid, s, link)
+                self._burst(s.sid, s, link)
             except OSError:
                 self.errors += 1
                 s.burst = None
