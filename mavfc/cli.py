@@ -19,6 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     params = sub.add_parser("params", help="list the parameters (name, default, range, unit, description)")
     params.add_argument("--markdown", action="store_true", help="print a Markdown table")
     params.set_defaults(func=_cmd_params)
+    _register_replay(sub)
     for ep in sorted(entry_points(group="mavfc.commands"), key=lambda e: e.name):
         try:
             register = ep.load()
@@ -27,6 +28,13 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         register(sub)
     return parser
+
+
+def _register_replay(sub: argparse._SubParsersAction) -> None:
+    """``mavfc replay LOG``: pure mavfc (no simulator), so it is built in, not a plugin."""
+    from mavfc.replay import register
+
+    register(sub)
 
 
 def all_params() -> ParamRegistry:

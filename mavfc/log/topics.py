@@ -256,6 +256,59 @@ TABLE: tuple[LoggedTopic, ...] = (
                                   *m.rates_frd_rad_s, m.thrust_norm)), profile=PROFILE_DEBUG),
 )
 
+
+# --- replay (debug profile): the inputs of the estimator and the controllers, every sample, in full
+# precision (double, int64), under our own bus names with a ``mavfc_`` prefix (PX4 has topics named
+# sensor_gps / sensor_baro with other fields). ``mavfc replay`` decodes them back into the exact bus
+# records (``REPLAY_TOPICS`` and :func:`replay_fields`), which is what makes a replay bit-identical.
+REPLAY_PREFIX = "mavfc_"
+# Bus topic -> when it is re-published in a replay: "tick" = at its own timestamp, before the
+# inner loop (scheduled producers that run first in a tick: sensors, commander, land detector);
+# "next" = at the first tick after its timestamp (outside inputs: the pilot, MAVLink).
+REPLAY_TOPICS: dict[str, str] = {
+    "sensor_imu": "tick", "sensor_mag": "tick", "sensor_baro": "tick", "sensor_gps": "tick",
+    "vehicle_status": "tick", "vehicle_control_mode": "tick", "vehicle_land_detected": "tick",
+    "home_position": "tick", "pilot_setpoint": "next", "manual_control_setpoint": "next",
+    "offboard_setpoint": "next", "trajectory_setpoint": "tick",
+}
+
+
+def replay_fields(bus_topic: str) -> list[tuple[str, str, int]]:
+    """(record field, ULog type, count) of a bus record, from its type hints: ints (and enums)
+    as int64, floats as double, tuples of floats as double arrays (the length of the default)."""
+    import typing
+
+    from mavfc.msgs import TOPICS
+    cls = TOPICS[bus_topic]
+    hints = typing.get_type_hints(cls)
+    out = []
+    for name in cls._fields:
+        h = hints[name]
+        if name == "timestamp_us":
+            out.append((name, "uint64_t", 1))
+        elif h is bool:
+            out.append((name, "bool", 1))
+        elif isinstance(h, type) and issubclass(h, int):
+            out.append((name, "int64_t", 1))
+        elif h is float:
+            out.append((name, "double", 1))
+        else:
+            n = len(typing.get_args(h)) if Ellipsis not in typing.get_args(h) else len(cls._field_defaults[name])
+            out.append((name, "double", n))
+    return out
+
+
+def _replay_entry(bus_topic: str) -> LoggedTopic:
+    flds = replay_fields(bus_topic)
+    spec = ";".join(f"{t}[{n}] {f}" if n > 1 else f"{t} {'timestamp' if f == 'timestamp_us' else f}"
+                    for f, t, n in flds)
+    expr = ", ".join(f"*m.{f}" if n > 1 else (f"int(m.{f})" if t == "int64_t" else f"m.{f}") for f, t, n in flds)
+    return LoggedTopic(bus_topic, REPLAY_PREFIX + bus_topic, spec, None, profile=PROFILE_DEBUG, fast=True,
+                       expr=expr)
+
+
+TABLE = TABLE + tuple(_replay_entry(t) for t in REPLAY_TOPICS)
+
 # The pseudo bus topic of the ground-truth entries: the logger reads them from
 # ``LoggerConfig.groundtruth`` (the simulator's truth), not from the bus.
 TRUTH = "truth"
