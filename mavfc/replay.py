@@ -65,7 +65,7 @@ class RecordedLog:
     start_us: int
     params: dict[str, float]  # initial values (float32 / int32 as stored)
     param_is_int: dict[str, bool]
-    # (file order) ("data", bus_topic, record) | ("param", name, value)
+    # (file order) ("data", bus_topic, record) | ("param", name, value) | ("ptime", "", time of a change)
     events: list[tuple[str, str, Any]] = field(default_factory=list)
 
 
@@ -135,7 +135,9 @@ def read_log(path: Path | str) -> RecordedLog:
             in_data = True
             msg_id = struct.unpack_from("<H", body, 1)[0]
             name = body[3:].decode("ascii", "replace")
-            if name.startswith(topics.REPLAY_PREFIX):
+            if name == topics.PARAM_TIME.ulog_name:
+                subs[msg_id] = ("", lambda raw: struct.unpack_from("<Q", raw)[0])
+            elif name.startswith(topics.REPLAY_PREFIX):
                 bus = name[len(topics.REPLAY_PREFIX):]
                 if bus in topics.REPLAY_TOPICS and name in formats:
                     subs[msg_id] = (bus, _decoder(bus, formats[name])[1])
@@ -144,7 +146,7 @@ def read_log(path: Path | str) -> RecordedLog:
             msg_id = struct.unpack_from("<H", body)[0]
             sub = subs.get(msg_id)
             if sub is not None:
-                log.events.append(("data", sub[0], sub[1](body[2:])))
+                log.events.append(("data", sub[0], sub[1](body[2:])) if sub[0] else ("ptime", "", sub[1](body[2:])))
         elif k == "P":
             klen = body[0]
             ptype, pname = body[1:1 + klen].decode("ascii").split(" ", 1)
@@ -237,9 +239,15 @@ def _schedule(log: RecordedLog) -> tuple[list[int], list[list[tuple[str, str, An
     ticks = sorted({rec.timestamp_us for kind, topic, rec in log.events if kind == "data" and topic == "sensor_imu"})
     due: list[list[tuple[str, str, Any]]] = [[] for _ in ticks]
     last_imu_tick = -1
+    param_time: int | None = None
     for kind, topic, value in log.events:
+        if kind == "ptime":
+            param_time = value
+            continue
         if kind == "param":
-            i = last_imu_tick + 1  # written after the tick's loop: effective from the next tick
+            # from the first tick after the change (its parameter_update time); without that
+            # record, from the tick after the one it was logged in
+            i = bisect.bisect_right(ticks, param_time) if param_time is not None else last_imu_tick + 1
         else:
             t = value.timestamp_us
             if topics.REPLAY_TOPICS[topic] == "next":

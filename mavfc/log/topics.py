@@ -307,7 +307,12 @@ def _replay_entry(bus_topic: str) -> LoggedTopic:
                        expr=expr)
 
 
-TABLE = TABLE + tuple(_replay_entry(t) for t in REPLAY_TOPICS)
+# When each parameter change happened (the P messages carry no time): a change applies from the
+# first tick after it, as in the flight.
+PARAM_TIME = LoggedTopic("parameter_update", REPLAY_PREFIX + "parameter_update",
+                         "uint64_t timestamp;uint64_t timestamp_sample", None, profile=PROFILE_DEBUG, fast=True,
+                         expr="m.timestamp_us, m.timestamp_sample_us")
+TABLE = TABLE + tuple(_replay_entry(t) for t in REPLAY_TOPICS) + (PARAM_TIME,)
 
 # The pseudo bus topic of the ground-truth entries: the logger reads them from
 # ``LoggerConfig.groundtruth`` (the simulator's truth), not from the bus.
