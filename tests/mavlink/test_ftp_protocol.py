@@ -264,3 +264,18 @@ def test_no_ftp_no_capability_and_silence(tmp_path: Path) -> None:
         finally:
             gcs.close()
             v.close()
+
+
+def test_other_targets_and_bad_paths_change_nothing(env: tuple[Client, Path, Path, Vehicle]) -> None:
+    c, _, state, _ = env
+    (state / "keep").write_text("k")
+    payload = F.HEADER.pack(50, 0, F.OP_REMOVE_FILE, 11, 0, 0, 0) + b"/state/keep"
+    c.gcs.send(M.MAVLink_file_transfer_protocol_message(0, 7, 1, payload + bytes(251 - len(payload))))
+    assert c.replies() == [] and (state / "keep").exists()
+    os.symlink(state / "loop", state / "loop")
+    assert nak(c.call(F.OP_OPEN_FILE_RO, b"/state/loop")) in (F.ERR_FAIL, F.ERR_FAIL_FILE_PROTECTED)
+    assert nak(c.call(F.OP_OPEN_FILE_RO, b"/state/\xff\xfe")) in (F.ERR_FAIL, F.ERR_FILE_NOT_FOUND)
+    assert nak(c.call(F.OP_REMOVE_DIRECTORY, b"/state")) == F.ERR_FAIL_FILE_PROTECTED  # a root itself
+    assert nak(c.call(F.OP_WRITE_FILE, b"x", session=0)) == F.ERR_INVALID_SESSION
+    assert state.is_dir() and (state / "keep").read_text() == "k"
+    assert c.v.mod.handler_errors == 0

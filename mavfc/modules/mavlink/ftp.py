@@ -197,7 +197,7 @@ class FtpServer:
         except OSError as exc:
             self.refused += 1
             reply = self._frame(target, seq + 1, session, OP_NAK, opcode, offset, bytes((_errno_code(exc),)))
-        except UnicodeDecodeError:
+        except (UnicodeDecodeError, RuntimeError, ValueError):  # bad UTF-8, a symlink loop
             reply = self._frame(target, seq + 1, session, OP_NAK, opcode, offset, bytes((ERR_FAIL,)))
         st.last_request, st.last_reply = payload, reply
         link.send(reply)
