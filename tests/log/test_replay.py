@@ -156,3 +156,27 @@ def test_float32_parameters_come_back_exact(value: float) -> None:
     v32 = struct.unpack("<f", struct.pack("<f", value))[0]
     assert shortest_double(v32) == value
     assert math.isnan(shortest_double(float("nan")))
+
+
+def test_a_madgwick_flight_replays_identically_with_its_feedback(tmp_path: Path) -> None:
+    d = tmp_path / "logs"
+    sil, pilot, _ = make_sil(d, params=dict(REPLAY_PROFILE), feedback="madgwick")
+    sil.run_for(0.5)
+    pilot.set(position_ned_m=(0.0, 0.0, -2.0), yaw_rad=0.0)
+    pilot.mode(NavState.POSCTL)
+    pilot.arm()
+    sil.run_for(2.0)
+    for m in sil.ap.modules:
+        if m.NAME == "logger":
+            m.close()  # type: ignore[attr-defined]
+    log = next(d.rglob("*.ulg"))
+    r = replay(log, tmp_path / "m.ulg", feedback="madgwick")
+    for topic in ("vehicle_attitude", "vehicle_local_position", "actuator_outputs"):
+        a, b = _data(log, topic), _data(r.out, topic)
+        keep = a["timestamp"] >= b["timestamp"][0]
+        assert all(_same(a[k][keep], b[k]) for k in a), topic
+    # and another attitude law on the same data changes the rate setpoints
+    r2 = replay(log, tmp_path / "e.ulg", params={"MC_ATT_CTRL": 0}, feedback="madgwick")
+    a, b = _data(log, "vehicle_rates_setpoint"), _data(r2.out, "vehicle_rates_setpoint")
+    keep = a["timestamp"] >= b["timestamp"][0]
+    assert not _same(a["roll"][keep], b["roll"])
