@@ -34,7 +34,7 @@ import shutil
 import struct
 import tempfile
 import typing
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
@@ -353,7 +353,3 @@ def _cmd_replay(args: Any) -> int:
         print(f"warning: module {name} raised {n} time(s) during the replay")
     return 0
 
-
-def iter_ticks(log: RecordedLog) -> Iterator[int]:
-    """The tick times of a recorded log (for tools and tests)."""
-    yield from _schedule(log)[0]
