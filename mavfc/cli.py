@@ -22,6 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     params.add_argument("--markdown", action="store_true", help="print a Markdown table")
     params.set_defaults(func=_cmd_params)
     register_run(sub)
+    _register_replay(sub)
     for ep in sorted(entry_points(group="mavfc.commands"), key=lambda e: e.name):
         try:
             register = ep.load()
@@ -30,6 +31,13 @@ def build_parser() -> argparse.ArgumentParser:
             continue
         register(sub)
     return parser
+
+
+def _register_replay(sub: argparse._SubParsersAction) -> None:
+    """``mavfc replay LOG``: pure mavfc (no simulator), so it is built in, not a plugin."""
+    from mavfc.replay import register
+
+    register(sub)
 
 
 def all_params() -> ParamRegistry:
