@@ -23,6 +23,9 @@ def register_run(sub: Any) -> None:
     p.add_argument("--config", metavar="FILE.toml", help="vehicle, hardware and links (see --example-config)")
     p.add_argument("--example-config", action="store_true", help="print the paper's build as a config to start from")
     p.add_argument("--emulate", action="store_true", help="the same drivers against emulated chips (no hardware)")
+    p.add_argument("--hil", default=None, metavar="tcp:HOST:PORT|udp:HOST:PORT|serial:DEV:BAUD",
+                   help="hardware-in-the-loop: sensors from a PX4 simulator-API peer (mavfc-sim, jMAVSim, Gazebo "
+                   "classic) instead of the drivers; the simulator's time is the clock (hardware tables optional)")
     p.add_argument("--speed", default=None, help="with --emulate: speed factor or 'max' (default 1)")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds (emulated: simulated)")
     p.add_argument("--seed", type=int, default=0, help="with --emulate: sensor-noise seed")
@@ -61,7 +64,12 @@ def cmd_run(args: Any) -> int:
         return 0
     if not args.config:
         return fail("--config FILE.toml is required (start from: mavfc run --example-config > pi.toml)")
-    if not args.emulate and (args.speed is not None or args.home is not None):
+    hil = getattr(args, "hil", None)
+    if hil is not None and args.emulate:
+        return fail("--hil and --emulate are exclusive (the sensors come from one place)")
+    if hil is not None and (args.speed is not None or args.home is not None):
+        return fail("with --hil the simulator sets the speed and the home (mavfc-sim --speed, --home)")
+    if not args.emulate and hil is None and (args.speed is not None or args.home is not None):
         return fail("--speed and --home need --emulate (real hardware runs in real time, where it is)")
     try:
         speed = _parse_speed(args.speed) if args.speed is not None else 1.0
@@ -83,7 +91,7 @@ def cmd_run(args: Any) -> int:
     state_dir = Path(args.state_dir) if args.state_dir else None
     try:
         run_vehicle(cfg, emulation_factory=factory, speed=speed, duration_s=args.duration, seed=args.seed,
-                    home=home, state_dir=state_dir)
+                    home=home, state_dir=state_dir, **({"hil": hil} if hil is not None else {}))
     except (ConfigError, BootError) as exc:
         return fail(str(exc))
     return 0

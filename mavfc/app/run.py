@@ -145,15 +145,31 @@ class VehicleRun:
     def __init__(self, cfg: VehicleConfig, *, emulation_factory: EmulationFactory | None = None,
                  speed: float = 1.0, seed: int = 0, home: tuple[float, float, float] = DEFAULT_HOME,
                  state_dir: Path | None = None, build: HalBuilder | None = None, out: TextIO | None = None,
-                 feedback: str = "estimator") -> None:
+                 feedback: str = "estimator", hil: str | None = None) -> None:
         """``feedback="sensors"`` takes the position from ``hal.truth`` (a motion-capture rig, or the
-        emulation's truth in tests); the default, as on a vehicle, uses no truth at all."""
+        emulation's truth in tests); the default, as on a vehicle, uses no truth at all.
+        ``hil="tcp:HOST:PORT"`` (or ``udp:``/``serial:``) takes the sensors from a PX4 simulator-API
+        peer instead of the drivers (:mod:`mavfc.hal.hil`); its clock is the simulator's."""
         out = out if out is not None else sys.stdout
         self.cfg = cfg
         self.speed = speed
         self.emu: Emulation | None = None
+        self.hil: Any = None
         clock: Clock
-        if emulation_factory is not None:
+        if hil is not None:
+            from mavfc.hal.hil import HilInterface
+            from mavfc.hal.hil_link import open_transport, parse_endpoint
+
+            try:
+                endpoint = parse_endpoint(hil)
+                transport = open_transport(endpoint)
+            except (ValueError, OSError) as exc:
+                raise BootError(f"--hil: {exc}") from None
+            clock = self.lockstep = LockstepClock()
+            peer = WallClock()
+            self.hil = HilInterface(transport, clock, sysid=cfg.sysid, wall=peer)
+            open_i2c, open_serial = _open_i2c, _open_serial
+        elif emulation_factory is not None:
             self.emu = emulation_factory(cfg.hardware, seed=seed, home=home, rate_hz=cfg.rate_hz)
             # The emulated chips sample on the emulation's own lockstep clock as the physics steps;
             # the drivers and the app must read that same clock (else a fresh one).
@@ -167,15 +183,22 @@ class VehicleRun:
         self.clock = clock
         self.wall = peer
         print(f"mavfc run: {cfg.source}: sysid {cfg.sysid}, {cfg.rate_hz} Hz"
-              + (f", emulated chips, speed {speed:g}" if self.emu is not None else ""), file=out)
-        self.hal = build_hal(cfg, open_i2c=open_i2c, open_serial=open_serial, clock=clock, build=build, out=out)
-        sd = Path(state_dir) if state_dir is not None else (cfg.state_dir / "emulated" if self.emu else cfg.state_dir)
+              + (f", emulated chips, speed {speed:g}" if self.emu is not None else "")
+              + (f", HIL on {hil}" if self.hil is not None else ""), file=out)
+        if self.hil is not None:  # the sensors come from the simulator: no driver probes
+            self.hal = self.hil.hal()
+            print("  probe   imu mag baro gps motors: from the simulator (HIL)", file=out)
+        else:
+            self.hal = build_hal(cfg, open_i2c=open_i2c, open_serial=open_serial, clock=clock, build=build, out=out)
+        desk = self.emu is not None or self.hil is not None
+        sub = "emulated" if self.emu is not None else "hil"
+        sd = Path(state_dir) if state_dir is not None else (cfg.state_dir / sub if desk else cfg.state_dir)
         app_cfg = AppConfig(sysid=cfg.sysid, rate_hz=cfg.rate_hz, state_dir=sd,
-                            param_file=cfg.param_file if state_dir is None and self.emu is None else None,
+                            param_file=cfg.param_file if state_dir is None and not desk else None,
                             log_dir=cfg.log_dir, links=cfg.links, feedback=feedback,
                             param_defaults=cfg.params, name="mavfc run")
         try:
-            self.app = VehicleApp(app_cfg, self.hal, clock, peer_clock=None if self.emu is None else peer,
+            self.app = VehicleApp(app_cfg, self.hal, clock, peer_clock=None if not desk else peer,
                                   wall=peer)
         except ValueError as exc:  # a [params] entry the declarations refuse
             if self.hal.shutdown is not None:
@@ -192,15 +215,22 @@ class VehicleRun:
         self._next_truth_us = 0
 
     def _send_truth(self) -> None:
-        if self.emu is None:
+        """SIM_STATE on the GCS links for logging and comparison (never to the controllers)."""
+        truth = self.emu.truth() if self.emu is not None else self.hil.truth if self.hil is not None else None
+        if truth is None:
             return
         now = self.wall.now_us()
         if now >= self._next_truth_us:
             self._next_truth_us = now + int(1e6 / SIM_STATE_HZ)
-            self.app.mav.send_from(SIM_COMPID, sim_state_message(self.emu.truth()))
+            self.app.mav.send_from(SIM_COMPID, sim_state_message(truth))
 
     def run(self, duration_s: float | None = None, should_stop: StopFn = lambda: False) -> None:
-        if self.emu is not None:
+        if self.hil is not None:
+            from mavfc.hal.hil import run_hil
+
+            run_hil(self.hil, self.app.step, duration_s=duration_s, should_stop=should_stop,
+                    after_step=self._send_truth)
+        elif self.emu is not None:
             run_lockstep(self.app, self.lockstep, self.emu.step_to, speed=self.speed, duration_s=duration_s,
                          should_stop=should_stop, after_step=self._send_truth)
         else:
