@@ -117,7 +117,8 @@ class HilInterface:
         out = []
         for name, seen in self._last_seen.items():
             fresh = seen >= 0 and now - seen <= STALE_US
-            out.append(DeviceHealth(name, "hil", seen >= 0, True, fresh, 0, "" if fresh else "no data from the simulator"))
+            why = "" if fresh else "no data from the simulator"
+            out.append(DeviceHealth(name, "hil", seen >= 0, True, fresh, 0, why))
         out.append(DeviceHealth("motors", "hil", True, True, self.transport.connected, 0,
                                 "" if self.transport.connected else "simulator link down"))
         return tuple(out)

@@ -178,3 +178,47 @@ class Mixer:
         m2 = idle if m2 < idle else (1.0 if m2 > 1.0 else m2)
         m3 = idle if m3 < idle else (1.0 if m3 > 1.0 else m3)
         return (m0, m1, m2, m3), (fr, fp, fy), ft
+
+
+# ---------------------------------------------------------------------------- output stage
+# The mix above is always computed in the paper's order (0 FL, 1 FR, 2 BR, 3 BL). Which output
+# drives which rotor, and how an output maps to thrust, are the airframe's business: PX4 names
+# them CA_ROTORn_PX/PY/KM (position, m, FRD; moment coefficient, > 0 for a CCW rotor) and
+# THR_MDL_FAC (thrust = (1 - f) u + f u^2 of the output u). These two functions turn those
+# parameters into the output stage; they never change the mix itself.
+
+_QUADRANT = ((1, -1), (1, 1), (-1, 1), (-1, -1))  # mixer motors FL, FR, BR, BL: signs of (x, y)
+
+
+def output_map(px: tuple[float, ...], py: tuple[float, ...], km: tuple[float, ...]) -> tuple[int, int, int, int]:
+    """``out[i]`` = the output (CA_ROTOR index) that drives mixer motor ``i``.
+
+    Only the quadrant of each rotor and the sign of its KM are used: the mix is the normalised X
+    mix, so the arm lengths do not enter. Raises ValueError (with why) unless the rotors form an X
+    with one rotor per quadrant spinning as the mixer assumes (FL and BR clockwise, KM < 0)."""
+    if not len(px) == len(py) == len(km) == 4:
+        raise ValueError("an X quadcopter needs exactly 4 rotors (CA_ROTOR_COUNT = 4)")
+    out = [-1, -1, -1, -1]
+    for n in range(4):
+        x, y, k = px[n], py[n], km[n]
+        if x == 0.0 or y == 0.0 or k == 0.0 or not all(map(math.isfinite, (x, y, k))):
+            raise ValueError(f"rotor {n}: PX, PY and KM must be non-zero (an X frame), got {x}, {y}, {k}")
+        i = _QUADRANT.index((1 if x > 0 else -1, 1 if y > 0 else -1))
+        if out[i] >= 0:
+            raise ValueError(f"rotors {out[i]} and {n} are both in the same quadrant")
+        spin_cw = k < 0.0
+        if spin_cw != (ROTOR_SPIN[i] == 1):
+            raise ValueError(f"rotor {n} spins {'CW' if spin_cw else 'CCW'}, the mixer needs "
+                             f"{'CW' if ROTOR_SPIN[i] == 1 else 'CCW'} there (FL and BR clockwise)")
+        out[i] = n
+    return out[0], out[1], out[2], out[3]
+
+
+def thrust_to_output(thrust: float, fac: float) -> float:
+    """The output ``u`` in [0, 1] that gives normalised ``thrust`` when thrust = (1-f) u + f u^2
+    (PX4's THR_MDL_FAC; f = 0 is a thrust-linear ESC, f = 1 a thrust-quadratic one)."""
+    if fac <= 0.0 or thrust <= 0.0:
+        return thrust
+    a = 1.0 - fac
+    u = (-a + math.sqrt(a * a + 4.0 * fac * thrust)) / (2.0 * fac)
+    return u if u < 1.0 else 1.0

@@ -3,11 +3,18 @@
 Publishes what it sent (``actuator_motors``) and what it could not deliver
 (``control_allocator_status``), which the rate and altitude integrators use for anti-windup.
 Disarmed it commands zero; armed it never goes below ``MOT_IDLE`` so the props keep spinning.
+
+The output stage follows PX4's control-allocation parameters: ``CA_ROTORn_PX/PY/KM`` say which
+output drives which rotor (:func:`mavfc.lib.mixer.output_map`; the defaults are the paper's order,
+0 FL, 1 FR, 2 BR, 3 BL, the identity) and ``THR_MDL_FAC`` the ESC's thrust curve. The HAL gets the
+outputs in output order; ``actuator_motors`` keeps the mixer order. A geometry the X mix cannot
+fly (two rotors in one quadrant, a wrong spin) is refused: the previous map stays, and
+``geometry_error`` says why.
 """
 
 from __future__ import annotations
 
-from mavfc.lib.mixer import Mixer
+from mavfc.lib.mixer import Mixer, output_map, thrust_to_output
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.msgs import ActuatorMotors, ControlAllocatorStatus
 from mavfc.params import Param
@@ -18,7 +25,19 @@ class MixerModule(Module):
     TRIGGER = "actuator_controls"
     SUBSCRIBES = ("vehicle_control_mode",)
     PUBLISHES = ("actuator_motors", "control_allocator_status")
-    PARAMS = (Param("MOT_IDLE", 0.05, 0.0, 0.3, unit="norm", description="Motor idle thrust when armed"),)
+    PARAMS = (
+        Param("MOT_IDLE", 0.05, 0.0, 0.3, unit="norm", description="Motor idle thrust when armed"),
+        Param("CA_ROTOR_COUNT", 4, 4, 4, "int", "", "Number of rotors (an X quadcopter: 4)"),
+        Param("THR_MDL_FAC", 0.0, 0.0, 1.0, unit="", description="Thrust curve of the output: thrust = "
+              "(1-f) u + f u^2 (0: thrust-linear ESC, as our plant and jMAVSim; 1: thrust quadratic)"),
+        *(Param(f"CA_ROTOR{n}_{axis}", v, -10.0, 10.0, unit=u, description=d)
+          for n, (px, py, km) in enumerate(((0.127, -0.127, -0.016), (0.127, 0.127, 0.016),
+                                              (-0.127, 0.127, -0.016), (-0.127, -0.127, 0.016)))
+          for axis, v, u, d in (("PX", px, "m", f"Rotor {n} position, forward (FRD x)"),
+                                ("PY", py, "m", f"Rotor {n} position, right (FRD y)"),
+                                ("KM", km, "m", f"Rotor {n} moment coefficient: > 0 CCW, < 0 CW (seen "
+                                 "from above)"))),
+    )
 
     def __init__(self, ctx: ModuleContext) -> None:
         super().__init__(ctx)
@@ -29,9 +48,31 @@ class MixerModule(Module):
         self._mixer = Mixer()
         self._out = self.hal.motors
         self._last_sat: tuple[object, object] | None = None
+        self._map: tuple[int, int, int, int] = (0, 1, 2, 3)
+        self._fac = 0.0
+        self._plain = True
+        self.geometry_error = ""
 
     def on_params(self) -> None:
         self._mixer = Mixer(idle_norm=self.p("MOT_IDLE"))
+        self._fac = float(self.p("THR_MDL_FAC"))
+        try:
+            geo = (tuple(float(self.p(f"CA_ROTOR{n}_{a}")) for n in range(4)) for a in ("PX", "PY", "KM"))
+            self._map = output_map(*geo)
+            self.geometry_error = ""
+        except ValueError as exc:
+            self.geometry_error = str(exc)  # keep the map the vehicle flies with
+        self._plain = self._map == (0, 1, 2, 3) and self._fac == 0.0
+
+    def outputs(self, motors: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+        """Mixer order -> output order, through the thrust curve."""
+        if self._plain:
+            return motors
+        out = [0.0, 0.0, 0.0, 0.0]
+        fac = self._fac
+        for i, n in enumerate(self._map):
+            out[n] = thrust_to_output(motors[i], fac)
+        return out[0], out[1], out[2], out[3]
 
     def run(self) -> None:
         c = self._ctl_sub.update()
@@ -41,7 +82,7 @@ class MixerModule(Module):
         armed = mode is not None and mode.armed
         motors, sat, thr_sat = self._mixer.mix(c.torque_frd_norm, c.thrust_norm, armed)
         if self._out is not None:
-            self._out.write(motors, armed)
+            self._out.write(self.outputs(motors) if armed else motors, armed)
         now = c.timestamp_us
         t = c.timestamp_sample_us
         self._motors_pub.publish(ActuatorMotors(now, t, motors, armed))
