@@ -32,7 +32,6 @@ from typing import Any
 
 from mavfc.frames import local_ned_to_global, q_rotate_inv
 from mavfc.mavlink_dialect import mavlink as M
-
 from sim.sensors import isa_altitude_m
 from sim.sitl import Simulator, SimulatorConfig
 from sim.vehicle import load_vehicle, tomllib, vehicle_path
