@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 import sys
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -95,7 +96,8 @@ class HilInterface:
         self.motors = _Motors()
         self.truth: TruthState | None = None  # latest HIL_STATE_QUATERNION (never fed to control)
         self._truth_ref: tuple[float, float, float] | None = None
-        self._pending: list[Any] = []  # HIL_SENSOR not yet consumed (one tick each)
+        self._queue: deque[Any] = deque()  # HIL_SENSOR / HIL_GPS / HIL_STATE_QUATERNION in arrival order
+        self._sensors_queued = 0  # HIL_SENSOR in the queue (one tick each)
         self._offset_us = 0
         self._last_us = -1
         self._last_seen = {"imu": -1, "mag": -1, "baro": -1, "gps": -1}
@@ -159,42 +161,46 @@ class HilInterface:
                 print("mavfc hil: simulator link dropped; waiting for it (parameters, mission and home kept)",
                       file=self.out)
             if not t.poll_connect():
-                return bool(self._pending)
+                return self._sensors_queued > 0
             if not t.connected:  # UDP / serial: up, but the simulator has not spoken yet
                 data = t.recv(timeout_s)
                 if data:
                     self._feed(data)
-                return bool(self._pending)
+                return self._sensors_queued > 0
         if not self._handshaken and t.connected:
             if self.sensors_rx:
                 self.reconnects += 1
             self._handshake()
         if self.wall.now_us() >= self._next_hb_us or self.motors.armed != self._hb_armed:
             self._heartbeat()
-        if self._pending:
+        if self._sensors_queued:
             timeout_s = 0.0
         data = t.recv(timeout_s)
         if data:
             self._feed(data)
-        return bool(self._pending)
+        return self._sensors_queued > 0
 
     def _feed(self, data: bytes) -> None:
+        """Queue what arrived, in order: the messages before a HIL_SENSOR belong to its step, however
+        the stream happened to be chunked (that is what keeps a seeded run deterministic)."""
         for msg in self._parser.parse_buffer(data) or ():
             mid = msg.get_msgId()
             if mid == M.MAVLINK_MSG_ID_HIL_SENSOR:
                 if getattr(msg, "id", 0) == 0:
-                    self._pending.append(msg)
-            elif mid == M.MAVLINK_MSG_ID_HIL_GPS:
-                self._on_gps(msg)
-            elif mid == M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION:
-                self._on_truth(msg)
+                    self._queue.append(msg)
+                    self._sensors_queued += 1
+            elif mid in (M.MAVLINK_MSG_ID_HIL_GPS, M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION):
+                self._queue.append(msg)
 
     # ------------------------------------------------------------------ lockstep
     def next_sensor(self) -> int | None:
         """Consume one HIL_SENSOR: set the clock, fill the HAL sources; its time on our clock."""
-        if not self._pending:
+        if not self._sensors_queued:
             return None
-        msg = self._pending.pop(0)
+        before = []
+        while (msg := self._queue.popleft()).get_msgId() != M.MAVLINK_MSG_ID_HIL_SENSOR:
+            before.append(msg)
+        self._sensors_queued -= 1
         t_sim = int(msg.time_usec)
         t = t_sim + self._offset_us
         if t <= self._last_us:  # a restarted simulator: keep our clock monotonic
@@ -205,6 +211,11 @@ class HilInterface:
         self._last_us = t
         self.clock.set_us(t)
         self.sensors_rx += 1
+        for m in before:  # this step's GPS and truth, stamped with this step's time
+            if m.get_msgId() == M.MAVLINK_MSG_ID_HIL_GPS:
+                self._on_gps(m)
+            else:
+                self._on_truth(m)
         f = int(msg.fields_updated)
         if f & RESET:
             self.resets += 1
@@ -221,7 +232,11 @@ class HilInterface:
         return t
 
     def reply(self) -> None:
-        """The one HIL_ACTUATOR_CONTROLS for the HIL_SENSOR just consumed (its own time stamp)."""
+        """The one HIL_ACTUATOR_CONTROLS for the HIL_SENSOR just consumed (its own time stamp). An
+        arm or disarm is announced by a HEARTBEAT just before it on the same stream, so a simulator
+        that gates the motors on the heartbeat's armed bit (jMAVSim, ours) sees both in order."""
+        if self.motors.armed != self._hb_armed:
+            self._heartbeat()
         self._send_actuators(self._last_us - self._offset_us)
 
     def _send_actuators(self, t_sim_us: int) -> None:

@@ -3,7 +3,9 @@
 What goes on the wire is what PX4's ``SimulatorMavlink`` expects (sim-logs-formats.md section 1):
 
 * HEARTBEAT (MAV_TYPE_QUADROTOR, autopilot INVALID: we are a simulator) at 1 Hz of wall time;
-* HIL_SENSOR every step: specific force FRD m/s^2, rad/s, gauss, hPa, pressure altitude, temperature;
+* per step, in this order: HIL_GPS (when the receiver delivers), HIL_STATE_QUATERNION (when
+  due), then HIL_SENSOR last, which closes the step (the autopilot stamps what came before it with
+  its time). HIL_SENSOR every step: specific force FRD m/s^2, rad/s, gauss, hPa, pressure altitude, temperature;
   ``fields_updated`` = accel|gyro (0x3F) every step, | mag (0x1C0) / | baro (0x1A00) only on the
   steps where that sensor produced a sample (as Gazebo's bridge groups them);
 * HIL_GPS at the vehicle file's GPS rate: degE7, mm MSL, cm/s, eph/epv cm, cog cdeg, fix, satellites;
@@ -138,9 +140,6 @@ class HilSimServer:
             p_hpa = baro.pressure_pa / 100.0
             alt = isa_altitude_m(baro.pressure_pa)
             temp = baro.temperature_c
-        a, g = imu.accel_frd_m_s2, imu.gyro_frd_rad_s
-        self._send(M.MAVLink_hil_sensor_message(t_us, a[0], a[1], a[2], g[0], g[1], g[2], mx, my, mz, p_hpa, 0.0,
-                                                alt, temp if math.isfinite(temp) else 25.0, fields, 0))
         if gps is not None:
             vn, ve, vd = gps.vel_ned_m_s
             vel = math.hypot(vn, ve)
@@ -153,6 +152,9 @@ class HilSimServer:
         if self.truth_interval_us and t_us >= self._next_truth_us:
             self._next_truth_us = t_us + self.truth_interval_us
             self._send(self.truth_message(t_us))
+        a, g = imu.accel_frd_m_s2, imu.gyro_frd_rad_s
+        self._send(M.MAVLink_hil_sensor_message(t_us, a[0], a[1], a[2], g[0], g[1], g[2], mx, my, mz, p_hpa, 0.0,
+                                                alt, temp if math.isfinite(temp) else 25.0, fields, 0))
 
     def truth_message(self, t_us: int) -> Any:
         tr = self.sim.truth()
