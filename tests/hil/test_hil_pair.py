@@ -49,3 +49,20 @@ def test_hil_pair_flies_the_square_like_sil(tmp_path: Path) -> None:
     assert hil.cross_track_max_m <= sil.cross_track_max_m + MARGIN_M, (hil, sil)
     assert hil.final_error_max_m <= sil.final_error_max_m + MARGIN_M, (hil, sil)
     assert hil.altitude_error_max_m <= sil.altitude_error_max_m + MARGIN_M, (hil, sil)
+
+
+PX4_QUAD_X = {"CA_ROTOR0_PX": 0.174, "CA_ROTOR0_PY": 0.174, "CA_ROTOR0_KM": 0.016,
+              "CA_ROTOR1_PX": -0.174, "CA_ROTOR1_PY": -0.174, "CA_ROTOR1_KM": 0.016,
+              "CA_ROTOR2_PX": 0.174, "CA_ROTOR2_PY": -0.174, "CA_ROTOR2_KM": -0.016,
+              "CA_ROTOR3_PX": -0.174, "CA_ROTOR3_PY": 0.174, "CA_ROTOR3_KM": -0.016,
+              "THR_MDL_FAC": 0.0, "MPC_THR_HOVER": 0.574}
+
+
+def test_px4_generic_quad_flies_with_px4_motor_order(tmp_path: Path) -> None:
+    """``mavfc-sim --vehicle x500`` takes HIL_ACTUATOR_CONTROLS in PX4's quad-X order; the same
+    autopilot flies it once the airframe parameters say so (CA_ROTOR*, MPC_THR_HOVER)."""
+    r = fly_hil(tmp_path, "x500", PX4_QUAD_X)
+    print(f"\nx500: {r}")
+    assert r.reached == [0, 1, 2, 3, 4], r
+    assert r.landed_disarmed
+    assert r.cross_track_max_m < PAPER_M and r.final_error_max_m < PAPER_M and r.altitude_error_max_m < PAPER_M
