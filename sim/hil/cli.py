@@ -70,6 +70,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--gust", type=float, default=0.0, help="gust standard deviation, m/s")
     p.add_argument("--home", type=_vec3, default=(47.397742, 8.545594, 488.0), metavar="LAT,LON,ALT")
     p.add_argument("--no-lockstep", action="store_true", help="free-run at --speed (HITL in real time)")
+    p.add_argument("--stats", action="store_true", help="print the step counts and time split as JSON on exit")
     p.add_argument("--duration", type=float, default=None, help="stop after this many simulated seconds")
     return p
 
@@ -113,6 +114,10 @@ def main(argv: list[str] | None = None) -> int:
         pass
     finally:
         transport.close()
+    if args.stats:
+        import json
+
+        print(json.dumps(server.stats()), flush=True)
     return 0
 
 

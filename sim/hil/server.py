@@ -103,7 +103,9 @@ class HilSimServer:
         self._told_drop = False
         self.steps = 0
         self.actuator_rx = 0
-        self.link_s = 0.0  # wall time spent encoding, sending, receiving and decoding
+        self.link_s = 0.0  # wall time spent encoding, sending, reading ready bytes and decoding
+        self.wait_s = 0.0  # wall time blocked waiting for the autopilot's reply
+        self.physics_s = 0.0  # wall time in the plant and sensor models
 
     def _reset_link_state(self) -> None:
         self.lockstep_active = False
@@ -217,8 +219,10 @@ class HilSimServer:
     def step(self) -> None:
         """Advance one step and send its messages."""
         t = self.sim.time_us + self.period_us
+        p0 = time.perf_counter()
         self.sim.step_to(t)
         w0 = time.perf_counter()
+        self.physics_s += w0 - p0
         self._last_sent_us = t
         self.replied = False
         self._send_step(t)
@@ -229,10 +233,20 @@ class HilSimServer:
         """Read what arrived; False when the peer dropped."""
         w0 = time.perf_counter()
         data = self.transport.recv(timeout_s)
+        w1 = time.perf_counter()
         if data:
             self._feed(data)
-        self.link_s += time.perf_counter() - w0
+        w2 = time.perf_counter()
+        if timeout_s > 0.0:
+            self.wait_s += w1 - w0
+            self.link_s += w2 - w1
+        else:
+            self.link_s += w2 - w0
         return data is not None
+
+    def stats(self) -> dict[str, float]:
+        return {"steps": self.steps, "sim_s": self.sim.time_us / 1e6, "physics_s": self.physics_s,
+                "link_s": self.link_s, "wait_s": self.wait_s, "actuator_rx": self.actuator_rx}
 
     def run(self, duration_s: float | None = None, should_stop: Callable[[], bool] = lambda: False) -> None:
         """Serve until ``should_stop()`` or ``duration_s`` of sim time."""
