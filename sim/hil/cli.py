@@ -83,16 +83,27 @@ def make_transport(args: argparse.Namespace) -> ServerTransport:
     return TcpServer(args.host, args.port)
 
 
+def resolve_speed(arg: float | None, environ: dict[str, str] | os._Environ[str]) -> float:
+    """``--speed`` if given, else ``PX4_SIM_SPEED_FACTOR`` (as PX4's simulators read it), else 1.
+    Raises ValueError for a bad environment value."""
+    if arg is not None:
+        return arg
+    env = environ.get("PX4_SIM_SPEED_FACTOR")
+    if not env:
+        return 1.0
+    try:
+        return _speed(env)
+    except (ValueError, argparse.ArgumentTypeError):
+        raise ValueError(f"PX4_SIM_SPEED_FACTOR={env!r} is not a number > 0 or 'max'") from None
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    speed = args.speed
-    if speed is None:
-        env = os.environ.get("PX4_SIM_SPEED_FACTOR")
-        try:
-            speed = _speed(env) if env else 1.0
-        except (ValueError, argparse.ArgumentTypeError):
-            print(f"mavfc-sim: PX4_SIM_SPEED_FACTOR={env!r} is not a number > 0", file=sys.stderr)
-            return 2
+    try:
+        speed = resolve_speed(args.speed, os.environ)
+    except ValueError as exc:
+        print(f"mavfc-sim: {exc}", file=sys.stderr)
+        return 2
     cfg = SimServerConfig(vehicle=args.vehicle, rate_hz=args.rate, seed=args.seed, speed=speed,
                           lockstep=not args.no_lockstep, wind_ned_m_s=args.wind, wind_gust_sigma_m_s=args.gust,
                           home=args.home)

@@ -103,3 +103,35 @@ def test_full_throttle_climbs_only_when_armed(client: Px4Client) -> None:
     _lockstep(c, 2, [1.0] * 4, True, seen)
     s = _lockstep(c, 50, [1.0] * 4, True, seen)
     assert s[-1].zacc > -3.0  # thrust gone: the accelerometer falls towards free fall (0)
+
+
+def test_speed_factor_from_the_environment() -> None:
+    from sim.hil.cli import resolve_speed
+
+    assert resolve_speed(None, {}) == 1.0
+    assert resolve_speed(None, {"PX4_SIM_SPEED_FACTOR": "5"}) == 5.0
+    assert resolve_speed(None, {"PX4_SIM_SPEED_FACTOR": "max"}) == math.inf
+    assert resolve_speed(2.0, {"PX4_SIM_SPEED_FACTOR": "5"}) == 2.0  # --speed wins
+    with pytest.raises(ValueError):
+        resolve_speed(None, {"PX4_SIM_SPEED_FACTOR": "fast"})
+
+
+def test_no_lockstep_free_runs_at_the_speed_factor(tmp_path: Path) -> None:
+    port = free_port()
+    proc = start_sim("--port", str(port), "--speed", "2", "--no-lockstep", log=tmp_path / "sim.log")
+    c = Px4Client(port)
+    try:
+        c.heartbeat(False)
+        first = c.until("HIL_SENSOR")
+        c.actuators(first.time_usec, [0.0] * 4, False)  # one reply, then silence: it must keep going
+        t0 = time.monotonic()
+        last = first
+        while time.monotonic() - t0 < 1.0:
+            m = c.recv(0.5)
+            if m is not None and m.get_type() == "HIL_SENSOR":
+                last = m
+        sim_s = (last.time_usec - first.time_usec) / 1e6
+        assert 1.2 < sim_s < 2.5, sim_s  # about 2 simulated seconds per wall second, no replies needed
+    finally:
+        c.close()
+        stop(proc)
