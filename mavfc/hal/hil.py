@@ -90,6 +90,7 @@ class HilInterface:
         self.wall = wall if wall is not None else WallClock()
         self.out = out if out is not None else sys.stderr
         self._mav = M.MAVLink(None, sysid, compid)
+        self._batch: bytearray | None = None
         self._parser = M.MAVLink(None, 0, 0)
         self._parser.robust_parsing = True
         self._imu, self._mag, self._baro, self._gps = _Latest(), _Latest(), _Latest(), _Latest()
@@ -133,8 +134,12 @@ class HilInterface:
 
     # ------------------------------------------------------------------ link
     def _send(self, msg: Any) -> None:
-        self.transport.send(msg.pack(self._mav))
+        data = msg.pack(self._mav)
         self._mav.seq = (self._mav.seq + 1) % 256
+        if self._batch is not None:
+            self._batch += data
+        else:
+            self.transport.send(data)
 
     def _heartbeat(self) -> None:
         armed = self.motors.armed
@@ -235,9 +240,14 @@ class HilInterface:
         """The one HIL_ACTUATOR_CONTROLS for the HIL_SENSOR just consumed (its own time stamp). An
         arm or disarm is announced by a HEARTBEAT just before it on the same stream, so a simulator
         that gates the motors on the heartbeat's armed bit (jMAVSim, ours) sees both in order."""
-        if self.motors.armed != self._hb_armed:
-            self._heartbeat()
-        self._send_actuators(self._last_us - self._offset_us)
+        self._batch = bytearray()  # heartbeat (if any) + reply in one write
+        try:
+            if self.motors.armed != self._hb_armed:
+                self._heartbeat()
+            self._send_actuators(self._last_us - self._offset_us)
+        finally:
+            batch, self._batch = self._batch, None
+            self.transport.send(bytes(batch))
 
     def _send_actuators(self, t_sim_us: int) -> None:
         armed = self.motors.armed

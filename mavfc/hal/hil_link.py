@@ -26,6 +26,20 @@ from dataclasses import dataclass
 from typing import Any
 
 
+def _send_all(sock: socket.socket, data: bytes) -> None:
+    """``sendall`` on a non-blocking socket without toggling it (two syscalls saved per frame):
+    the kernel takes a small frame at once; a full buffer waits for room, up to 1 s."""
+    view = memoryview(data)
+    while view:
+        try:
+            n = sock.send(view)
+        except BlockingIOError:
+            n = 0
+        view = view[n:]
+        if view and not select.select([], [sock], [], 1.0)[1]:
+            raise OSError("send timed out: the peer is not reading")
+
+
 @dataclass(frozen=True)
 class HilEndpoint:
     kind: str  # "tcp", "udp" or "serial"
@@ -131,9 +145,7 @@ class TcpClientTransport(Transport):
         if s is None or not self.connected:
             return False
         try:
-            s.setblocking(True)  # a frame is small; never send half of one
-            s.sendall(data)
-            s.setblocking(False)
+            _send_all(s, data)  # a frame is small; never send half of one
             return True
         except OSError:
             self._close_sock()

@@ -6,12 +6,14 @@ no truth in the loop), arms and takes off at fixed simulator times, and hovers f
 ``duration_s`` of simulator time. Returned (a dict, for ``mavfc bench``):
 
 * ``rtf``: simulated seconds per wall second over the whole run (first HIL_SENSOR to the last reply);
-* per step, in microseconds: ``ap_tick_us`` (the autopilot's tick: every module),
-  ``ap_link_us`` (decoding the step's messages, the HIL_ACTUATOR_CONTROLS encode and send),
-  ``sim_physics_us`` (plant and sensor models), ``sim_link_us`` (the simulator's encode, send and
-  decode), and ``transit_us``: the rest of the wall time per step, i.e. the kernel's loopback
-  delivery and the two processes waking up (what a faster link or a shared process would save);
-* ``link_us``: ``ap_link_us + sim_link_us + transit_us``, the whole cost of having a link.
+* per step, in microseconds: ``wall_per_step_us``; the two computations, ``ap_tick_us`` (the
+  autopilot's tick: every module) and ``sim_physics_us`` (plant and sensor models);
+* ``link_us`` = ``wall_per_step_us - ap_tick_us - sim_physics_us``: everything the link adds to a
+  step (pymavlink encode and decode on both sides, the syscalls, loopback delivery, waking the
+  other process). That is what running both in one process (``mavfc sil``) does not pay;
+* for information, ``ap_link_us`` and ``sim_link_us``: the time each process spends in its link
+  code. They overlap with the other process's work (a ``send`` that wakes the peer on the same
+  core returns only when the scheduler comes back), so they need not add up.
 
 Run: ``python -c "from sim.hil.bench import hil_bench; print(hil_bench(250))"``.
 """
@@ -107,11 +109,10 @@ def hil_bench(rate_hz: int = 250, duration_s: float = 20.0, seed: int = 0) -> di
         "sim_link_us": 1e6 * stats.get("link_s", 0.0) / max(1, stats.get("steps", n)),
     }
     wall_per_step_us = 1e6 * wall / n
-    transit = max(0.0, wall_per_step_us - sum(per.values()))
     return {
         "rate_hz": rate_hz, "sim_s": steps / rate_hz, "wall_s": wall, "rtf": (steps / rate_hz) / wall,
-        "steps": steps, "wall_per_step_us": wall_per_step_us, **per, "transit_us": transit,
-        "link_us": per["ap_link_us"] + per["sim_link_us"] + transit, "hover_alt_m": alt,
+        "steps": steps, "wall_per_step_us": wall_per_step_us, **per,
+        "link_us": wall_per_step_us - per["ap_tick_us"] - per["sim_physics_us"], "hover_alt_m": alt,
     }
 
 

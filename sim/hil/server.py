@@ -90,6 +90,7 @@ class HilSimServer:
         if 1_000_000 % cfg.rate_hz:
             raise ValueError(f"rate {cfg.rate_hz} Hz is not a whole number of microseconds")
         self._mav = M.MAVLink(None, SIM_SYSID, SIM_COMPID)
+        self._batch: bytearray | None = None
         self._parser = M.MAVLink(None, 0, 0)
         self._parser.robust_parsing = True
         self._controls = (0.0, 0.0, 0.0, 0.0)
@@ -115,8 +116,12 @@ class HilSimServer:
 
     # ------------------------------------------------------------------ messages out
     def _send(self, msg: Any) -> None:
-        self.transport.send(msg.pack(self._mav))
+        data = msg.pack(self._mav)
         self._mav.seq = (self._mav.seq + 1) % 256
+        if self._batch is not None:
+            self._batch += data
+        else:
+            self.transport.send(data)
 
     def _heartbeat(self) -> None:
         self._send(M.MAVLink_heartbeat_message(M.MAV_TYPE_QUADROTOR, M.MAV_AUTOPILOT_INVALID, 0, 0,
@@ -124,6 +129,16 @@ class HilSimServer:
         self._next_hb = time.monotonic() + HEARTBEAT_PERIOD_S
 
     def _send_step(self, t_us: int) -> None:
+        """The step's messages in one write: one wake-up of the autopilot per step, not three."""
+        self._batch = bytearray()
+        try:
+            self._step_messages(t_us)
+        finally:
+            batch, self._batch = self._batch, None
+            if batch:
+                self.transport.send(bytes(batch))
+
+    def _step_messages(self, t_us: int) -> None:
         imu = self.hal.imu.read()
         mag = self.hal.mag.read()
         baro = self.hal.baro.read()

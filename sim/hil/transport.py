@@ -18,6 +18,20 @@ import socket
 from typing import Any
 
 
+def _send_all(sock: socket.socket, data: bytes) -> None:
+    """``sendall`` on a non-blocking socket without toggling it (two syscalls saved per frame):
+    the kernel takes a small frame at once; a full buffer waits for room, up to 1 s."""
+    view = memoryview(data)
+    while view:
+        try:
+            n = sock.send(view)
+        except BlockingIOError:
+            n = 0
+        view = view[n:]
+        if view and not select.select([], [sock], [], 1.0)[1]:
+            raise OSError("send timed out: the peer is not reading")
+
+
 class ServerTransport:
     connected: bool = False
     accepted: int = 0  # connections (or link (re)starts) so far
@@ -93,9 +107,7 @@ class TcpServer(ServerTransport):
         if c is None:
             return False
         try:
-            c.setblocking(True)
-            c.sendall(data)
-            c.setblocking(False)
+            _send_all(c, data)  # a frame is small; never send half of one
             return True
         except OSError:
             self.drop()
