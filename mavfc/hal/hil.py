@@ -7,7 +7,8 @@ bridge unchanged, because this side does exactly what PX4's ``SimulatorMavlink``
 1. connect (TCP client, retrying until the simulator accepts; or UDP/serial, where the simulator
    speaks first), then at once a **HEARTBEAT** (PX4 autopilot, quadrotor, ``base_mode`` bit 128 when
    armed; again at 1 Hz and on every arm change), then **SET_MESSAGE_INTERVAL** for
-   HIL_STATE_QUATERNION (115) at 200 Hz: ground truth, for logging and comparison only;
+   HIL_STATE_QUATERNION (115) at 50 Hz (PX4 asks 200 Hz; we log truth as SIM_STATE at 50 Hz, and
+   every message more costs a decode per step): ground truth, for logging and comparison only;
 2. every **HIL_SENSOR** sets the autopilot's clock to its ``time_usec`` (the lockstep clock *is* the
    simulator's), the app ticks once, and exactly one **HIL_ACTUATOR_CONTROLS** goes back stamped
    with that ``time_usec``: ``controls[0..3]`` the motor outputs in output order (all zero when
@@ -50,7 +51,7 @@ ARMED = 128  # MAV_MODE_FLAG_SAFETY_ARMED
 CUSTOM_MODE_ENABLED = 1
 HIL_ENABLED = 32
 LOCKSTEP_FLAG = 1  # HIL_ACTUATOR_CONTROLS_FLAGS_LOCKSTEP
-TRUTH_INTERVAL_US = 5000  # what PX4 asks for: 200 Hz
+TRUTH_INTERVAL_US = 20_000  # 50 Hz, the rate SIM_STATE goes out at (PX4 asks 5000: 200 Hz)
 HEARTBEAT_PERIOD_US = 1_000_000
 STALE_US = 500_000  # a sensor with no sample for this long (lockstep time) is unhealthy
 

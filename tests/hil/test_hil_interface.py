@@ -69,7 +69,7 @@ def test_handshake_groups_units_clock_and_reply() -> None:
     assert kinds[:2] == ["HEARTBEAT", "COMMAND_LONG"]  # PX4's order: heartbeat first, then the interval
     hb, ci = tr.sent[0], tr.sent[1]
     assert hb.autopilot == M.MAV_AUTOPILOT_PX4 and not hb.base_mode & 128
-    assert ci.command == M.MAV_CMD_SET_MESSAGE_INTERVAL and ci.param1 == 115 and ci.param2 == 5000
+    assert ci.command == M.MAV_CMD_SET_MESSAGE_INTERVAL and ci.param1 == 115 and ci.param2 == 20_000
     assert hil.next_sensor() == 10_000 and clock.now_us() == 10_000
     imu, mag, baro = hal.imu.read(), hal.mag.read(), hal.baro.read()
     assert imu.accel_frd_m_s2 == (0.0, 0.0, pytest.approx(-9.81)) and imu.timestamp_sample_us == 10_000
