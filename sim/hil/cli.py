@@ -69,6 +69,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--wind", type=_vec3, default=(0.0, 0.0, 0.0), metavar="N,E,D", help="mean wind, m/s NED")
     p.add_argument("--gust", type=float, default=0.0, help="gust standard deviation, m/s")
     p.add_argument("--home", type=_vec3, default=(47.397742, 8.545594, 488.0), metavar="LAT,LON,ALT")
+    p.add_argument("--start-time-us", type=int, default=0, help="added to time_usec on the wire (jMAVSim starts "
+                   "at the wall clock's microseconds; default 0, as Gazebo)")
     p.add_argument("--no-lockstep", action="store_true", help="free-run at --speed (HITL in real time)")
     p.add_argument("--stats", action="store_true", help="print the step counts and time split as JSON on exit")
     p.add_argument("--duration", type=float, default=None, help="stop after this many simulated seconds")
@@ -106,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     cfg = SimServerConfig(vehicle=args.vehicle, rate_hz=args.rate, seed=args.seed, speed=speed,
                           lockstep=not args.no_lockstep, wind_ned_m_s=args.wind, wind_gust_sigma_m_s=args.gust,
-                          home=args.home)
+                          home=args.home, start_time_us=args.start_time_us)
     try:
         transport = make_transport(args)
     except OSError as exc:

@@ -59,6 +59,9 @@ class SimServerConfig:
     wind_gust_sigma_m_s: float = 0.0
     home: tuple[float, float, float] = (47.397742, 8.545594, 488.0)
     sensor_noise: bool = True
+    # added to every time_usec on the wire: jMAVSim starts its lockstep time at the wall clock's
+    # microseconds, Gazebo at 0; an autopilot must take either
+    start_time_us: int = 0
 
 
 def actuator_map(vehicle: str | Path) -> tuple[int, int, int, int]:
@@ -132,7 +135,7 @@ class HilSimServer:
         """The step's messages in one write: one wake-up of the autopilot per step, not three."""
         self._batch = bytearray()
         try:
-            self._step_messages(t_us)
+            self._step_messages(t_us + self.cfg.start_time_us)
         finally:
             batch, self._batch = self._batch, None
             if batch:
@@ -166,8 +169,8 @@ class HilSimServer:
                 int(round(gps.alt_amsl_m * 1000)), min(65534, int(round(gps.eph_m * 100))),
                 min(65534, int(round(gps.epv_m * 100))), min(65534, int(round(vel * 100))),
                 int(round(vn * 100)), int(round(ve * 100)), int(round(vd * 100)), cog, gps.satellites, 0, 0))
-        if self.truth_interval_us and t_us >= self._next_truth_us:
-            self._next_truth_us = t_us + self.truth_interval_us
+        if self.truth_interval_us and t_us - self.cfg.start_time_us >= self._next_truth_us:
+            self._next_truth_us = t_us - self.cfg.start_time_us + self.truth_interval_us
             self._send(self.truth_message(t_us))
         a, g = imu.accel_frd_m_s2, imu.gyro_frd_rad_s
         self._send(M.MAVLink_hil_sensor_message(t_us, a[0], a[1], a[2], g[0], g[1], g[2], mx, my, mz, p_hpa, 0.0,
@@ -238,7 +241,7 @@ class HilSimServer:
         self.sim.step_to(t)
         w0 = time.perf_counter()
         self.physics_s += w0 - p0
-        self._last_sent_us = t
+        self._last_sent_us = t + self.cfg.start_time_us
         self.replied = False
         self._send_step(t)
         self.link_s += time.perf_counter() - w0

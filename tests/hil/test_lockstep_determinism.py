@@ -25,8 +25,9 @@ class RecordingServer(HilSimServer):
         self.trace.append((self.sim.time_us, *self.sim.state.as_tuple()))
 
 
-def fly(tmp_path: Path, seed: int) -> list[tuple]:
-    srv = RecordingServer(SimServerConfig(seed=seed, speed=float("inf")), TcpServer("127.0.0.1", 0), log=lambda m: None)
+def fly(tmp_path: Path, seed: int, start_time_us: int = 0) -> list[tuple]:
+    srv = RecordingServer(SimServerConfig(seed=seed, speed=float("inf"), start_time_us=start_time_us),
+                          TcpServer("127.0.0.1", 0), log=lambda m: None)
     srv.trace = []
     stop = threading.Event()
     t = threading.Thread(target=srv.run, kwargs={"should_stop": stop.is_set}, daemon=True)
@@ -67,3 +68,15 @@ def test_seeded_lockstep_run_is_deterministic(tmp_path: Path) -> None:
     assert min(s[3] for s in a) < -1.0, "it took off"  # z NED
     assert a == b
     assert a != c
+
+
+@pytest.mark.e2e
+def test_simulator_time_starting_at_the_wall_clock(tmp_path: Path) -> None:
+    """jMAVSim's lockstep time starts at the wall clock's microseconds, not 0: the autopilot's clock
+    jumps there on the first HIL_SENSOR and the same flight happens."""
+    a = fly(tmp_path / "a", 3)
+    j = fly(tmp_path / "j", 3, start_time_us=1_765_000_000_000_000)
+    assert min(s[3] for s in j) < -1.0, "it took off"
+    # the same climb; not bit-identical: the navigator works in absolute float seconds
+    # (timestamp * 1e-6), whose resolution at 1.7e9 s is 0.24 us, so one decision can flip a tick
+    assert max(abs(x[3] - y[3]) for x, y in zip(a, j)) < 0.05
