@@ -222,3 +222,34 @@ def thrust_to_output(thrust: float, fac: float) -> float:
     a = 1.0 - fac
     u = (-a + math.sqrt(a * a + 4.0 * fac * thrust)) / (2.0 * fac)
     return u if u < 1.0 else 1.0
+
+
+class OutputStage:
+    """Mixer order -> output order, through the thrust curve: what a motor output (the mixer's HAL
+    write here; ``pwm_out`` once it owns the output) applies just before the hardware."""
+
+    __slots__ = ("out_map", "fac", "plain")
+
+    def __init__(self, out_map: tuple[int, int, int, int] = (0, 1, 2, 3), fac: float = 0.0) -> None:
+        if sorted(out_map) != [0, 1, 2, 3]:
+            raise ValueError(f"the output map must be a permutation of 0..3, got {out_map}")
+        if not 0.0 <= fac <= 1.0:
+            raise ValueError(f"THR_MDL_FAC must be in [0, 1], got {fac}")
+        self.out_map = tuple(out_map)
+        self.fac = float(fac)
+        self.plain = self.out_map == (0, 1, 2, 3) and self.fac == 0.0
+
+    @classmethod
+    def from_geometry(cls, px: tuple[float, ...], py: tuple[float, ...], km: tuple[float, ...],
+                      fac: float = 0.0) -> OutputStage:
+        """From PX4's CA_ROTORn_PX/PY/KM and THR_MDL_FAC; ValueError (why) if the X mix cannot fly it."""
+        return cls(output_map(px, py, km), fac)
+
+    def apply(self, motors: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+        if self.plain:
+            return motors
+        out = [0.0, 0.0, 0.0, 0.0]
+        fac = self.fac
+        for i, n in enumerate(self.out_map):
+            out[n] = thrust_to_output(motors[i], fac)
+        return out[0], out[1], out[2], out[3]

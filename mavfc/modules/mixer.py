@@ -14,10 +14,33 @@ fly (two rotors in one quadrant, a wrong spin) is refused: the previous map stay
 
 from __future__ import annotations
 
-from mavfc.lib.mixer import Mixer, output_map, thrust_to_output
+from collections.abc import Callable
+
+from mavfc.lib.mixer import Mixer, OutputStage
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.msgs import ActuatorMotors, ControlAllocatorStatus
 from mavfc.params import Param
+
+#: The output stage's parameters (PX4 names). Declared by the module that owns the HAL motor
+#: output; :func:`output_stage` builds the stage from them.
+OUTPUT_PARAMS = (
+    Param("CA_ROTOR_COUNT", 4, 4, 4, "int", "", "Number of rotors (an X quadcopter: 4)"),
+    Param("THR_MDL_FAC", 0.0, 0.0, 1.0, unit="", description="Thrust curve of the output: thrust = "
+          "(1-f) u + f u^2 (0: thrust-linear ESC, as our plant and jMAVSim; 1: thrust quadratic)"),
+    *(Param(f"CA_ROTOR{n}_{axis}", v, -10.0, 10.0, unit=u, description=d)
+      for n, (px, py, km) in enumerate(((0.127, -0.127, -0.016), (0.127, 0.127, 0.016),
+                                          (-0.127, 0.127, -0.016), (-0.127, -0.127, 0.016)))
+      for axis, v, u, d in (("PX", px, "m", f"Rotor {n} position, forward (FRD x)"),
+                            ("PY", py, "m", f"Rotor {n} position, right (FRD y)"),
+                            ("KM", km, "m", f"Rotor {n} moment coefficient: > 0 CCW, < 0 CW (seen "
+                             "from above)"))),
+)
+
+
+def output_stage(p: Callable[[str], float]) -> OutputStage:
+    """The stage the parameters describe (``p`` reads a parameter); ValueError says why not."""
+    geo = [tuple(float(p(f"CA_ROTOR{n}_{a}")) for n in range(4)) for a in ("PX", "PY", "KM")]
+    return OutputStage.from_geometry(geo[0], geo[1], geo[2], float(p("THR_MDL_FAC")))
 
 
 class MixerModule(Module):
@@ -25,19 +48,8 @@ class MixerModule(Module):
     TRIGGER = "actuator_controls"
     SUBSCRIBES = ("vehicle_control_mode",)
     PUBLISHES = ("actuator_motors", "control_allocator_status")
-    PARAMS = (
-        Param("MOT_IDLE", 0.05, 0.0, 0.3, unit="norm", description="Motor idle thrust when armed"),
-        Param("CA_ROTOR_COUNT", 4, 4, 4, "int", "", "Number of rotors (an X quadcopter: 4)"),
-        Param("THR_MDL_FAC", 0.0, 0.0, 1.0, unit="", description="Thrust curve of the output: thrust = "
-              "(1-f) u + f u^2 (0: thrust-linear ESC, as our plant and jMAVSim; 1: thrust quadratic)"),
-        *(Param(f"CA_ROTOR{n}_{axis}", v, -10.0, 10.0, unit=u, description=d)
-          for n, (px, py, km) in enumerate(((0.127, -0.127, -0.016), (0.127, 0.127, 0.016),
-                                              (-0.127, 0.127, -0.016), (-0.127, -0.127, 0.016)))
-          for axis, v, u, d in (("PX", px, "m", f"Rotor {n} position, forward (FRD x)"),
-                                ("PY", py, "m", f"Rotor {n} position, right (FRD y)"),
-                                ("KM", km, "m", f"Rotor {n} moment coefficient: > 0 CCW, < 0 CW (seen "
-                                 "from above)"))),
-    )
+    PARAMS = (Param("MOT_IDLE", 0.05, 0.0, 0.3, unit="norm", description="Motor idle thrust when armed"),
+              *OUTPUT_PARAMS)
 
     def __init__(self, ctx: ModuleContext) -> None:
         super().__init__(ctx)
@@ -48,31 +60,20 @@ class MixerModule(Module):
         self._mixer = Mixer()
         self._out = self.hal.motors
         self._last_sat: tuple[object, object] | None = None
-        self._map: tuple[int, int, int, int] = (0, 1, 2, 3)
-        self._fac = 0.0
-        self._plain = True
+        self._stage = OutputStage()
         self.geometry_error = ""
 
     def on_params(self) -> None:
         self._mixer = Mixer(idle_norm=self.p("MOT_IDLE"))
-        self._fac = float(self.p("THR_MDL_FAC"))
         try:
-            geo = (tuple(float(self.p(f"CA_ROTOR{n}_{a}")) for n in range(4)) for a in ("PX", "PY", "KM"))
-            self._map = output_map(*geo)
+            self._stage = output_stage(self.p)
             self.geometry_error = ""
         except ValueError as exc:
-            self.geometry_error = str(exc)  # keep the map the vehicle flies with
-        self._plain = self._map == (0, 1, 2, 3) and self._fac == 0.0
+            self.geometry_error = str(exc)  # keep the stage the vehicle flies with
 
     def outputs(self, motors: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
         """Mixer order -> output order, through the thrust curve."""
-        if self._plain:
-            return motors
-        out = [0.0, 0.0, 0.0, 0.0]
-        fac = self._fac
-        for i, n in enumerate(self._map):
-            out[n] = thrust_to_output(motors[i], fac)
-        return out[0], out[1], out[2], out[3]
+        return self._stage.apply(motors)
 
     def run(self) -> None:
         c = self._ctl_sub.update()

@@ -46,3 +46,16 @@ def test_px4_order_yaw_goes_to_the_ccw_outputs() -> None:
     for i, n in enumerate(m):
         out[n] = motors[i]
     assert out[0] > 0.5 and out[1] > 0.5 and out[2] < 0.5 and out[3] < 0.5
+
+
+def test_output_stage() -> None:
+    from mavfc.lib.mixer import OutputStage
+
+    m = (0.1, 0.2, 0.3, 0.4)
+    assert OutputStage().apply(m) is m  # the default costs nothing
+    st = OutputStage.from_geometry(*PX4_QUAD_X, fac=1.0)
+    assert st.apply(m) == pytest.approx((0.2 ** 0.5, 0.4 ** 0.5, 0.1 ** 0.5, 0.3 ** 0.5))
+    with pytest.raises(ValueError):
+        OutputStage((0, 0, 1, 2))
+    with pytest.raises(ValueError):
+        OutputStage((0, 1, 2, 3), fac=1.5)
