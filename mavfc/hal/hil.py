@@ -47,6 +47,7 @@ from .hil_link import Transport
 
 ACCEL, GYRO, MAG, BARO = 0x0007, 0x0038, 0x01C0, 0x1A00  # PX4 SimulatorMavlink SensorSource groups
 RESET = 0x80000000
+_finite = math.isfinite
 ARMED = 128  # MAV_MODE_FLAG_SAFETY_ARMED
 CUSTOM_MODE_ENABLED = 1
 HIL_ENABLED = 32
@@ -110,6 +111,7 @@ class HilInterface:
         self.replies_tx = 0
         self.reconnects = 0
         self.resets = 0
+        self.rejected = 0  # sensor groups or GPS fixes dropped for non-finite or impossible values
 
     # ------------------------------------------------------------------ HAL
     def hal(self) -> Hal:
@@ -225,16 +227,26 @@ class HilInterface:
         f = int(msg.fields_updated)
         if f & RESET:
             self.resets += 1
+        # a non-finite value drops its group (counted): NaN must never reach the estimators
         if f & (ACCEL | GYRO) == ACCEL | GYRO:
-            self._imu.sample = ImuSample(t, (msg.xgyro, msg.ygyro, msg.zgyro), (msg.xacc, msg.yacc, msg.zacc),
-                                         float(msg.temperature))
-            self._last_seen["imu"] = t
+            if _finite(msg.xgyro + msg.ygyro + msg.zgyro + msg.xacc + msg.yacc + msg.zacc):
+                self._imu.sample = ImuSample(t, (msg.xgyro, msg.ygyro, msg.zgyro), (msg.xacc, msg.yacc, msg.zacc),
+                                             float(msg.temperature))
+                self._last_seen["imu"] = t
+            else:
+                self.rejected += 1
         if f & MAG == MAG:
-            self._mag.sample = MagSample(t, (msg.xmag, msg.ymag, msg.zmag))
-            self._last_seen["mag"] = t
+            if _finite(msg.xmag + msg.ymag + msg.zmag):
+                self._mag.sample = MagSample(t, (msg.xmag, msg.ymag, msg.zmag))
+                self._last_seen["mag"] = t
+            else:
+                self.rejected += 1
         if f & BARO == BARO:
-            self._baro.sample = BaroSample(t, float(msg.abs_pressure) * 100.0, float(msg.temperature))
-            self._last_seen["baro"] = t
+            if _finite(msg.abs_pressure) and msg.abs_pressure > 0.0:
+                self._baro.sample = BaroSample(t, float(msg.abs_pressure) * 100.0, float(msg.temperature))
+                self._last_seen["baro"] = t
+            else:
+                self.rejected += 1
         return t
 
     def reply(self) -> None:
@@ -260,6 +272,9 @@ class HilInterface:
     # ------------------------------------------------------------------ GPS and truth
     def _on_gps(self, msg: Any) -> None:
         t = self.clock.now_us()
+        if not (-900_000_000 <= msg.lat <= 900_000_000 and -1_800_000_000 <= msg.lon <= 1_800_000_000):
+            self.rejected += 1
+            return
         eph = msg.eph / 100.0 if msg.eph != 65535 else float("nan")
         epv = msg.epv / 100.0 if msg.epv != 65535 else float("nan")
         self._gps.sample = GpsSample(t, msg.lat * 1e-7, msg.lon * 1e-7, msg.alt * 1e-3,

@@ -206,7 +206,8 @@ class HilSimServer:
                 self._on_interval(msg)
 
     def _on_interval(self, msg: Any) -> None:
-        ok = int(msg.param1) == M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION
+        ok = (math.isfinite(msg.param1) and math.isfinite(msg.param2)
+              and int(msg.param1) == M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION)
         if ok:
             iv = msg.param2
             self.truth_interval_us = 0 if iv < 0 else (self.period_us if iv == 0 else max(self.period_us, int(iv)))

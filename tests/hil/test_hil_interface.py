@@ -118,3 +118,17 @@ def test_disarmed_sends_zeros_and_restarted_simulator_keeps_the_clock_monotonic(
     hil.reply()
     assert tr.sent[-1].time_usec == 4_000  # the reply carries the simulator's own time
     assert hil.reconnects == 1
+
+
+def test_non_finite_sensor_values_never_reach_the_hal() -> None:
+    tr, clock = Script(), LockstepClock()
+    hil = HilInterface(tr, clock, out=open("/dev/null", "w"))  # noqa: SIM115
+    hal = hil.hal()
+    tr.push(sensor(4_000, zacc=float("nan")),
+            M.MAVLink_hil_gps_message(0, 3, 2_000_000_000, 0, 0, 100, 100, 0, 0, 0, 0, 0, 10, 0, 0), sensor(8_000))
+    hil.service(0.0)
+    assert hil.next_sensor() == 4_000
+    assert hal.imu.read() is None and hal.mag.read() is not None  # only the broken group is dropped
+    assert hil.next_sensor() == 8_000
+    assert hal.gps.read() is None and hal.imu.read() is not None  # latitude 200 deg: refused
+    assert hil.rejected == 2

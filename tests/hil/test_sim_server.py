@@ -135,3 +135,18 @@ def test_no_lockstep_free_runs_at_the_speed_factor(tmp_path: Path) -> None:
     finally:
         c.close()
         stop(proc)
+
+
+def test_bad_input_changes_nothing(client: Px4Client) -> None:
+    """Garbage bytes, a NaN interval and NaN controls: refused or ignored, and the simulator steps on."""
+    c = client
+    c.heartbeat(True)
+    c.sock.sendall(b"\xfd\x09garbage" * 20)
+    c.send(M.MAVLink_command_long_message(0, 0, M.MAV_CMD_SET_MESSAGE_INTERVAL, 0, float("nan"), float("nan"),
+                                          0, 0, 0, 0, 0))
+    seen: list = []
+    ack = c.until("COMMAND_ACK", seen=seen)
+    assert ack.result == M.MAV_RESULT_UNSUPPORTED
+    sensors = _lockstep(c, 50, [float("nan")] * 4, True, seen)
+    assert abs(sensors[-1].zacc + 9.81) < 0.3  # NaN controls are 0: still resting on the ground
+    assert not [m for m in seen if m.get_type() == "HIL_STATE_QUATERNION"]  # no truth was switched on
