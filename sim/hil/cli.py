@@ -120,7 +120,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mavfc-sim: {exc}", file=sys.stderr)
         return 2
     print(f"mavfc-sim: {server.sim.params.name}, {cfg.rate_hz} Hz, speed {speed:g}, "
-          f"{'lockstep' if cfg.lockstep else 'free-run'}; {transport.describe()}", file=sys.stderr, flush=True)
+          f"{'lockstep' if cfg.lockstep else 'free-run'}; {transport.describe()}; magnetic declination "
+          f"{server.sim.params.mag.declination_deg:g} deg (the autopilot's ATT_MAG_DECL)", file=sys.stderr, flush=True)
     try:
         server.run(args.duration)
     except KeyboardInterrupt:

@@ -56,10 +56,11 @@ def stop(proc: subprocess.Popen, timeout: float = 5.0) -> None:
 
 def write_config(path: Path, gcs_port: int, state_dir: Path, rate_hz: int = 250,
                  params: dict[str, float] | None = None) -> Path:
-    """A HIL vehicle: no hardware tables (the sensors come from the simulator), one GCS link."""
+    """A HIL vehicle: no hardware tables (the sensors come from the simulator), one GCS link, and the
+    site's magnetic declination as an operator sets it (mavfc-sim prints it: 3.2 deg for Zurich)."""
     lines = ["[vehicle]", "sysid = 1", f"rate_hz = {rate_hz}", f'state_dir = "{state_dir}"', ""]
-    if params:
-        lines += ["[params]", *(f"{k} = {v}" for k, v in params.items()), ""]
+    params = {"ATT_MAG_DECL": 3.2, **(params or {})}
+    lines += ["[params]", *(f"{k} = {v}" for k, v in params.items()), ""]
     lines += ["[[link]]", 'type = "udp"', "bind = \"127.0.0.1:0\"", f'remote = "127.0.0.1:{gcs_port}"',
               'profile = "onboard"']
     path.write_text("\n".join(lines) + "\n")
