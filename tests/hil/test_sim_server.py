@@ -150,3 +150,21 @@ def test_bad_input_changes_nothing(client: Px4Client) -> None:
     sensors = _lockstep(c, 50, [float("nan")] * 4, True, seen)
     assert abs(sensors[-1].zacc + 9.81) < 0.3  # NaN controls are 0: still resting on the ground
     assert not [m for m in seen if m.get_type() == "HIL_STATE_QUATERNION"]  # no truth was switched on
+
+
+def test_wind_pushes_the_vehicle_downwind(tmp_path: Path) -> None:
+    port = free_port()
+    proc = start_sim("--port", str(port), "--speed", "max", "--wind", "5,0,0", log=tmp_path / "sim.log")
+    c = Px4Client(port)
+    try:
+        c.heartbeat(True)
+        c.request_truth(PERIOD)
+        seen: list = []
+        _lockstep(c, 500, [0.7] * 4, True, seen)  # 2 s of a gentle climb, no attitude control
+        truth = [m for m in seen if m.get_type() == "HIL_STATE_QUATERNION"]
+        assert truth[-1].alt > 488500  # airborne
+        assert truth[-1].vx > 30  # cm/s north: blown downwind by the 5 m/s northward air
+        assert abs(truth[-1].vy) < 0.3 * truth[-1].vx
+    finally:
+        c.close()
+        stop(proc)
