@@ -16,11 +16,12 @@ vehicle file's ``[hil] actuator_of_motor``; identity for the paper's frame, PX4'
 ``x500``). Armed = ``mode & 128`` (``mode == 0``: unknown, then the heartbeat's armed bit, as
 jMAVSim does); disarmed, or a heartbeat without bit 128, stops the motors.
 
-Lockstep (PX4's simulators' rule): **free-wheel** (steps paced at real time) until the first
-actuator message, then step only when the reply to the latest HIL_SENSOR (``time_usec`` >= its
-time) has arrived, paced to ``speed`` (``inf``: as fast as the pair can go). A late reply from an
-older step only updates the motors. ``lockstep=False`` free-runs at ``speed`` (HITL in real
-time). Without a peer the world pauses; on a new peer lockstep starts over with free-wheel.
+Lockstep (PX4's simulators' rule): **free-wheel** (one step per period of wall time, at least
+20 ms, listening for the reply meanwhile) until the first actuator message, then step only when
+the reply to the latest HIL_SENSOR (``time_usec`` >= its time) has arrived, paced to ``speed``
+(``inf``: as fast as the pair can go). A late reply from an older step only updates the motors.
+``lockstep=False`` free-runs at ``speed`` (HITL in real time). Without a peer the world pauses;
+on a new peer lockstep starts over with free-wheel.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ ARMED = 128
 SIM_SYSID, SIM_COMPID = 1, 51  # we answer any autopilot sysid; our own component id
 HEARTBEAT_PERIOD_S = 1.0
 REPLY_TIMEOUT_S = 1.0  # Gazebo's lockstep poll timeout: keep the link serviced while waiting
+FREEWHEEL_WAIT_S = 0.02  # free-wheel: wait this long (or a period) for the first reply after each step
 
 
 @dataclass(frozen=True)
@@ -297,13 +299,21 @@ class HilSimServer:
                 if not self._service(0.0):
                     continue
             else:
-                # free-wheel before the first actuator message (and free-run without lockstep)
                 self.step()
-                speed = self.cfg.speed if not self.cfg.lockstep else 1.0
-                if not self._pace_and_listen(wall0, sim0, speed):
+                if self.cfg.lockstep:
+                    # free-wheel before the first actuator message: a step, then up to one period
+                    # (at least FREEWHEEL_WAIT_S) of listening, so an autopilot that answers the
+                    # first HIL_SENSOR at once enters lockstep on that step even on a busy machine
+                    # (which keeps a seeded run deterministic)
+                    deadline = time.monotonic() + max(self.period_us / 1e6, FREEWHEEL_WAIT_S)
+                    alive = True
+                    while alive and not self.lockstep_active and (left := deadline - time.monotonic()) > 0:
+                        alive = self._service(left)
+                    if not alive:
+                        continue
+                    wall0, sim0 = time.monotonic(), self.sim.time_us  # lockstep is paced from here
+                elif not self._pace_and_listen(wall0, sim0, self.cfg.speed):  # free-run (HITL)
                     continue
-                if self.lockstep_active:  # the first reply: lockstep from here, paced from here
-                    wall0, sim0 = time.monotonic(), self.sim.time_us
 
     def _pace(self, wall0: float, sim0: int, speed: float) -> None:
         if speed == math.inf:
