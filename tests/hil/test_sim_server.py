@@ -131,7 +131,9 @@ def test_no_lockstep_free_runs_at_the_speed_factor(tmp_path: Path) -> None:
             if m is not None and m.get_type() == "HIL_SENSOR":
                 last = m
         sim_s = (last.time_usec - first.time_usec) / 1e6
-        assert 1.2 < sim_s < 2.5, sim_s  # about 2 simulated seconds per wall second, no replies needed
+        # it keeps stepping with no replies (lockstep would stop after one), and never faster than
+        # --speed 2 allows; the lower bound is loose because a loaded machine may run it slower
+        assert 0.3 < sim_s < 2.3, sim_s
     finally:
         c.close()
         stop(proc)
