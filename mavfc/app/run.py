@@ -22,9 +22,12 @@ from pathlib import Path
 from typing import Any, Protocol, TextIO
 
 from mavfc.clock import Clock, LockstepClock, MonotonicClock, WallClock
+from mavfc.drivers.base import DriverError
 from mavfc.hal.base import Hal
 from mavfc.hal.config import HardwareConfig
+from mavfc.hal.pi import build_pi_hal, open_smbus, open_uart
 from mavfc.loop import format_loop_stats
+from mavfc.modules.pwm_out import pwm_param_overrides
 
 from .config import ConfigError, VehicleConfig
 from .ground_truth import SIM_COMPID, SIM_STATE_HZ, sim_state_message
@@ -74,46 +77,24 @@ def emulation_refused() -> str:
     return f"mavfc run --emulate needs the simulator: pip install {SIM_DISTRIBUTION}"
 
 
-def _pi_hal_builder() -> HalBuilder:
-    try:
-        from mavfc.hal.pi import build_pi_hal
-    except ImportError as exc:
-        raise BootError(f"the Raspberry Pi HAL is not available in this install ({exc})") from None
-    return build_pi_hal  # type: ignore[no-any-return]
-
-
-def _driver_error_types() -> tuple[type[BaseException], ...]:
-    try:
-        from mavfc.drivers.base import DriverError
-    except ImportError:
-        return ()
-    return (DriverError,)
-
-
-def _open_i2c(bus: int) -> Any:
-    import smbus2
-
-    return smbus2.SMBus(bus)
-
-
-def _open_serial(device: str, baud: int) -> Any:
-    import serial
-
-    return serial.Serial(device, baud, timeout=0)
+def _hint(message: str) -> str:
+    low = message.lower()
+    if "/dev/i2c" in low and ("no such file" in low or "errno 2" in low):
+        return "; is I2C enabled? (sudo raspi-config -> Interface Options -> I2C, then reboot)"
+    if "/dev/i2c" in low and ("permission" in low or "errno 13" in low):
+        return "; is the user in the i2c group? (sudo usermod -aG i2c $USER, then log in again)"
+    return ""
 
 
 def build_hal(cfg: VehicleConfig, *, open_i2c: Callable[[int], Any], open_serial: Callable[[str, int], Any],
               clock: Clock, build: HalBuilder | None = None, out: TextIO | None = None) -> Hal:
     """The HAL the file describes, with each device's probe result printed. Raises BootError."""
     out = out if out is not None else sys.stdout
-    builder = build if build is not None else _pi_hal_builder()
+    builder = build if build is not None else build_pi_hal
     try:
         hal = builder(cfg.hardware, open_i2c=open_i2c, open_serial=open_serial, clock=clock)
-    except _driver_error_types() as exc:
-        raise BootError(f"{cfg.source}: {exc}") from None
-    except OSError as exc:
-        hint = " (is I2C enabled? sudo raspi-config -> Interface Options -> I2C)" if "i2c" in str(exc).lower() else ""
-        raise BootError(f"{cfg.source}: {exc}{hint}") from None
+    except (DriverError, OSError) as exc:
+        raise BootError(f"{cfg.source}: {exc}{_hint(str(exc))}") from None
     devices = tuple(hal.health()) if hal.health is not None else ()
     failed_required = []
     for d in devices:
@@ -168,7 +149,7 @@ class VehicleRun:
             clock = self.lockstep = LockstepClock()
             peer = WallClock()
             self.hil = HilInterface(transport, clock, sysid=cfg.sysid, wall=peer)
-            open_i2c, open_serial = _open_i2c, _open_serial
+            open_i2c, open_serial = open_smbus, open_uart  # unused: no drivers with --hil
         elif emulation_factory is not None:
             self.emu = emulation_factory(cfg.hardware, seed=seed, home=home, rate_hz=cfg.rate_hz)
             # The emulated chips sample on the emulation's own lockstep clock as the physics steps;
@@ -179,40 +160,51 @@ class VehicleRun:
             open_i2c, open_serial = self.emu.open_i2c, self.emu.open_serial
         else:
             clock = peer = MonotonicClock()
-            open_i2c, open_serial = _open_i2c, _open_serial
+            open_i2c, open_serial = open_smbus, open_uart
         self.clock = clock
         self.wall = peer
         print(f"mavfc run: {cfg.source}: sysid {cfg.sysid}, {cfg.rate_hz} Hz"
               + (f", emulated chips, speed {speed:g}" if self.emu is not None else "")
               + (f", HIL on {hil}" if self.hil is not None else ""), file=out)
+
+        def open_hal() -> Hal:
+            return build_hal(cfg, open_i2c=open_i2c, open_serial=open_serial, clock=clock, build=build, out=out)
+
         if self.hil is not None:  # the sensors come from the simulator: no driver probes
-            self.hal = self.hil.hal()
+            hal = self.hil.hal()
             print("  probe   imu mag baro gps motors: from the simulator (HIL)", file=out)
         else:
-            self.hal = build_hal(cfg, open_i2c=open_i2c, open_serial=open_serial, clock=clock, build=build, out=out)
+            hal = open_hal()
         desk = self.emu is not None or self.hil is not None
         sub = "emulated" if self.emu is not None else "hil"
         sd = Path(state_dir) if state_dir is not None else (cfg.state_dir / sub if desk else cfg.state_dir)
         app_cfg = AppConfig(sysid=cfg.sysid, rate_hz=cfg.rate_hz, state_dir=sd,
                             param_file=cfg.param_file if state_dir is None and not desk else None,
                             log_dir=cfg.log_dir, links=cfg.links, feedback=feedback,
-                            param_defaults=cfg.params, name="mavfc run")
+                            param_defaults={**(pwm_param_overrides(cfg.hardware.pwm) if cfg.hardware.pwm else {}),
+                                            **cfg.params},
+                            name="mavfc run")
         try:
-            self.app = VehicleApp(app_cfg, self.hal, clock, peer_clock=None if not desk else peer,
-                                  wall=peer)
+            # a reboot keeps the HIL link (no hal_factory: the simulator's HAL stays, as in SIL)
+            self.app = VehicleApp(app_cfg, hal, clock, peer_clock=None if not desk else peer, wall=peer,
+                                  hal_factory=None if self.hil is not None else open_hal)
         except ValueError as exc:  # a [params] entry the declarations refuse
-            if self.hal.shutdown is not None:
-                self.hal.shutdown()
+            if hal.shutdown is not None:
+                hal.shutdown()
             raise ConfigError(f"{cfg.source}: [params] {exc}") from None
         except OSError as exc:  # a link that cannot open (port in use)
-            if self.hal.shutdown is not None:
-                self.hal.shutdown()
+            if hal.shutdown is not None:
+                hal.shutdown()
             raise BootError(f"{cfg.source}: [[link]]: {exc}") from None
         for link in self.app.mav.links:
             print(f"  link    {link.describe()}", file=out)
         print(f"  state in {self.app.state_dir}", file=out)
         out.flush()
         self._next_truth_us = 0
+
+    @property
+    def hal(self) -> Hal:
+        return self.app.hal
 
     def _send_truth(self) -> None:
         """SIM_STATE on the GCS links for logging and comparison (never to the controllers)."""

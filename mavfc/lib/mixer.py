@@ -217,7 +217,7 @@ def output_map(px: tuple[float, ...], py: tuple[float, ...], km: tuple[float, ..
 def thrust_to_output(thrust: float, fac: float) -> float:
     """The output ``u`` in [0, 1] that gives normalised ``thrust`` when thrust = (1-f) u + f u^2
     (PX4's THR_MDL_FAC; f = 0 is a thrust-linear ESC, f = 1 a thrust-quadratic one)."""
-    if fac <= 0.0 or thrust <= 0.0:
+    if fac <= 0.0 or not thrust > 0.0:  # NaN ("no command") passes through unchanged
         return thrust
     a = 1.0 - fac
     u = (-a + math.sqrt(a * a + 4.0 * fac * thrust)) / (2.0 * fac)
@@ -225,8 +225,8 @@ def thrust_to_output(thrust: float, fac: float) -> float:
 
 
 class OutputStage:
-    """Mixer order -> output order, through the thrust curve: what a motor output (the mixer's HAL
-    write here; ``pwm_out`` once it owns the output) applies just before the hardware."""
+    """Mixer order -> output order, through the thrust curve: what ``pwm_out`` applies to
+    ``actuator_motors`` just before the hardware."""
 
     __slots__ = ("out_map", "fac", "plain")
 

@@ -1,17 +1,16 @@
-"""The mixer module writes the HAL in output order (CA_ROTOR*) through THR_MDL_FAC; the defaults are the
-paper's order unchanged, and a geometry the X mix cannot fly keeps the previous map."""
+"""pwm_out writes the HAL in output order (CA_ROTOR*) through THR_MDL_FAC; the defaults are the
+paper's order unchanged, a geometry the X mix cannot fly keeps the previous stage, and disarmed
+commands are never remapped."""
 
 from __future__ import annotations
 
 import pytest
 
-from mavfc.bus import Bus
 from mavfc.clock import LockstepClock
 from mavfc.hal.base import Hal
-from mavfc.modules.base import ModuleContext
-from mavfc.modules.mixer import MixerModule
-from mavfc.msgs import ActuatorControls, VehicleControlMode
-from mavfc.params import ParamRegistry
+from mavfc.loop import Autopilot
+from mavfc.modules.pwm_out import PwmOutModule
+from mavfc.msgs import ActuatorMotors, NavState, VehicleStatus
 
 PX4_QUAD_X = {"CA_ROTOR0_PX": 0.15, "CA_ROTOR0_PY": 0.25, "CA_ROTOR0_KM": 0.05,
               "CA_ROTOR1_PX": -0.15, "CA_ROTOR1_PY": -0.19, "CA_ROTOR1_KM": 0.05,
@@ -27,42 +26,41 @@ class Motors:
         self.writes.append((tuple(control), armed))
 
 
-def _mixer(values: dict[str, float] | None = None):
-    bus, reg, motors = Bus(), ParamRegistry(), Motors()
-    reg.declare(MixerModule.PARAMS)
-    m = MixerModule(ModuleContext(bus, reg, LockstepClock(), Hal(motors=motors)))
-    if values:
-        assert all(r.ok for r in reg.set_many(values))
-    m.on_params()
-    bus.publication("vehicle_control_mode").publish(VehicleControlMode(0, 0, True, True, True, False, False))
-    return m, bus, motors
+def _out(values: dict[str, float] | None = None):
+    motors = Motors()
+    ap = Autopilot(Hal(motors=motors), LockstepClock(), [PwmOutModule],
+                   param_overrides={"IMU_RATE_HZ": 250, **(values or {})})
+    ap.tick()
+    return ap, ap.module("pwm_out"), motors
 
 
-def _mix(m, bus, torque, thrust):
-    bus.publication("actuator_controls").publish(ActuatorControls(0, 0, torque, thrust))
-    m.run()
-    return bus.latest("actuator_motors").control
+def _send(ap, motors: tuple[float, float, float, float], armed: bool = True):  # type: ignore[no-untyped-def]
+    ap.clock.advance_us(4000)
+    now = ap.clock.now_us()
+    ap.bus.publication("vehicle_status").publish(VehicleStatus(now, now, armed, NavState.POSCTL))
+    ap.bus.publication("actuator_motors").publish(ActuatorMotors(now, now, motors, armed))
+    ap.tick()
 
 
 def test_defaults_write_the_mixer_order_unchanged() -> None:
-    m, bus, motors = _mixer()
-    mixed = _mix(m, bus, (0.05, -0.02, 0.01), 0.5)
-    assert motors.writes[-1] == (tuple(mixed), True)
+    ap, _, motors = _out()
+    _send(ap, (0.1, 0.2, 0.3, 0.4))
+    assert motors.writes[-1] == ((0.1, 0.2, 0.3, 0.4), True)
 
 
 def test_px4_order_and_thrust_curve() -> None:
-    m, bus, motors = _mixer({**PX4_QUAD_X, "THR_MDL_FAC": 1.0})
-    mixed = _mix(m, bus, (0.1, 0.0, 0.0), 0.36)  # +roll: the left motors (FL, BL) up
-    out = motors.writes[-1][0]
-    fl, fr, br, bl = mixed
-    assert out == pytest.approx((fr ** 0.5, bl ** 0.5, fl ** 0.5, br ** 0.5))  # PX4: 0 FR, 1 BL, 2 FL, 3 BR
-    assert out[2] > out[0] and out[1] > out[3]
+    ap, _, motors = _out({**PX4_QUAD_X, "THR_MDL_FAC": 1.0})
+    fl, fr, br, bl = 0.16, 0.25, 0.36, 0.49
+    _send(ap, (fl, fr, br, bl))
+    assert motors.writes[-1][0] == pytest.approx((fr ** 0.5, bl ** 0.5, fl ** 0.5, br ** 0.5))  # 0 FR 1 BL 2 FL 3 BR
+    _send(ap, (0.0, 0.0, 0.0, 0.0), armed=False)
+    assert motors.writes[-1] == ((0.0, 0.0, 0.0, 0.0), False)
 
 
-def test_bad_geometry_keeps_the_previous_map() -> None:
-    m, bus, motors = _mixer(PX4_QUAD_X)
-    m.params.set_many({"CA_ROTOR0_KM": -0.05})  # FR spinning CW: the X mix cannot fly it
-    m.on_params()
+def test_bad_geometry_keeps_the_previous_stage() -> None:
+    ap, m, motors = _out(PX4_QUAD_X)
+    assert ap.params.set("CA_ROTOR0_KM", -0.05).ok  # FR spinning CW: the X mix cannot fly it
+    ap.tick()
     assert "spins" in m.geometry_error
-    mixed = _mix(m, bus, (0.1, 0.0, 0.0), 0.5)
-    assert motors.writes[-1][0][2] == pytest.approx(mixed[0])  # still PX4's order
+    _send(ap, (0.1, 0.2, 0.3, 0.4))
+    assert motors.writes[-1][0] == pytest.approx((0.2, 0.4, 0.1, 0.3))  # still PX4's order
