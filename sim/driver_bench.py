@@ -36,8 +36,7 @@ from mavfc.drivers.mpu6050 import Mpu6050
 from mavfc.hal.config import HardwareConfig, ImuConfig
 from mavfc.hal.pi import build_pi_hal
 from mavfc.loop import Autopilot
-from mavfc.modules.commander import NAV_TO_PX4
-from mavfc.msgs import NavState, PilotSetpoint, VehicleCommand
+from mavfc.msgs import CommandId, NavState, PilotSetpoint, VehicleCommand
 from mavfc.stack import feedback_overrides, flight_modules
 
 from .chips.emulation import make_emulation
@@ -196,10 +195,10 @@ def inner_loop(seconds: float = 10.0, rate_hz: int = 250, use_fifo: bool = False
     emu.step_to(period)
     ap.tick()
     pilot()
-    main, sub = NAV_TO_PX4[NavState.POSCTL]
     now = emu.clock.now_us()
-    ap.bus.publication("vehicle_command").publish(VehicleCommand(now, now, 176, 1.0, float(main), float(sub)))
-    ap.bus.publication("vehicle_command").publish(VehicleCommand(now, now, 400, 1.0))
+    cmd = ap.bus.publication("vehicle_command")
+    cmd.publish(VehicleCommand(now, now, CommandId.SET_MODE, nav_state=NavState.POSCTL))
+    ap.bus.publication("vehicle_command").publish(VehicleCommand(now, now, CommandId.ARM_DISARM, 1.0))
     for _ in range(3 * rate_hz):  # take off and settle, untimed
         emu.step_to(emu.clock.now_us() + period)
         ap.tick()

@@ -107,6 +107,7 @@ class HilInterface:
         self._next_hb_us = 0
         self._hb_armed = False
         self._handshaken = False
+        self._sensors_at_connect = -1
         self.sensors_rx = 0
         self.replies_tx = 0
         self.reconnects = 0
@@ -166,8 +167,9 @@ class HilInterface:
         if not t.connected:
             if self._handshaken:  # it was up: a drop
                 self._handshaken = False
-                print("mavfc hil: simulator link dropped; waiting for it (parameters, mission and home kept)",
-                      file=self.out)
+                if self.sensors_rx != self._sensors_at_connect:  # say it once per real session
+                    print("mavfc hil: simulator link dropped; waiting for it (parameters, mission and home kept)",
+                          file=self.out)
             if not t.poll_connect():
                 return self._sensors_queued > 0
             if not t.connected:  # UDP / serial: up, but the simulator has not spoken yet
@@ -178,6 +180,7 @@ class HilInterface:
         if not self._handshaken and t.connected:
             if self.sensors_rx:
                 self.reconnects += 1
+            self._sensors_at_connect = self.sensors_rx
             self._handshake()
         if self.wall.now_us() >= self._next_hb_us or self.motors.armed != self._hb_armed:
             self._heartbeat()

@@ -45,7 +45,7 @@ def _free_tcp_port() -> int:
 def hil_bench(rate_hz: int = 250, duration_s: float = 20.0, seed: int = 0) -> dict[str, Any]:
     from mavfc.app.config import parse_config
     from mavfc.app.run import VehicleRun
-    from mavfc.msgs import VehicleCommand
+    from mavfc.msgs import CommandId, VehicleCommand
 
     port = _free_tcp_port()
     env = dict(os.environ)
@@ -58,7 +58,7 @@ def hil_bench(rate_hz: int = 250, duration_s: float = 20.0, seed: int = 0) -> di
         vr = VehicleRun(cfg, hil=f"tcp:127.0.0.1:{port}", state_dir=Path(tmp) / "s", out=open(os.devnull, "w"))  # noqa: SIM115
         iface, app = vr.hil, vr.app
         cmd = app.bus.publication("vehicle_command")
-        plan = {1_000_000: (400, 1.0), 1_000_000 + 1_000_000 // rate_hz: (22,)}
+        plan = {1_000_000: (CommandId.ARM_DISARM, 1.0), 1_000_000 + 1_000_000 // rate_hz: (CommandId.TAKEOFF,)}
         pc = time.perf_counter
         tick_s = link_s = 0.0
         steps = 0

@@ -140,7 +140,7 @@ def fly_square(port: int, speed: float) -> SquareResult:
         gx, gy = SQUARE[-1]
         res.final_error_max_m = max(math.hypot(n - gx, e - gy) for _, n, e, _ in hold)
         res.altitude_error_max_m = max(abs(-d - ALT_M) for *_, d in hold)
-        g.command(21)  # land
+        g.command(21, 0, 0, 0, math.nan, math.nan, math.nan, math.nan)  # land where it is
         g.wait(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1
                and not m.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED, 60 / speed + 30, "landed and disarmed")
         res.landed_disarmed = g.truth[-1][3] > -0.1

@@ -16,7 +16,7 @@ from mavfc.app.vehicle import AppConfig, VehicleApp
 from mavfc.clock import LockstepClock
 from mavfc.hal.base import Hal
 from mavfc.modules.base import Module
-from mavfc.msgs import VehicleCommand
+from mavfc.msgs import CommandId, VehicleCommand
 from sim.sil import SilConfig, make_simulator
 
 
@@ -86,14 +86,14 @@ def test_reboot_only_on_accepted_command(tmp_path: Path) -> None:
     first = app.ap
     cmd = app.bus.publication("vehicle_command")
     now = clock.now_us()
-    cmd.publish(VehicleCommand(now, now, 400, 1.0))  # arm: a reboot is refused while armed
+    cmd.publish(VehicleCommand(now, now, CommandId.ARM_DISARM, 1.0))  # arm: a reboot is refused while armed
     _step(app, clock, rec, 0.1)
-    cmd.publish(VehicleCommand(now, now, 246, 1.0))
+    cmd.publish(VehicleCommand(now, now, CommandId.REBOOT_SHUTDOWN, 1.0))
     _step(app, clock, rec, 0.5)
     assert app.reboots == 0 and app.ap is first
-    cmd.publish(VehicleCommand(clock.now_us(), clock.now_us(), 400, 0.0, 21196.0))  # force disarm
+    cmd.publish(VehicleCommand(clock.now_us(), clock.now_us(), CommandId.ARM_DISARM, 0.0, 21196.0))  # force disarm
     _step(app, clock, rec, 0.1)
-    cmd.publish(VehicleCommand(clock.now_us(), clock.now_us(), 246, 1.0))
+    cmd.publish(VehicleCommand(clock.now_us(), clock.now_us(), CommandId.REBOOT_SHUTDOWN, 1.0))
     _step(app, clock, rec, 0.2)
     assert app.reboots == 0  # the ACK goes out first (300 ms)
     _step(app, clock, rec, 0.2)

@@ -10,8 +10,7 @@ from mavfc.drivers.base import DriverError
 from mavfc.hal.config import BaroConfig, HardwareConfig, ImuConfig, MagConfig, PwmConfig
 from mavfc.hal.pi import build_pi_hal
 from mavfc.loop import Autopilot
-from mavfc.modules.commander import NAV_TO_PX4
-from mavfc.msgs import NavState, PilotSetpoint, VehicleCommand
+from mavfc.msgs import CommandId, NavState, PilotSetpoint, VehicleCommand
 from mavfc.stack import feedback_overrides, flight_modules
 from sim.chips.emulation import make_emulation
 
@@ -112,11 +111,10 @@ def _hover(hw: HardwareConfig, seconds: float, rate_hz: int = 250):  # type: ign
 
     step()
     pilot()
-    main, sub = NAV_TO_PX4[NavState.POSCTL]
     now = emu.clock.now_us()
     cmd = ap.bus.publication("vehicle_command")
-    cmd.publish(VehicleCommand(now, now, 176, 1.0, float(main), float(sub)))
-    cmd.publish(VehicleCommand(now, now, 400, 1.0))
+    cmd.publish(VehicleCommand(now, now, CommandId.SET_MODE, nav_state=NavState.POSCTL))
+    cmd.publish(VehicleCommand(now, now, CommandId.ARM_DISARM, 1.0))
     alts = []
     for k in range(int(seconds * rate_hz)):
         step()
@@ -174,11 +172,10 @@ def test_whole_pi_stack_with_baro_mag_gps_flies_on_the_estimator():
     for _ in range(3 * 250):  # GPS configured at boot, estimator converged on the ground
         step()
     pilot()
-    main, sub = NAV_TO_PX4[NavState.POSCTL]
     now = emu.clock.now_us()
     cmd = ap.bus.publication("vehicle_command")
-    cmd.publish(VehicleCommand(now, now, 176, 1.0, float(main), float(sub)))
-    cmd.publish(VehicleCommand(now, now, 400, 1.0))
+    cmd.publish(VehicleCommand(now, now, CommandId.SET_MODE, nav_state=NavState.POSCTL))
+    cmd.publish(VehicleCommand(now, now, CommandId.ARM_DISARM, 1.0))
     worst = 0.0
     for k in range(12 * 250):
         step()
@@ -213,10 +210,9 @@ def test_rotated_board_flies_once_the_imu_module_applies_sens_board_rot():
     now = emu.clock.now_us()
     pilot = ap.bus.publication("pilot_setpoint")
     pilot.publish(PilotSetpoint(now, now, position_ned_m=(0.0, 0.0, -2.0)))
-    main, sub = NAV_TO_PX4[NavState.POSCTL]
     cmd = ap.bus.publication("vehicle_command")
-    cmd.publish(VehicleCommand(now, now, 176, 1.0, float(main), float(sub)))
-    cmd.publish(VehicleCommand(now, now, 400, 1.0))
+    cmd.publish(VehicleCommand(now, now, CommandId.SET_MODE, nav_state=NavState.POSCTL))
+    cmd.publish(VehicleCommand(now, now, CommandId.ARM_DISARM, 1.0))
     worst = 0.0
     for k in range(10 * 250):
         emu.step_to(emu.clock.now_us() + 4000)

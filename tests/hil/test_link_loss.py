@@ -66,7 +66,7 @@ def test_link_loss_and_reconnect_keep_the_flight(tmp_path: Path) -> None:
         assert _param(g, b"MPC_XY_CRUISE") == pytest.approx(2.5)
         home2 = g.wait(lambda m: m.get_type() == "HOME_POSITION", 10, "home")
         assert (home2.latitude, home2.longitude, home2.altitude) == (home.latitude, home.longitude, home.altitude)
-        g.command(21)
+        g.command(21, 0, 0, 0, math.nan, math.nan, math.nan, math.nan)  # land where it is (0, 0 is a place)
         g.wait(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1
                and not m.base_mode & M.MAV_MODE_FLAG_SAFETY_ARMED, 40, "landed and disarmed")
     finally:

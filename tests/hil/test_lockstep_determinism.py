@@ -12,7 +12,7 @@ import pytest
 from mavfc.app.config import parse_config
 from mavfc.app.run import VehicleRun
 from mavfc.hal.hil import run_hil
-from mavfc.msgs import VehicleCommand
+from mavfc.msgs import CommandId, VehicleCommand
 from sim.hil.server import HilSimServer, SimServerConfig
 from sim.hil.transport import TcpServer
 
@@ -36,7 +36,8 @@ def fly(tmp_path: Path, seed: int, start_time_us: int = 0) -> list[tuple]:
     vr = VehicleRun(cfg, hil=f"tcp:127.0.0.1:{srv.transport.port}", state_dir=tmp_path / f"s{seed}",
                     out=open("/dev/null", "w"))  # noqa: SIM115
     cmd = vr.app.bus.publication("vehicle_command")
-    plan = {1_000_000: (400, 1.0), 1_004_000: (22,)}  # arm, then takeoff, at fixed simulator times
+    # arm, then take off, at fixed simulator times
+    plan = {1_000_000: (CommandId.ARM_DISARM, 1.0), 1_004_000: (CommandId.TAKEOFF,)}
     t_first: list[int] = []
 
     def step() -> None:

@@ -35,9 +35,12 @@ from mavfc.modules.mavlink import streams
 from mavfc.modules.mavlink.commands import CommandTracker
 from mavfc.modules.mavlink.handlers import Incoming
 from mavfc.modules.mavlink.links import Link, Priority, SerialLink, UdpLink
+from mavfc.modules.mavlink.log_proto import LogProtocol
 from mavfc.modules.mavlink.mission_proto import MissionProtocol as _DefaultMission
 from mavfc.modules.mavlink.params_proto import ParamProtocol
 from mavfc.modules.mavlink.scheduler import PROFILES, StreamScheduler
+from mavfc.modules.mavlink.shell import Shell
+from mavfc.modules.mavlink.signing import KeyStore, VehicleSigning
 from mavfc.msgs import StatusText, TelemetryStatus
 from mavfc.params import Param
 
@@ -61,10 +64,14 @@ class UdpLinkSpec:
     profile: str = "normal"  # stream profile: normal (GCS) / onboard (API) / serial
     budget_bytes_s: float = 2_000_000.0
     name: str | None = None
+    secure: bool = False  # every peer trusted like a cable (datagrams from this host always are)
+    require_signing: bool | None = None  # None: MAV_SIGN_CFG decides
 
     def open(self) -> Link:
-        return UdpLink(self.bind_port, self.remote, self.bind_host, name=self.name, profile=self.profile,
+        link = UdpLink(self.bind_port, self.remote, self.bind_host, name=self.name, profile=self.profile,
                        budget_bytes_s=self.budget_bytes_s)
+        link.secure, link.require_signing = self.secure, self.require_signing
+        return link
 
 
 @dataclass(frozen=True)
@@ -76,10 +83,14 @@ class SerialLinkSpec:
     profile: str = "serial"
     budget_bytes_s: float | None = None
     name: str | None = None
+    secure: bool = False  # True for a USB cable; a telemetry radio is not
+    require_signing: bool | None = None
 
     def open(self) -> Link:
-        return SerialLink(self.device, self.baud, name=self.name, profile=self.profile,
+        link = SerialLink(self.device, self.baud, name=self.name, profile=self.profile,
                           budget_bytes_s=self.budget_bytes_s)
+        link.secure, link.require_signing = self.secure, self.require_signing
+        return link
 
 
 LinkSpec = UdpLinkSpec | SerialLinkSpec
@@ -104,6 +115,8 @@ class MavlinkConfig:
     max_rx_bytes_per_run: int = 65536  # per link
     command_timeout_s: float = 5.0
     reject_text_interval_s: float = 2.0  # rate limit of "setpoint refused" STATUSTEXTs
+    log_store: Any | None = None  # mavfc.log.store.LogStore served by log download; None = no logs
+    signing_key_path: str | None = None  # where the signing key persists (None: kept in memory only)
 
 
 def make_mavlink_module(config: MavlinkConfig) -> type[MavlinkModule]:
@@ -125,6 +138,8 @@ PARAMS: tuple[Param, ...] = (
     _iparam("MAV_COMP_ID", 1, 1, 254, "MAVLink component id of the autopilot (takes effect at restart)"),
     *(_iparam(f"MAV_{i}_RATE", 0, 0, 10_000_000, f"byte budget of link {i}; 0 = the link's default "
               "(serial: 80% of baud/10)", "B/s") for i in range(4)),
+    _iparam("MAV_SIGN_CFG", 0, 0, 2, "message signing: 0 = off, 1 = required except on secure links "
+            "(USB, this host), 2 = always required (RADIO_STATUS excepted)"),
     _iparam("SYS_AUTOSTART", 4001, 0, 9_999_999, "airframe id QGroundControl shows (4001 = generic quad)"),
     _iparam("SYS_AUTOCONFIG", 0, 0, 2, "PX4 compatibility: reset-to-airframe-defaults request"),
     _iparam("CAL_GYRO0_ID", 1310988, 0, 2_000_000_000, "gyro device id; non-zero = calibrated (QGC setup)"),
@@ -132,7 +147,6 @@ PARAMS: tuple[Param, ...] = (
     _iparam("CAL_MAG0_ID", 197388, 0, 2_000_000_000, "mag device id; non-zero = calibrated (QGC setup)"),
     _iparam("CAL_MAG1_ID", 0, 0, 2_000_000_000, "second mag device id (0 = none)"),
     _iparam("CAL_MAG2_ID", 0, 0, 2_000_000_000, "third mag device id (0 = none)"),
-    _iparam("SENS_BOARD_ROT", 0, 0, 40, "board rotation (PX4 enum; 0 = none)"),
     _iparam("COM_RC_IN_MODE", 1, 0, 4, "stick source: 0 RC, 1 MAVLink joystick, 2 both, 3 either, 4 none"),
     _iparam("RC_MAP_ROLL", 1, 0, 18, "RC channel for roll (0 = unassigned)"),
     _iparam("RC_MAP_PITCH", 2, 0, 18, "RC channel for pitch"),
@@ -217,16 +231,29 @@ class MavlinkModule(Module):
         self.tracker = CommandTracker(self._pubs["vehicle_command"].publish, self.send_ack, cfg.command_timeout_s)
         self.params_proto = ParamProtocol(self.params, self.sysid, self.compid, self.statustext)
         self.params_proto.set_broadcast(lambda msg, except_id: self.broadcast(msg, except_link=except_id))
+        self.log_proto = LogProtocol(cfg.log_store, self.sysid, self.compid)
+        self.shell = Shell(self.bus, self.params, self.clock, self.wall)  # SERIAL_CONTROL console
         factory = cfg.mission_factory if cfg.mission_factory is not None else _DefaultMission
         self.mission = factory(self.bus, self.params, self.sysid, self.compid)
         self.sctx.mission = self.mission
         self.sctx.extra_capabilities = int(getattr(self.mission, "capabilities", 0))
         self._replies: dict[int, Callable[[Any], None]] = {}
+        unix = cfg.unix_clock
+        self.signing = VehicleSigning(KeyStore(cfg.signing_key_path), unix.now_us if unix is not None else None)
+        self.signing.attach(self.links)
+        if self.signing.problem:
+            self.statustext(4, self.signing.problem)
         self.incoming = Incoming(self)
         self.on_params()
 
     # ------------------------------------------------------------------ Module hooks
     def on_params(self) -> None:
+        self.rc_map = (int(self.p("RC_MAP_ROLL")), int(self.p("RC_MAP_PITCH")), int(self.p("RC_MAP_YAW")),
+                       int(self.p("RC_MAP_THROTTLE")))
+        mode = int(self.p("MAV_SIGN_CFG"))
+        if mode != self.signing.mode:
+            self.signing.mode = mode
+            self.signing.apply()
         for i, link in enumerate(self.links[:4]):
             rate = float(self.params.get(f"MAV_{i}_RATE"))
             base, burst = self._default_budget[i]
@@ -245,6 +272,7 @@ class MavlinkModule(Module):
                 now, now, self.gcs_last_heartbeat_us is not None, self.gcs_heartbeat_age_s()))
         for link in self.links:
             link.refill(wall)
+        self.signing.tick()
         # 1. receive and dispatch
         for link in self.links:
             for msg in link.poll(self.config.max_rx_bytes_per_run):
@@ -263,6 +291,8 @@ class MavlinkModule(Module):
             self._send_text(text)
         # 4. parameter downloads, 5. mission protocol timers
         self.params_proto.poll(wall)
+        self.log_proto.poll()  # log download bursts, within each link's budget
+        self.shell.poll()
         try:
             out = self.mission.poll(wall)
             if out:
@@ -397,6 +427,12 @@ class MavlinkModule(Module):
 
     def heading_rad(self) -> float:
         return streams.heading_rad(self.sctx)
+
+    def log_handle(self, link: Link, msg: Any) -> bool:
+        return self.log_proto.handle(link, msg)
+
+    def shell_handle(self, link: Link, msg: Any) -> bool:
+        return self.shell.handle(link, msg)
 
     def gcs_heartbeat(self, link: Link, msg: Any) -> None:
         now = self.wall.now_us()
