@@ -183,7 +183,9 @@ class VehicleRun:
                             log_dir=cfg.log_dir, links=cfg.links, feedback=feedback,
                             param_defaults={**(pwm_param_overrides(cfg.hardware.pwm) if cfg.hardware.pwm else {}),
                                             **cfg.params},
-                            name="mavfc run")
+                            name="mavfc run",
+                            board="RPI-EMULATED" if self.emu is not None else
+                            "RPI-HIL" if self.hil is not None else "RPI")
         try:
             # a reboot keeps the HIL link (no hal_factory: the simulator's HAL stays, as in SIL)
             self.app = VehicleApp(app_cfg, hal, clock, peer_clock=None if not desk else peer, wall=peer,
