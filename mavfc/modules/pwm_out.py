@@ -18,7 +18,13 @@ PUBLISHES: statustext (motor test start / stop / refusal, bad pulse limits, and 
     the commander's failsafes, not this module, must resolve)
 PARAMS: PWM_MAIN_MIN1..4, PWM_MAIN_MAX1..4, PWM_MAIN_DIS1..4 (PX4 names, microseconds, per motor
     in mixer order), pushed to the output with ``set_pulse_limits`` when it has one (the PCA9685;
-    the simulator's output is normalised and has no pulses)
+    the simulator's output is normalised and has no pulses); the output stage CA_ROTOR_COUNT,
+    CA_ROTOR0..3_PX/PY/KM, THR_MDL_FAC (PX4's control-allocation names): which output drives which
+    rotor and the ESC's thrust curve (:class:`mavfc.lib.mixer.OutputStage`), applied to the flight
+    commands only. The defaults (the paper's order, linear) change nothing; HIL towards a simulator
+    in PX4's motor order sets them. A geometry the X mix cannot fly is refused: the stage in use
+    stays and ``geometry_error`` says why. (On the Pi, ``[pwm] channels`` already maps motors to
+    PCA9685 channels.)
 
 Motor test (acted on only when the commander accepted it, and never while armed):
 ``MOTOR_TEST`` param1 = motor 1..4, param2 = throttle type (0 percent, 1 PWM microseconds),
@@ -32,8 +38,10 @@ per command: MOTOR_TEST's motor count and order (param5, param6) are not used.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 from mavfc.hal.config import PwmConfig
+from mavfc.lib.mixer import OutputStage
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.imu import IMU_RATE
 from mavfc.msgs import CommandId, StatusText, VehicleCommandAccepted
@@ -44,6 +52,27 @@ MAX_TEST_S = 3.0
 ACTUATOR_FUNCTION_MOTOR1 = 101
 THROTTLE_PERCENT, THROTTLE_PWM = 0, 1
 STALE_US = 200_000  # armed and no new actuator_motors for this long: tell the pilot
+
+
+#: The output stage's parameters (PX4 names); :func:`output_stage` builds the stage from them.
+OUTPUT_PARAMS = (
+    Param("CA_ROTOR_COUNT", 4, 4, 4, "int", "", "Number of rotors (an X quadcopter: 4)"),
+    Param("THR_MDL_FAC", 0.0, 0.0, 1.0, unit="", description="Thrust curve of the output: thrust = "
+          "(1-f) u + f u^2 (0: thrust-linear ESC, as our plant and jMAVSim; 1: thrust quadratic)"),
+    *(Param(f"CA_ROTOR{n}_{axis}", v, -10.0, 10.0, unit=u, description=d)
+      for n, (px, py, km) in enumerate(((0.127, -0.127, -0.016), (0.127, 0.127, 0.016),
+                                          (-0.127, 0.127, -0.016), (-0.127, -0.127, 0.016)))
+      for axis, v, u, d in (("PX", px, "m", f"Rotor {n} position, forward (FRD x)"),
+                            ("PY", py, "m", f"Rotor {n} position, right (FRD y)"),
+                            ("KM", km, "m", f"Rotor {n} moment coefficient: > 0 CCW, < 0 CW (seen "
+                             "from above)"))),
+)
+
+
+def output_stage(p: Callable[[str], float]) -> OutputStage:
+    """The stage the parameters describe (``p`` reads a parameter); ValueError says why not."""
+    geo = [tuple(float(p(f"CA_ROTOR{n}_{a}")) for n in range(4)) for a in ("PX", "PY", "KM")]
+    return OutputStage.from_geometry(geo[0], geo[1], geo[2], float(p("THR_MDL_FAC")))
 
 
 def _limit_params() -> tuple[Param, ...]:
@@ -73,7 +102,7 @@ class PwmOutModule(Module):
     RATE_PARAM = "IMU_RATE_HZ"
     SUBSCRIBES = ("actuator_motors", "vehicle_status", "vehicle_command_accepted")
     PUBLISHES = ("statustext",)
-    PARAMS = (IMU_RATE, *_limit_params())
+    PARAMS = (IMU_RATE, *_limit_params(), *OUTPUT_PARAMS)
 
     def __init__(self, ctx: ModuleContext) -> None:
         super().__init__(ctx)
@@ -85,6 +114,8 @@ class PwmOutModule(Module):
         self._tests: dict[int, tuple[float, int]] = {}  # motor index -> (thrust_norm, end_us)
         self._limits: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] | None = None
         self._stale = False
+        self._stage = OutputStage()
+        self.geometry_error = ""
 
     def _text(self, severity: int, text: str) -> None:
         now = self.clock.now_us()
@@ -92,6 +123,11 @@ class PwmOutModule(Module):
 
     def on_params(self) -> None:
         p = self.p
+        try:
+            self._stage = output_stage(p)
+            self.geometry_error = ""
+        except ValueError as exc:
+            self.geometry_error = str(exc)  # keep the stage the vehicle flies with
         lo = tuple(float(p(f"PWM_MAIN_MIN{i}")) for i in range(1, N_MOTORS + 1))
         hi = tuple(float(p(f"PWM_MAIN_MAX{i}")) for i in range(1, N_MOTORS + 1))
         dis = tuple(float(p(f"PWM_MAIN_DIS{i}")) for i in range(1, N_MOTORS + 1))
@@ -174,7 +210,7 @@ class PwmOutModule(Module):
         if tests:
             out.write(tuple(tests[i][0] if i in tests else math.nan for i in range(N_MOTORS)), True)
         elif m is not None:
-            out.write(m.control, m.armed)
+            out.write(self._stage.apply(m.control) if m.armed else m.control, m.armed)
             if m.armed and now - m.timestamp_us > STALE_US:
                 if not self._stale:  # the chain stopped (IMU lost?): the ESCs hold the last command
                     self._stale = True
