@@ -46,7 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     b.add_argument("--json", action="store_true")
     b.add_argument("--seconds", type=float, default=60.0, help="simulated hover length for the RTF runs")
     b.add_argument("--ticks", type=int, default=5000, help="inner-loop ticks to time")
-    b.add_argument("--only", action="append", choices=["loop", "kernels", "drivers", "logger"], default=None,
+    b.add_argument("--only", action="append", choices=["loop", "kernels", "drivers", "logger", "hil", "transfer"],
+                   default=None,
                    help="run only these parts (repeatable; default: all)")
     b.set_defaults(func=cmd_bench)
 
@@ -167,7 +168,7 @@ def _cmd_sweep(args: argparse.Namespace, names: list[str], seeds: list[int], opt
 def cmd_bench(args: argparse.Namespace) -> int:
     from .sil_bench import run_bench
 
-    parts = set(args.only or ["loop", "kernels", "drivers", "logger"])
+    parts = set(args.only or ["loop", "kernels", "drivers", "logger", "hil", "transfer"])
     res: dict[str, object] = {}
     if "loop" in parts:
         res.update(run_bench(seconds=args.seconds, ticks=args.ticks))
@@ -183,6 +184,14 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from .logger_bench import run_bench as logger_bench
 
         res["logger"] = logger_bench(ticks=args.ticks, seconds=min(args.seconds, 10.0))
+    if "hil" in parts:
+        from .hil.bench import hil_bench
+
+        res["hil"] = [hil_bench(rate, duration_s=min(args.seconds, 20.0)) for rate in (250, 1000)]
+    if "transfer" in parts:
+        from .transfer_bench import transfer_bench
+
+        res["transfer"] = transfer_bench()
     if args.json:
         print(json.dumps(res, indent=1))
         return 0
@@ -214,5 +223,19 @@ def cmd_bench(args: argparse.Namespace) -> int:
             print(f"logger ({label}): {r['per_tick_median_us']:.2f} us per tick = "
                   f"{100 * r['fraction_of_inner_loop_median']:.1f} % of the inner loop (target < 10 %), "
                   f"{r['bytes_per_s'] / 1024:.0f} KiB/s, {r['dropouts']} dropouts")
+    for h in res.get("hil", []):
+        target = " (target >= 10x)" if h["rate_hz"] == 250 else ""
+        print(f"HIL pair on loopback (mavfc-sim + mavfc run --hil, lockstep), {h['rate_hz']} Hz: "
+              f"{h['rtf']:.1f}x real time{target}; per step {h['wall_per_step_us']:.0f} us, "
+              f"of which link {h['link_us']:.0f} us")
+    if "transfer" in res:
+        for what, label, target in (("param_download", "full parameter download", "0.3"),
+                                    ("mission_upload_100", "100-item mission upload", "1")):
+            for client, r in res["transfer"][what].items():
+                if "median_s" in r:
+                    mark = "meets" if r["pass"] else "MISSES"
+                    print(f"{label} over UDP ({client}): median {r['median_s']:.3f} s ({mark} < {target} s)")
+                else:
+                    print(f"{label} over UDP ({client}): not measured ({r})")
     sys.stdout.flush()
     return 0
