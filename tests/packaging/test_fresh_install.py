@@ -120,13 +120,13 @@ def test_pip_install_dot_is_the_vehicle_only_and_its_import_writes_nothing(venv:
     names = venv.python("import importlib.metadata as m; print(sorted(d.metadata['Name'] for d in m.distributions()))")
     assert "mavfc-sim" not in names.stdout and "mavsdk" not in names.stdout
 
-    if "run" in help_.stdout.split():  # `mavfc run` (branch app): must work without the simulator
-        venv.run(str(venv.bin / "mavfc"), "run", "--help")
-        configs = sorted((src / "mavfc").rglob("examples/*.toml"))
-        assert configs, "no example vehicle config to try --emulate with"
-        r = venv.run(str(venv.bin / "mavfc"), "run", "--config", str(configs[0]), "--emulate", check=False)
-        assert r.returncode != 0, r.stdout + r.stderr
-        assert "mavfc-sim" in r.stdout + r.stderr, r.stdout + r.stderr  # says what to install
+    # `mavfc run` works without the simulator; --emulate says what to install
+    venv.run(str(venv.bin / "mavfc"), "run", "--help")
+    configs = sorted((src / "mavfc").rglob("examples/*.toml"))
+    assert configs, "no example vehicle config to try --emulate with"
+    r = venv.run(str(venv.bin / "mavfc"), "run", "--config", str(configs[0]), "--emulate", check=False)
+    assert r.returncode != 0, r.stdout + r.stderr
+    assert "mavfc-sim" in r.stdout + r.stderr, r.stdout + r.stderr  # says what to install
 
 
 def test_editable_dev_install_generates_into_the_checkout(venv: Venv, tmp_path: Path) -> None:
