@@ -272,7 +272,7 @@ def replay(log_path: Path | str, out: Path | str | None = None, params: dict[str
     out_path = Path(out) if out is not None else Path(log_path).with_suffix(".replay.ulg")
     tmp = Path(tempfile.mkdtemp(prefix="mavfc-replay-"))
     try:
-        lcfg = LoggerConfig(log_dir=tmp, flat=True, ver_hw="REPLAY")
+        lcfg = LoggerConfig(log_dir=tmp, flat=True, ver_hw="REPLAY", lossless=True)  # every sample
         mods = [*replay_modules(feedback), LoggerModule.configure(lcfg)]
         clock = LockstepClock(ticks[0])
         probe = Autopilot(Hal(), clock, mods, param_overrides={"SDLOG_MODE": -1})

@@ -92,6 +92,11 @@ class LogWriter:
         self._fd: int | None = None
         self.active = False  # a log is open on the control side (between open() and close())
         self._kicked = False
+        # Lockstep simulation and replay: wait for the writer instead of dropping when the buffer is
+        # full. Their time is virtual, so waiting costs the flight nothing, and a replay needs every
+        # sample (a dropped IMU sample makes the replayed estimate differ from the flight's).
+        self.lossless = False
+        self.lossless_timeout_s = 5.0  # a stuck disk still drops, after this long
 
     # ------------------------------------------------------------------ control thread
     def open(self, log_dir: Path, when: datetime, definitions: Callable[[], bytes], flat: bool = False) -> None:
@@ -110,7 +115,7 @@ class LogWriter:
     def write(self, msg: bytes) -> bool:
         """The fast path: queue one finished ULog message. False = dropped (buffer full)."""
         n = len(msg)
-        if self._enq - self._deq + n > self.capacity_bytes:
+        if self._enq - self._deq + n > self.capacity_bytes and not self._wait_for_space(n):
             self.dropped_bytes += n
             if self._drop_start_us is None:
                 self._drop_start_us = self.now_us
@@ -131,7 +136,7 @@ class LogWriter:
         """The fast path, batched: queue one run's messages (all or, when full, none)."""
         n = sum(map(len, msgs))
         queued = self._enq - self._deq
-        if queued + n > self.capacity_bytes:
+        if queued + n > self.capacity_bytes and not self._wait_for_space(n):
             self.dropped_bytes += n
             if self._drop_start_us is None:
                 self._drop_start_us = self.now_us
@@ -149,6 +154,19 @@ class LogWriter:
         if queued > self._kick_bytes and not self._kicked:
             self._kicked = True  # the buffer fills faster than the flush interval: wake the writer now
             self._wake.set()
+        return True
+
+    def _wait_for_space(self, n: int) -> bool:
+        """Lossless mode only: block until ``n`` more bytes fit, or the queue is empty (an oversized
+        batch), and return True; False after the timeout."""
+        if not self.lossless:
+            return False
+        deadline = time.monotonic() + self.lossless_timeout_s
+        while self._enq - self._deq > max(0, self.capacity_bytes - n):
+            if time.monotonic() >= deadline:
+                return False
+            self._wake.set()
+            time.sleep(0.001)
         return True
 
     def close(self) -> None:

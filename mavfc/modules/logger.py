@@ -60,6 +60,9 @@ class LoggerConfig:
     sys_name: str = "mavfc"
     ver_hw: str = "SITL"
     ver_sw: str = "mavfc"
+    # Wait for the disk instead of dropping when the buffer is full: for a lockstep simulation and
+    # for replay, whose time is virtual (a real vehicle must never wait, so False by default).
+    lossless: bool = False
 
     def store(self) -> LogStore:
         """The same directory as the MAVLink log-download protocol sees it:
@@ -109,6 +112,7 @@ class LoggerModule(Module):
         self._text_sub = self.bus.subscription("statustext")
         self._text_sub.drain()  # texts before the module existed are not this flight's
         self.writer = LogWriter(int(self.p("SDLOG_BUF_KB")) * 1024)
+        self.writer.lossless = self.config.lossless
         self._fast: list[_Entry] = []
         self._slow: list[_Entry] = []
         self._truth_fast: list[_Entry] = []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -121,6 +122,20 @@ def test_full_buffer_drops_and_records_a_dropout(tmp_path: Path) -> None:
     u = ULog(str(_logs(tmp_path)[0]))
     assert not u.file_corruption
     assert len(u.dropouts) >= 1 and all(d.duration > 0 for d in u.dropouts)
+
+
+def test_lossless_waits_for_a_slow_disk_instead_of_dropping(tmp_path: Path) -> None:
+    """Lockstep SIL / replay: a full buffer makes the control side wait, nothing is dropped."""
+    sil, pilot, _ = make_sil(tmp_path, {"SDLOG_MODE": 1, "SDLOG_BUF_KB": 16}, lossless=True)
+    lg = _logger(sil)
+    drain = lg.writer._drain
+    lg.writer._drain = lambda: (time.sleep(0.02), drain())  # type: ignore[method-assign]  # a slow disk
+    sil.run_for(1.0)
+    lg.close()
+    u = ULog(str(_logs(tmp_path)[0]))
+    assert lg.writer.dropouts == 0 and lg.writer.dropped_bytes == 0 and not u.dropouts
+    ts = u.get_dataset("sensor_combined").data["timestamp"]
+    assert len(ts) > 0 and ts[-1] >= 900_000  # the whole second is on disk
 
 
 def test_disabled_writes_nothing(tmp_path: Path) -> None:

@@ -29,7 +29,7 @@ def flight(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Takeoff to 2 m in POSCTL on the ESKF (no truth), a 1 m step north, a gain changed in the
     air, forced disarm."""
     d = tmp_path_factory.mktemp("replay") / "logs"
-    sil, pilot, _cfg = make_sil(d, params=dict(REPLAY_PROFILE), feedback="estimator")
+    sil, pilot, _cfg = make_sil(d, params=dict(REPLAY_PROFILE), feedback="estimator", lossless=True)
     n = [0]
 
     def tick(_s: Any) -> None:
@@ -160,7 +160,7 @@ def test_float32_parameters_come_back_exact(value: float) -> None:
 
 def test_a_madgwick_flight_replays_identically_with_its_feedback(tmp_path: Path) -> None:
     d = tmp_path / "logs"
-    sil, pilot, _ = make_sil(d, params=dict(REPLAY_PROFILE), feedback="madgwick")
+    sil, pilot, _ = make_sil(d, params=dict(REPLAY_PROFILE), feedback="madgwick", lossless=True)
     sil.run_for(0.5)
     pilot.set(position_ned_m=(0.0, 0.0, -2.0), yaw_rad=0.0)
     pilot.mode(NavState.POSCTL)

@@ -24,7 +24,7 @@ from tests.log.sil_flight import fly
 
 def test_fly_fetch_over_ftp_and_replay(tmp_path: Path) -> None:
     wall = LockstepClock()
-    cfg = LoggerConfig(log_dir=tmp_path / "logs")
+    cfg = LoggerConfig(log_dir=tmp_path / "logs", lossless=True)  # lockstep: no drops, or no identical replay
     state = tmp_path / "state"
     state.mkdir()
     mav = make_mavlink_module(MavlinkConfig(links=(UdpLinkSpec(0, None, "127.0.0.1"),), wall_clock=wall,
@@ -90,6 +90,7 @@ def test_fly_fetch_over_ftp_and_replay(tmp_path: Path) -> None:
     fetched = tmp_path / "fetched.ulg"
     fetched.write_bytes(data)
     r = replay(fetched, tmp_path / "replayed.ulg")
+    assert not ULog(str(path), ["actuator_outputs"]).dropouts  # lossless: the flight log is complete
     a = ULog(str(path), ["actuator_outputs"]).get_dataset("actuator_outputs").data
     b = ULog(str(r.out), ["actuator_outputs"]).get_dataset("actuator_outputs").data
     keep = a["timestamp"] >= b["timestamp"][0]
