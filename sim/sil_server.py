@@ -49,7 +49,9 @@ def register_sil(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--serial", action="append", default=[], metavar="DEVICE:BAUD",
                    help="an extra MAVLink link over a serial port (repeatable)")
     p.add_argument("--param-file", default=None, help="parameter file (default STATE_DIR/params.txt)")
-    p.add_argument("--state-dir", default=None, help="where parameters and missions persist")
+    p.add_argument("--state-dir", default=None, help="where parameters, missions and the signing key persist")
+    p.add_argument("--log-dir", default="logs", help="where the flight logs go (ULog; default ./logs), also "
+                   "served over MAVLink log download and FTP (/fs/microsd/log)")
     p.add_argument("--rate", type=int, default=250, help="inner-loop rate in Hz")
     p.add_argument("--feedback", choices=list(FEEDBACKS), default="estimator",
                    help="estimator (default: no truth in the loop, as on the vehicle), sensors (AHRS + truth "
@@ -96,7 +98,10 @@ class SilServer:
     def __init__(self, instance: int = 0, speed: float = 1.0, home: tuple[float, float, float] | None = None,
                  seed: int | None = None, serial: list[SerialLinkSpec] | None = None,
                  state_dir: Path | None = None, param_file: Path | None = None, rate_hz: int = 250,
-                 feedback: str = "estimator", host: str = "127.0.0.1", links: tuple[Any, ...] | None = None) -> None:
+                 feedback: str = "estimator", host: str = "127.0.0.1", links: tuple[Any, ...] | None = None,
+                 log_dir: Path | None = None) -> None:
+        """``log_dir``: the flight logs (ground truth included, nothing dropped: lockstep time waits
+        for the disk); None, the default for tests and tools, logs nothing."""
         self.instance = instance
         self.speed = speed
         self.cfg = SilConfig(rate_hz=rate_hz, seed=instance if seed is None else seed, feedback=feedback,
@@ -109,7 +114,9 @@ class SilServer:
             AppConfig(sysid=instance + 1, rate_hz=rate_hz,
                       state_dir=Path(state_dir) if state_dir is not None else Path(".mavfc") / f"instance{instance}",
                       param_file=Path(param_file) if param_file is not None else None, links=tuple(specs),
-                      feedback=feedback, param_overrides=site_params(self.sim), name="mavfc sil"),
+                      feedback=feedback, param_overrides=site_params(self.sim), name="mavfc sil",
+                      log_dir=Path(log_dir) if log_dir is not None else None, groundtruth=self.sim.truth,
+                      log_lossless=True),
             self.sim.hal(), self.clock, peer_clock=self.wall, wall=self.wall)
         self.state_dir = self.app.state_dir
         self.param_file = self.app.param_file
@@ -172,13 +179,15 @@ def cmd_sil(args: argparse.Namespace) -> int:
         serial = [parse_serial(s) for s in args.serial]
         server = SilServer(args.instance, speed, home, args.seed, serial,
                            Path(args.state_dir) if args.state_dir else None,
-                           Path(args.param_file) if args.param_file else None, args.rate, args.feedback, args.host)
+                           Path(args.param_file) if args.param_file else None, args.rate, args.feedback, args.host,
+                           log_dir=Path(args.log_dir) if args.log_dir else None)
     except (ValueError, OSError) as exc:  # a bad option, a port already in use
         print(f"mavfc sil: {exc}", file=sys.stderr)
         return 2
     n = args.instance
     api = 14540 + n if n <= 9 else 14549
-    print(f"mavfc sil: instance {n}, sysid {n + 1}, speed {args.speed}, home {home}, state in {server.state_dir}")
+    print(f"mavfc sil: instance {n}, sysid {n + 1}, speed {args.speed}, home {home}, state in {server.state_dir}, "
+          f"logs in {args.log_dir or '(none)'}")
     print(f"  QGroundControl: UDP, listens on 14550 by default (vehicle port {18570 + n})")
     print(f"  MAVSDK: System().connect('udpin://0.0.0.0:{api}')  (vehicle port {14580 + n})")
     for s in serial:

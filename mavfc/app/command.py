@@ -32,6 +32,8 @@ def register_run(sub: Any) -> None:
     p.add_argument("--home", default=None, help="with --emulate: LAT,LON,ALT of the launch point")
     p.add_argument("--state-dir", default=None, help="override [vehicle] state_dir (with --emulate the default "
                    "is STATE_DIR/emulated, so desk runs never touch the flight parameters)")
+    p.add_argument("--log-dir", default=None, help="override [vehicle] log_dir: where the flight logs go "
+                   "(default ./logs when the config names none)")
     p.set_defaults(func=cmd_run)
 
 
@@ -89,9 +91,10 @@ def cmd_run(args: Any) -> int:
         if factory is None:
             return fail(emulation_refused())
     state_dir = Path(args.state_dir) if args.state_dir else None
+    log_dir = args.log_dir or cfg.log_dir or Path("logs")  # the issue: "--log-dir DIR ... (default ./logs)"
     try:
         run_vehicle(cfg, emulation_factory=factory, speed=speed, duration_s=args.duration, seed=args.seed,
-                    home=home, state_dir=state_dir, **({"hil": hil} if hil is not None else {}))
+                    home=home, state_dir=state_dir, log_dir=Path(log_dir), **({"hil": hil} if hil is not None else {}))
     except (ConfigError, BootError) as exc:
         return fail(str(exc))
     return 0

@@ -126,7 +126,7 @@ class VehicleRun:
     def __init__(self, cfg: VehicleConfig, *, emulation_factory: EmulationFactory | None = None,
                  speed: float = 1.0, seed: int = 0, home: tuple[float, float, float] = DEFAULT_HOME,
                  state_dir: Path | None = None, build: HalBuilder | None = None, out: TextIO | None = None,
-                 feedback: str = "estimator", hil: str | None = None) -> None:
+                 feedback: str = "estimator", hil: str | None = None, log_dir: Path | None = None) -> None:
         """``feedback="sensors"`` takes the position from ``hal.truth`` (a motion-capture rig, or the
         emulation's truth in tests); the default, as on a vehicle, uses no truth at all.
         ``hil="tcp:HOST:PORT"`` (or ``udp:``/``serial:``) takes the sensors from a PX4 simulator-API
@@ -180,7 +180,11 @@ class VehicleRun:
         sd = Path(state_dir) if state_dir is not None else (cfg.state_dir / sub if desk else cfg.state_dir)
         app_cfg = AppConfig(sysid=cfg.sysid, rate_hz=cfg.rate_hz, state_dir=sd,
                             param_file=cfg.param_file if state_dir is None and not desk else None,
-                            log_dir=cfg.log_dir, links=cfg.links, feedback=feedback,
+                            log_dir=Path(log_dir) if log_dir is not None else cfg.log_dir, links=cfg.links,
+                            feedback=feedback,
+                            # emulated: lockstep time waits for the disk, and the plant's truth is logged
+                            groundtruth=self.emu.truth if self.emu is not None else None,
+                            log_lossless=self.emu is not None,
                             param_defaults={**(pwm_param_overrides(cfg.hardware.pwm) if cfg.hardware.pwm else {}),
                                             **cfg.params},
                             name="mavfc run",
@@ -200,7 +204,7 @@ class VehicleRun:
             raise BootError(f"{cfg.source}: [[link]]: {exc}") from None
         for link in self.app.mav.links:
             print(f"  link    {link.describe()}", file=out)
-        print(f"  state in {self.app.state_dir}", file=out)
+        print(f"  state in {self.app.state_dir}, logs in {app_cfg.log_dir or '(none)'}", file=out)
         out.flush()
         self._next_truth_us = 0
 

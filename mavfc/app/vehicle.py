@@ -22,13 +22,16 @@ import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from mavfc.bus import Bus
 from mavfc.clock import Clock, WallClock
+from mavfc.durable import backup_path
 from mavfc.hal.base import Hal
 from mavfc.loop import Autopilot
 from mavfc.modules.base import Module
 from mavfc.modules.logger import LoggerConfig, LoggerModule
+from mavfc.modules.mavlink.ftp import FtpConfig
 from mavfc.modules.mavlink.links import Link
 from mavfc.modules.mavlink.mission_proto import MissionProtocol
 from mavfc.modules.mavlink.module import LinkSpec, MavlinkConfig, make_mavlink_module
@@ -62,6 +65,15 @@ class AppConfig:
     param_overrides: Mapping[str, float] = field(default_factory=dict)  # after the file (platform facts)
     name: str = "mavfc"  # prefix of the messages on stderr
     board: str = "SITL"  # the hardware name the flight logs carry (ver_hw)
+    # SIL only: the simulator's truth, logged as PX4's *_groundtruth topics (None on a vehicle)
+    groundtruth: Callable[[], Any] | None = None
+    log_lossless: bool = False  # lockstep simulation: the logger waits for the disk instead of dropping
+    ftp: bool = True  # serve the logs and the state directory (not the signing key) over MAVLink FTP
+
+    @property
+    def signing_key_path(self) -> Path:
+        """Where the MAVLink signing key persists across restarts (owner-only, never served)."""
+        return Path(self.state_dir) / "signing.key"
 
     @property
     def params_path(self) -> Path:
@@ -91,10 +103,15 @@ class VehicleApp:
         log_store = None
         if cfg.log_dir is not None:
             Path(cfg.log_dir).mkdir(parents=True, exist_ok=True)
-            log_cfg = LoggerConfig(log_dir=Path(cfg.log_dir), ver_hw=cfg.board)
+            log_cfg = LoggerConfig(log_dir=Path(cfg.log_dir), ver_hw=cfg.board, groundtruth=cfg.groundtruth,
+                                   lossless=cfg.log_lossless)
             logging, log_store = [LoggerModule.configure(log_cfg)], log_cfg.store()
+        key = cfg.signing_key_path
+        hidden = [key, backup_path(key)]  # the key and its last good copy never leave the vehicle
+        ftp = FtpConfig.for_vehicle(cfg.log_dir, self.state_dir, hidden=hidden) if cfg.ftp else None
         self.mav_type = make_mavlink_module(MavlinkConfig(links=tuple(cfg.links), wall_clock=self.wall,
-                                                          mission_factory=mission_factory, log_store=log_store))
+                                                          mission_factory=mission_factory, log_store=log_store,
+                                                          ftp=ftp, signing_key_path=str(key)))
         # the logger after the flight modules (a tick's samples are all published), the links last
         self.module_types: list[type[Module]] = [*flight_modules(cfg.feedback), *extra_modules, *logging,
                                                  self.mav_type]
