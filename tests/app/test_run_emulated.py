@@ -101,3 +101,17 @@ def test_log_dir_adds_the_flight_logger_and_log_download(tmp_path: Path) -> None
     assert vr.app.mav.config.log_store is not None
     assert "logger" not in [m.NAME for m in run_vehicle(_cfg(), emulation_factory=_factory([]), speed=math.inf,
                                                         duration_s=0.1, state_dir=tmp_path / "t").app.ap.modules]
+
+
+def test_log_dir_override_serves_logs_and_state_over_ftp_and_keeps_the_signing_key(tmp_path: Path) -> None:
+    """``mavfc run --log-dir`` wins over ``[vehicle] log_dir``; FTP serves both directories but never
+    the signing key (nor its last good copy), which persists in the state directory."""
+    cfg = dataclasses.replace(_cfg(), log_dir=tmp_path / "from-config")
+    vr = run_vehicle(cfg, emulation_factory=_factory([]), speed=math.inf, duration_s=0.1, state_dir=tmp_path / "s",
+                     log_dir=tmp_path / "override")
+    mc = vr.app.mav.config
+    assert (tmp_path / "override").is_dir() and not (tmp_path / "from-config").exists()
+    assert dict(mc.ftp.roots) == {"/fs/microsd/log": tmp_path / "override", "/state": tmp_path / "s"}
+    key = tmp_path / "s" / "signing.key"
+    assert mc.signing_key_path == str(key) and set(mc.ftp.hidden) == {key, tmp_path / "s" / "signing.key.bak"}
+    assert vr.app.mav.signing is not None
