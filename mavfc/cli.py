@@ -42,11 +42,12 @@ def _register_replay(sub: argparse._SubParsersAction) -> None:
 
 def all_params() -> ParamRegistry:
     """Every parameter the full vehicle declares (flight stack + MAVLink), for docs and GCS tools."""
+    from mavfc.modules.logger import LoggerModule
     from mavfc.modules.mavlink.module import MavlinkModule
     from mavfc.stack import FEEDBACKS, flight_modules
 
     reg = ParamRegistry()
-    for m in [*(mt for fb in FEEDBACKS for mt in flight_modules(fb)), MavlinkModule]:
+    for m in [*(mt for fb in FEEDBACKS for mt in flight_modules(fb)), MavlinkModule, LoggerModule]:
         reg.declare(m.PARAMS)
     return reg
 

@@ -8,7 +8,7 @@ synchronously through the bus, timed one tick at a time (median and p99), two wa
     hover (the tight-loop figure, comparable to perf-anchors A15's 11 us hand-written chain).
 
 (b) Real-time factor: simulated seconds per wall second for a hover with the whole stack (all
-modules, ``estimator`` feedback: AHRS + position estimator, no truth in the loop; physics at 1 kHz),
+modules, ``estimator`` feedback: the error-state Kalman filter, no truth in the loop; physics at 1 kHz),
 at 250 Hz and 1 kHz control.
 """
 
