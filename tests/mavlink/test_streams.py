@@ -60,6 +60,16 @@ def _last(msgs, t):
     return got[-1]
 
 
+def test_relative_altitude_without_a_geodetic_home(vehicle: Vehicle, gcs: Gcs) -> None:
+    """A home set (at arming) before the estimate had its GPS origin has no AMSL altitude: the
+    relative altitude then comes from the local frame, never INT32_MIN (seen by a user: -2147483 m)."""
+    _all(vehicle)
+    t = vehicle.now()
+    vehicle.publish("home_position", HomePosition(t, t, math.nan, math.nan, math.nan, (0.0, 0.0, -1.0), True))
+    gp = _last(gcs.collect(vehicle, 250), "GLOBAL_POSITION_INT")
+    assert gp.relative_alt == 9000  # 10 m up, home 1 m up
+
+
 def test_telemetry_content(vehicle: Vehicle, gcs: Gcs) -> None:
     _all(vehicle)
     msgs = gcs.collect(vehicle, 250)

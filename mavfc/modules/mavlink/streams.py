@@ -391,7 +391,9 @@ class GlobalPositionInt(Encoder):
         lat, lon, alt = g
         lp = self.ctx.latest("vehicle_local_position")
         home = self.ctx.latest("home_position")
-        rel = alt - home.alt_amsl_m if home is not None and home.valid else -lp.position_ned_m[2]
+        rel = alt - home.alt_amsl_m if home is not None and home.valid else math.nan
+        if not math.isfinite(rel):  # no home, or a home set before the estimate had a geodetic origin
+            rel = -(lp.position_ned_m[2] - (home.position_ned_m[2] if home is not None and home.valid else 0.0))
         vx, vy, vz = lp.velocity_ned_m_s
         hdg = heading_rad(self.ctx)
         hdg_cdeg = clamp_int(math.degrees(hdg) % 360.0 * 100.0, 0, 35999, 0xFFFF) if math.isfinite(hdg) else 0xFFFF
