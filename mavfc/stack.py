@@ -34,7 +34,7 @@ FEEDBACKS = ("truth", "sensors", "estimator", "madgwick", "eskf")
 # The no-truth estimation strategies: "madgwick" = AHRS (Madgwick) + position Kalman filter, "eskf" =
 # one error-state Kalman filter for attitude, velocity, position and biases. "estimator" is the default one.
 NO_TRUTH = ("estimator", "madgwick", "eskf")
-ESTIMATOR = "eskf"  # measured better than "madgwick" on every metric (docs/incoming/eskf.md)
+ESTIMATOR = "eskf"  # measured better than "madgwick" on every metric (README, "Accuracy": 20 seeds)
 
 
 def flight_modules(feedback: str = "sensors") -> list[type[Module]]:

@@ -16,9 +16,9 @@ from sim.sil import SilConfig
 # seeds 0-3, 11) against the paper's 0.35. The ESKF ("estimator", the default) has no such coupling.
 KNOWN_MISSES: set[tuple[str, str, str]] = {("madgwick", "angle-step", "angle_error_max")}
 
-# Issue 9's targets with no truth in the loop (seed 0 here; docs/incoming/eskf.md has seeds 0-19).
+# Issue 9's targets with no truth in the loop (seed 0 here; the README's "Accuracy" has seeds 0-19).
 # Altitude is not asserted: the height estimate wanders with the 0.1 m baro noise (measured: not the
-# boot-height datum), 0.009-0.037 m over seeds 0-19 (docs/incoming/eskf.md).
+# boot-height datum), 0.009-0.037 m over seeds 0-19 (README, "Accuracy").
 ESTIMATOR_TARGETS = {"rate_error_max": 0.1, "angle_error_max": 0.2, "position_error_max": 0.1,
                      "cross_track_max": 0.1}
 
