@@ -40,7 +40,9 @@ def start_sim(*args: str, log: Path | None = None) -> subprocess.Popen:
 
 def start_autopilot(config: Path, hil: str, *args: str, log: Path | None = None) -> subprocess.Popen:
     out = open(log, "w") if log is not None else subprocess.DEVNULL  # noqa: SIM115
-    return subprocess.Popen([PY, "-m", "mavfc.cli", "run", "--config", str(config), "--hil", hil, *args],
+    # the logs beside the config (a tmp dir), never in the cwd (the repo): `mavfc run` logs to ./logs by default
+    return subprocess.Popen([PY, "-m", "mavfc.cli", "run", "--config", str(config), "--hil", hil,
+                             "--log-dir", str(config.parent / "logs"), *args],
                             env=env(), stdout=out, stderr=subprocess.STDOUT, cwd=ROOT)
 
 
