@@ -49,6 +49,16 @@ REPLY_TIMEOUT_S = 1.0  # Gazebo's lockstep poll timeout: keep the link serviced 
 FREEWHEEL_WAIT_S = 0.02  # free-wheel: wait this long (or a period) for the first reply after each step
 
 
+def _i16(x: float) -> int:
+    """An int16 wire field (cm/s, mG), saturated: a touchdown spike of more than 32 g must not stop
+    the world (struct.error from the packer crashed mavfc-sim at a hard landing)."""
+    return max(-32767, min(32767, int(round(x)))) if math.isfinite(x) else 0
+
+
+def _u16(x: float) -> int:
+    return max(0, min(65534, int(round(x)))) if math.isfinite(x) else 65535
+
+
 @dataclass(frozen=True)
 class SimServerConfig:
     vehicle: str | Path = "ardrone"
@@ -170,7 +180,7 @@ class HilSimServer:
                 t_us, gps.fix_type, int(round(gps.lat_deg * 1e7)), int(round(gps.lon_deg * 1e7)),
                 int(round(gps.alt_amsl_m * 1000)), min(65534, int(round(gps.eph_m * 100))),
                 min(65534, int(round(gps.epv_m * 100))), min(65534, int(round(vel * 100))),
-                int(round(vn * 100)), int(round(ve * 100)), int(round(vd * 100)), cog, gps.satellites, 0, 0))
+                _i16(vn * 100), _i16(ve * 100), _i16(vd * 100), cog, gps.satellites, 0, 0))
         if self.truth_interval_us and t_us - self.cfg.start_time_us >= self._next_truth_us:
             self._next_truth_us = t_us - self.cfg.start_time_us + self.truth_interval_us
             self._send(self.truth_message(t_us))
@@ -187,11 +197,11 @@ class HilSimServer:
         mg = 1.0 / 9.80665e-3
         v = tr.velocity_ned_m_s
         p, qr, r = tr.rates_frd_rad_s
-        speed = int(round(math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2) * 100))
+        speed = _u16(math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2) * 100)
         return M.MAVLink_hil_state_quaternion_message(
             t_us, list(q), p, qr, r, int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000)),
-            int(round(v[0] * 100)), int(round(v[1] * 100)), int(round(v[2] * 100)), speed, speed,
-            int(round(f[0] * mg)), int(round(f[1] * mg)), int(round(f[2] * mg)))
+            _i16(v[0] * 100), _i16(v[1] * 100), _i16(v[2] * 100), speed, speed,
+            _i16(f[0] * mg), _i16(f[1] * mg), _i16(f[2] * mg))
 
     # ------------------------------------------------------------------ messages in
     def _feed(self, data: bytes) -> None:
