@@ -116,18 +116,9 @@ class LogWriter:
         """The fast path: queue one finished ULog message. False = dropped (buffer full)."""
         n = len(msg)
         if self._enq - self._deq + n > self.capacity_bytes and not self._wait_for_space(n):
-            self.dropped_bytes += n
-            if self._drop_start_us is None:
-                self._drop_start_us = self.now_us
-                self.dropouts += 1
-                self._wake.set()
-            return False
+            return self._drop(n)
         if self._drop_start_us is not None:
-            ms = max(1, (self.now_us - self._drop_start_us) // 1000)
-            self._drop_start_us = None
-            o = ulog.dropout(ms)
-            self._q.append(o)
-            self._enq += len(o)
+            self._end_dropout()
         self._q.append(msg)
         self._enq += n
         return True
@@ -137,24 +128,33 @@ class LogWriter:
         n = sum(map(len, msgs))
         queued = self._enq - self._deq
         if queued + n > self.capacity_bytes and not self._wait_for_space(n):
-            self.dropped_bytes += n
-            if self._drop_start_us is None:
-                self._drop_start_us = self.now_us
-                self.dropouts += 1
-                self._wake.set()
-            return False
+            return self._drop(n)
         if self._drop_start_us is not None:
-            ms = max(1, (self.now_us - self._drop_start_us) // 1000)
-            self._drop_start_us = None
-            o = ulog.dropout(ms)
-            self._q.append(o)
-            self._enq += len(o)
+            self._end_dropout()
         self._q.extend(msgs)
         self._enq += n
         if queued > self._kick_bytes and not self._kicked:
             self._kicked = True  # the buffer fills faster than the flush interval: wake the writer now
             self._wake.set()
         return True
+
+    def _drop(self, n: int) -> bool:
+        """Count ``n`` refused bytes; the first refusal of a run opens a dropout (and wakes the
+        writer, whose drain ends it). Always False, the fast path's answer."""
+        self.dropped_bytes += n
+        if self._drop_start_us is None:
+            self._drop_start_us = self.now_us
+            self.dropouts += 1
+            self._wake.set()
+        return False
+
+    def _end_dropout(self) -> None:
+        """The first message accepted after a dropout records its length, as PX4's logger does."""
+        ms = max(1, (self.now_us - self._drop_start_us) // 1000)  # type: ignore[operator]
+        self._drop_start_us = None
+        o = ulog.dropout(ms)
+        self._q.append(o)
+        self._enq += len(o)
 
     def _wait_for_space(self, n: int) -> bool:
         """Lossless mode only: block until ``n`` more bytes fit, or the queue is empty (an oversized
