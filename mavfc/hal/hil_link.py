@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 
-def _send_all(sock: socket.socket, data: bytes) -> None:
+def send_all(sock: socket.socket, data: bytes) -> None:
     """``sendall`` on a non-blocking socket without toggling it (two syscalls saved per frame):
     the kernel takes a small frame at once; a full buffer waits for room, up to 1 s."""
     view = memoryview(data)
@@ -145,7 +145,7 @@ class TcpClientTransport(Transport):
         if s is None or not self.connected:
             return False
         try:
-            _send_all(s, data)  # a frame is small; never send half of one
+            send_all(s, data)  # a frame is small; never send half of one
             return True
         except OSError:
             self._close_sock()

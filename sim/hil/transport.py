@@ -17,19 +17,7 @@ import select
 import socket
 from typing import Any
 
-
-def _send_all(sock: socket.socket, data: bytes) -> None:
-    """``sendall`` on a non-blocking socket without toggling it (two syscalls saved per frame):
-    the kernel takes a small frame at once; a full buffer waits for room, up to 1 s."""
-    view = memoryview(data)
-    while view:
-        try:
-            n = sock.send(view)
-        except BlockingIOError:
-            n = 0
-        view = view[n:]
-        if view and not select.select([], [sock], [], 1.0)[1]:
-            raise OSError("send timed out: the peer is not reading")
+from mavfc.hal.hil_link import send_all  # one non-blocking send for both ends of the link
 
 
 class ServerTransport:
@@ -107,7 +95,7 @@ class TcpServer(ServerTransport):
         if c is None:
             return False
         try:
-            _send_all(c, data)  # a frame is small; never send half of one
+            send_all(c, data)  # a frame is small; never send half of one
             return True
         except OSError:
             self.drop()
