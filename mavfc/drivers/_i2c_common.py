@@ -81,6 +81,21 @@ class I2cDevice:
         self.reinits += 1
         return True
 
+    def reinit_if_needed(self, now_us: int, timeout_us: int, configure: Callable[[], None]) -> bool:
+        """The poll's first step for every slow sensor: when failed or silent (see
+        :meth:`needs_reinit`), run ``configure`` and spend this poll on it (True: read nothing now).
+        A bus error during it is counted; a wrong answer (``DriverError``) is left for the next try."""
+        if not self.needs_reinit(now_us, timeout_us):
+            return False
+        try:
+            configure()
+        except (OSError, DriverError) as exc:
+            if isinstance(exc, OSError):
+                self.count_error(exc)
+            return True
+        self.recovered()
+        return True
+
     def count_error(self, exc: OSError) -> None:
         self.errors += 1
         self.consecutive_errors += 1

@@ -214,14 +214,7 @@ class Bmp280:
             return None
         self._next_us = now + self.period_us
         dev = self.dev
-        if dev.needs_reinit(now, self.data_timeout_us):  # failed or silent: re-configure
-            try:
-                self._configure(reset=False)
-            except (OSError, DriverError) as exc:
-                if isinstance(exc, OSError):
-                    dev.count_error(exc)
-                return None
-            dev.recovered()
+        if dev.reinit_if_needed(now, self.data_timeout_us, lambda: self._configure(reset=False)):  # failed or silent
             return None
         raw = guarded(dev, lambda: dev.read_block(REG_DATA, 6))
         if raw is None:

@@ -72,14 +72,7 @@ class Hmc5883l:
 
     def read(self) -> MagSample | None:
         dev = self.dev
-        if dev.needs_reinit(self.clock.now_us(), self.data_timeout_us):  # failed or silent: re-configure
-            try:
-                self._configure()
-            except (OSError, DriverError) as exc:
-                if isinstance(exc, OSError):
-                    dev.count_error(exc)
-                return None
-            dev.recovered()
+        if dev.reinit_if_needed(self.clock.now_us(), self.data_timeout_us, self._configure):  # failed or silent
             return None
         status = guarded(dev, lambda: dev.read_byte(REG_STATUS))
         if status is None or not status & STATUS_RDY:

@@ -81,14 +81,8 @@ class Qmc5883l:
 
     def read(self) -> MagSample | None:
         dev = self.dev
-        if dev.needs_reinit(self.clock.now_us(), self.data_timeout_us):  # failed or silent: re-configure
-            try:
-                self._configure(reset=False)
-            except (OSError, DriverError) as exc:
-                if isinstance(exc, OSError):
-                    dev.count_error(exc)
-                return None
-            dev.recovered()
+        reconfigure = lambda: self._configure(reset=False)  # noqa: E731
+        if dev.reinit_if_needed(self.clock.now_us(), self.data_timeout_us, reconfigure):  # failed or silent
             return None
         raw = guarded(dev, lambda: dev.read_block(REG_DATA, 7))
         if raw is None:
