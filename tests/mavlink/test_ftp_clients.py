@@ -133,8 +133,6 @@ def test_mavsdk_ftp(roots: tuple[Path, Path, FtpConfig], tmp_path: Path) -> None
         v.close()
 
 
-@pytest.mark.xfail(strict=False, reason="known: pymavlink mavftp's burst download times out in the clean-clone "
-                   "full suite (never alone); under investigation, see the issue-9 note")
 def test_pymavlink_mavftp(roots: tuple[Path, Path, FtpConfig], tmp_path: Path) -> None:
     from pymavlink import mavftp, mavutil
 
@@ -152,22 +150,20 @@ def test_pymavlink_mavftp(roots: tuple[Path, Path, FtpConfig], tmp_path: Path) -
         ret = ftp.cmd_list(["/fs/microsd/log/2026-12-15"])
         assert [(e.name, e.size_b) for e in ftp.list_result] == [("19_42_07.ulg", SIZE)]
 
+        # mavftp ends each (non-read) operation by waiting out idle_detection_time (3.7 s) of link
+        # silence; on loopback 1.2 s (above its 1 s read retry) is as sure and saves 20 s. It also
+        # fails a download when it has *sent* nothing for that long, which is why the vehicle ends a
+        # burst every BURST_MAX_FRAMES frames (the client then asks for the next): one burst to EOF
+        # ran past 3.7 s in the loaded full suite and ended in RemoteReplyTimeout.
+        assert ftp.cmd_set(["idle_detection_time", "1.2"]).error_code == mavftp.FtpError.Success
         local = tmp_path / "got.ulg"
-        # In the clean-clone full suite (2 cores) the download has ended in RemoteReplyTimeout three
-        # times out of three, never alone or in the dev checkout: a second try, and the xfail above.
         t0 = time.monotonic()
-        for _attempt in range(2):
-            ftp.cmd_get(["/fs/microsd/log/2026-12-15/19_42_07.ulg", str(local)])
-            ret = ftp.process_ftp_reply("OpenFileRO", timeout=60)
-            if ret.error_code == mavftp.FtpError.Success:
-                break
+        ftp.cmd_get(["/fs/microsd/log/2026-12-15/19_42_07.ulg", str(local)])
+        ret = ftp.process_ftp_reply("OpenFileRO", timeout=60)
         dt = time.monotonic() - t0
         assert ret.error_code == mavftp.FtpError.Success
         assert local.read_bytes() == (logs / "2026-12-15" / "19_42_07.ulg").read_bytes()
         print(f"mavftp get: {SIZE / 1e3:.0f} kB in {dt:.2f} s")
-        # mavftp ends each later (non-read) operation by waiting out idle_detection_time (3.7 s) of
-        # link silence; on loopback 1.2 s (above its 1 s read retry) is as sure and saves 20 s.
-        assert ftp.cmd_set(["idle_detection_time", "1.2"]).error_code == mavftp.FtpError.Success
 
         src = tmp_path / "up.bin"
         src.write_bytes(os.urandom(4000))

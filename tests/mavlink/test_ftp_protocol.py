@@ -228,7 +228,7 @@ def test_burst_read_within_the_budget(tmp_path: Path) -> None:
         gcs.rx_bytes = 0
         c.send(F.OP_BURST_READ_FILE, session=sid, offset=0, size=239)
         got: dict[int, bytes] = {}
-        steps = 0
+        steps = bursts = 0
         last = None
         while steps < 3000 and last is None:
             if steps % 100 == 0:
@@ -236,10 +236,17 @@ def test_burst_read_within_the_budget(tmp_path: Path) -> None:
             for r in c.replies(10):
                 assert r[2] == F.OP_ACK and r[4] == F.OP_BURST_READ_FILE
                 got[r[6]] = r[7]
-                if r[5]:
-                    last = r
+                if r[5]:  # burst_complete: EOF, or the end of one burst (then ask from there, as clients do)
+                    bursts += 1
+                    end = r[6] + len(r[7])
+                    if end >= len(blob):
+                        last = r
+                    else:
+                        assert bursts * F.BURST_MAX_FRAMES * 239 == end  # bursts are BURST_MAX_FRAMES long
+                        c.send(F.OP_BURST_READ_FILE, session=sid, offset=end, size=239)
             steps += 10
         assert last is not None
+        assert bursts == -(-len(blob) // (F.BURST_MAX_FRAMES * 239))
         assert b"".join(got[k] for k in sorted(got)) == blob
         seconds = steps * 0.01
         assert gcs.rx_bytes <= budget * seconds + 1000  # never beyond the budget (+ the burst allowance)

@@ -73,13 +73,17 @@ def test_fly_fetch_over_ftp_and_replay(tmp_path: Path) -> None:
         request(F.OP_OPEN_FILE_RO, f"/fs/microsd/log/{day}/{path.name}".encode())
         (opened,) = step(5)
         assert opened[2] == F.OP_ACK
+        size = path.stat().st_size
         request(F.OP_BURST_READ_FILE, offset=0, size=239)
         chunks: dict[int, bytes] = {}
         for _ in range(100):
             replies = step(10)
             chunks.update({r[6]: r[7] for r in replies if r[2] == F.OP_ACK})
-            if any(r[5] for r in replies):
+            ends = [r[6] + len(r[7]) for r in replies if r[5]]  # burst_complete: EOF or one burst's end
+            if ends and max(ends) >= size:
                 break
+            if ends:  # as clients do: the next burst from where this one ended
+                request(F.OP_BURST_READ_FILE, offset=max(ends), size=239)
         request(F.OP_TERMINATE_SESSION)
         step(3)
     finally:

@@ -10,7 +10,8 @@ What a client sees:
 * ``ListDirectory(path, offset)``: entries from index ``offset`` as ``F<name>\\t<size>\\0`` and
   ``D<name>\\0``, as many as fit; past the end -> NAK EOF.
 * ``OpenFileRO`` -> session + file size (u32); ``ReadFile(session, offset, size)``;
-  ``BurstReadFile`` streams ACKs from ``offset`` to EOF (the last one ``burst_complete``), at
+  ``BurstReadFile`` streams ACKs from ``offset``, up to ``BURST_MAX_FRAMES`` of them or to EOF (the
+  last one ``burst_complete``; the client asks again from there), at
   ``Priority.NORMAL`` so a burst never exceeds the link's byte budget: a burst frame that does
   not fit waits for the next MAVLink run.
 * ``CreateFile`` (truncate) / ``OpenFileWO`` -> session; ``WriteFile(session, offset, data)``;
@@ -57,6 +58,12 @@ HEADER = struct.Struct("<HBBBBBxI")  # 12 bytes
 PAYLOAD_LEN = 251
 MAX_DATA = PAYLOAD_LEN - HEADER.size  # 239
 BURST_FRAMES_PER_POLL = 100  # per MAVLink run (100 Hz): ~2.4 MB/s ceiling; more overflows a Python client's socket
+# Frames per BurstReadFile request: the last one carries burst_complete and the client asks for the
+# next burst from where it got to (ArduPilot does the same; MAVSDK, QGC and mavftp all continue).
+# Why not one burst to EOF: pymavlink's mavftp times a transfer out when it has *sent* nothing for
+# idle_detection_time (3.7 s), so a long single burst on a slow or loaded link fails as
+# RemoteReplyTimeout although every frame arrives.
+BURST_MAX_FRAMES = 200  # ~48 kB per burst
 IDS = (M.MAVLINK_MSG_ID_FILE_TRANSFER_PROTOCOL,)
 
 
@@ -99,7 +106,7 @@ class _Session:
     writable: bool
     link_id: int
     sid: int = 0
-    burst: tuple[int, int, int, int] | None = None  # (seq, offset, chunk, target) while streaming
+    burst: tuple[int, int, int, int, int] | None = None  # (seq, offset, chunk, target, frames left) while streaming
 
 
 @dataclass
@@ -272,7 +279,8 @@ class FtpServer:
             s = self._session(sid, link)
             if offset >= os.fstat(s.fd).st_size:
                 raise Refused(ERR_EOF)
-            s.burst = (seq + 1, offset, min(size or MAX_DATA, MAX_DATA), (target[0] << 8) | target[1])
+            s.burst = (seq + 1, offset, min(size or MAX_DATA, MAX_DATA), (target[0] << 8) | target[1],
+                       BURST_MAX_FRAMES)
             raise _NoReply
         if op == OP_WRITE_FILE:
             s = self._session(sid, link)
@@ -362,7 +370,7 @@ class FtpServer:
 
     def _burst(self, sid: int, s: _Session, link: Link) -> None:
         assert s.burst is not None
-        seq, offset, chunk, tgt = s.burst
+        seq, offset, chunk, tgt, left = s.burst
         target = (tgt >> 8, tgt & 0xFF)
         size = os.fstat(s.fd).st_size
         for _ in range(BURST_FRAMES_PER_POLL):
@@ -373,15 +381,15 @@ class FtpServer:
             if not data:
                 s.burst = None
                 return
-            last = offset + len(data) >= size
+            last = offset + len(data) >= size or left <= 1  # EOF, or the end of this burst
             frame = self._frame(target, seq, sid, OP_ACK, OP_BURST_READ_FILE, offset, data, int(last))
             if not link.send(frame, Priority.NORMAL):
                 break  # over budget: the rest on a later run
-            seq, offset = seq + 1, offset + len(data)
+            seq, offset, left = seq + 1, offset + len(data), left - 1
             if last:
                 s.burst = None
                 return
-        s.burst = (seq, offset, chunk, tgt)
+        s.burst = (seq, offset, chunk, tgt, left)
 
 
 class _NoReply(Refused):
