@@ -9,7 +9,6 @@ before ``sendto`` returns, so a message sent before a step is seen by that step.
 
 from __future__ import annotations
 
-import socket
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -19,6 +18,7 @@ from mavfc.loop import Autopilot
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink import MavlinkConfig, UdpLinkSpec, make_mavlink_module
 from mavfc.msgs import NavState, VehicleStatus
+from sim.abuse_rig import UdpPeer
 
 GCS_SYSID, GCS_COMPID = 255, 190
 
@@ -66,27 +66,13 @@ class Vehicle:
         self.mod.close()
 
 
-class Gcs:
-    """A pymavlink peer on a loopback UDP socket."""
+class Gcs(UdpPeer):
+    """A pymavlink peer on a loopback UDP socket (the simulator's abuse-rig peer, which the load
+    tests use too) with the test helpers: everything received is also kept in ``received``."""
 
     def __init__(self, vehicle_port: int, sysid: int = GCS_SYSID, compid: int = GCS_COMPID) -> None:
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.setblocking(False)
-        self.addr = ("127.0.0.1", vehicle_port)
-        self.mav = M.MAVLink(None, sysid, compid)
-        self.parser = M.MAVLink(None, 0, 0)
-        self.parser.robust_parsing = True
+        super().__init__(vehicle_port, sysid, compid)
         self.received: list[Any] = []
-        self.rx_bytes = 0
-
-    def send(self, msg: Any) -> None:
-        buf = msg.pack(self.mav)
-        self.mav.seq = (self.mav.seq + 1) % 256
-        self.sock.sendto(buf, self.addr)
-
-    def send_raw(self, data: bytes) -> None:
-        self.sock.sendto(data, self.addr)
 
     def heartbeat(self) -> None:
         self.send(M.MAVLink_heartbeat_message(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
@@ -97,16 +83,7 @@ class Gcs:
         self.send(M.MAVLink_command_long_message(target[0], target[1], command, confirmation, *p))
 
     def poll(self) -> list[Any]:
-        out = []
-        while True:
-            try:
-                data, _ = self.sock.recvfrom(65535)
-            except BlockingIOError:
-                break
-            self.rx_bytes += len(data)
-            for m in self.parser.parse_buffer(data) or []:
-                if m.get_type() != "BAD_DATA":
-                    out.append(m)
+        out = super().poll()
         self.received.extend(out)
         return out
 
@@ -129,9 +106,6 @@ class Gcs:
                 if m.get_type() == mtype and pred(m):
                     return m
         raise AssertionError(f"no {mtype} within {max_steps} steps")
-
-    def close(self) -> None:
-        self.sock.close()
 
 
 def of_type(msgs: Iterable[Any], mtype: str) -> list[Any]:
