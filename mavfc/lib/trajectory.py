@@ -157,6 +157,14 @@ class LineTrajectory:
             raise ValueError(f"lookahead_m must be > 0, got {m!r}")
         self._lookahead = v
 
+    def hold_schedule(self, dt_s: float) -> None:
+        """Cruise mode: keep the scheduled carrot where it is for ``dt_s`` more seconds of the
+        current leg (the leg's clock starts that much later). PX4's "yaw first" (``MPC_YAW_MODE``
+        4) holds a leg this way until the heading is turned; a hold at a reached waypoint, or no
+        leg, is not affected."""
+        if self._leg_n and dt_s > 0.0 and math.isfinite(dt_s):
+            self._leg_t0 += dt_s
+
     def set_waypoints(self, waypoints: Sequence[Waypoint]) -> None:
         """Replace the mission and restart from its first waypoint.
 

@@ -6,10 +6,10 @@ PX4 behaviour (navigator ``DO_REPOSITION`` + the auto flight task), which MAVSDK
 * the vehicle switches to Hold and flies a straight line from where it is to the point at the
   cruise speed (param1 ground speed when > 0, else ``MPC_XY_CRUISE``), accelerating and braking at
   ``MPC_ACC_HOR``, then holds the point;
-* heading: param4 (radians; MAVSDK converts its degrees) when given, else towards the point
-  (``MPC_YAW_MODE`` 0) when it is further than :data:`YAW_TOWARDS_MIN_M`; the yaw setpoint turns
-  at ``MPC_YAWRAUTO_MAX``. A reposition to where the vehicle already is with param4 set is a pure
-  yaw turn in Hold;
+* heading: param4 (radians; MAVSDK converts its degrees) when given, else ``MPC_YAW_MODE`` on the
+  way (0 = towards the point, see :mod:`mavfc.lib.auto_yaw`), kept once within 2 m of it; the yaw
+  setpoint turns at ``MPC_YAWRAUTO_MAX`` (mode 4: before the vehicle sets off). A reposition to
+  where the vehicle already is with param4 set is a pure yaw turn in Hold;
 * an altitude-only reposition (QGC "change altitude") keeps the held horizontal position.
 
 Before this, the target jumped to the new point and the position controller flew there at its
@@ -20,12 +20,9 @@ from __future__ import annotations
 
 import math
 
-from mavfc.lib.heading import bearing
 from mavfc.lib.trajectory import LineTrajectory
 from mavfc.modules.nav_mode import NAN3, Mode
 from mavfc.msgs import Vec3
-
-YAW_TOWARDS_MIN_M = 2.0  # closer than this a heading towards the point is noise: keep the yaw
 
 
 class Hold(Mode):
@@ -34,18 +31,13 @@ class Hold(Mode):
     def on_activation(self, pos: Vec3) -> None:
         self.target = self.nav.last_target if self.nav.last_target is not None else pos
         self.traj: LineTrajectory | None = None
-        self.yaw = math.nan
+        self.yaw = math.nan  # explicit yaw of the Goto (param4), NaN = MPC_YAW_MODE
 
     def goto(self, pos: Vec3, target: Vec3, speed_m_s: float, yaw_rad: float) -> None:
-        """Start a Goto from ``pos`` to ``target`` (NED); ``yaw_rad`` NaN = towards the point."""
+        """Start a Goto from ``pos`` to ``target`` (NED); ``yaw_rad`` NaN = ``MPC_YAW_MODE``."""
         cfg = self.nav.cfg
         start = self.nav.last_target if self.nav.last_target is not None else pos
-        if math.isfinite(yaw_rad):
-            self.yaw = yaw_rad
-        elif math.hypot(target[0] - pos[0], target[1] - pos[1]) > YAW_TOWARDS_MIN_M:
-            self.yaw = bearing((pos[0], pos[1]), (target[0], target[1]))
-        else:
-            self.yaw = math.nan
+        self.yaw = yaw_rad
         self.target = target
         if all(abs(a - b) < 1e-6 for a, b in zip(start, target, strict=True)):
             self.traj = None  # nowhere to go (a yaw-only reposition)
@@ -57,11 +49,13 @@ class Hold(Mode):
         self.traj.set_waypoints([(target, cfg["NAV_ACC_RAD"], 0.0)])
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
-        self.nav.yaw_target = self.yaw
+        self.nav.yaw_target = self.yaw  # NaN: the navigator keeps the heading the Goto ended with
         traj = self.traj
         if traj is None:
             return self.target, NAN3
+        self.nav.wait_for_yaw(traj, t_s)
         carrot = traj.update(pos, t_s)
+        self.nav.face(pos, self.target, traj.target_velocity, self.nav.cfg["NAV_ACC_RAD"], self.yaw)
         if traj.finished:
             self.traj = None
             return self.target, (0.0, 0.0, 0.0)

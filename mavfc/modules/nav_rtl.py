@@ -6,7 +6,8 @@ STATUSTEXT, then flies the phases PX4 flies:
 
 1. *climb* straight up to the return altitude (kept if already higher);
 2. *return* to the destination at that altitude (RTL_TYPE 2: along the mission path instead, at the
-   items' own altitudes and the cruise speed);
+   items' own altitudes and the cruise speed), heading as ``MPC_YAW_MODE`` says (the other phases
+   keep the heading; PX4 turns to the home's heading near it, which we do not record);
 3. *descend* to ``RTL_DESCEND_ALT`` above the destination (the return altitude if lower);
 4. *loiter* there for ``RTL_LAND_DELAY`` seconds (-1: for ever, until the pilot takes over);
 5. *land* at ``MPC_LAND_SPEED``; the commander disarms after touchdown.
@@ -124,7 +125,12 @@ class Rtl(Mode):
         dn, de, _ = self.destination.position_ned_m
         if self.phase == "path":
             assert self.path is not None
+            self.nav.wait_for_yaw(self.path, t_s)
             target = self.path.update(pos, t_s)
+            k = self.path.current_index
+            if k >= 0:  # the return leg faces as a mission leg does (MPC_YAW_MODE); climb and land keep it
+                wp, radius, _ = self.path.waypoints[k]
+                self.nav.face(pos, wp, self.path.target_velocity, radius)
             if not self.path.finished:
                 self.nav.acc_ff = self.path.target_acceleration
                 return target, self.path.target_velocity

@@ -8,10 +8,14 @@ reports mission progress, and asks the commander for mode changes through ``vehi
 on commands the commander accepted (``vehicle_command_accepted``: takeoff altitude, reposition,
 orbit, speed, mission current item), already validated, so it checks none of their arguments again.
 
-Heading: the navigator owns the yaw setpoint of every AUTO mode. It holds the heading the mode
-started with unless the mode asks for one, and moves it at ``MPC_YAWRAUTO_MAX`` /
-``MPC_YAWRAUTO_ACC`` (PX4 limits the yaw setpoint's rate in autonomous modes), so a large yaw
-change neither saturates the mixer's small yaw authority nor overshoots by tens of degrees.
+Heading: the navigator owns the yaw setpoint of every AUTO mode. A leg (mission item, Goto, the
+return leg of RTL) faces where PX4 would face (:mod:`mavfc.lib.auto_yaw`: the item's explicit yaw,
+else ``MPC_YAW_MODE``, 0 = towards the waypoint); takeoff and landing keep the heading they start
+with, and a mode that asks for nothing holds the heading it started with (or finishes a turn its
+last leg began). The setpoint moves at ``MPC_YAWRAUTO_MAX`` / ``MPC_YAWRAUTO_ACC`` (PX4 limits the
+yaw setpoint's rate in autonomous modes), so a large yaw change neither saturates the mixer's
+small yaw authority nor overshoots by tens of degrees; with ``MPC_YAW_MODE`` 4 a leg waits until
+the setpoint is within ``MIS_YAW_ERR`` of its heading (turn first, then fly).
 
 The mission mode flies the paper's trajectory algorithm (:mod:`mavfc.lib.trajectory`) with its
 end-point bug fixed, acceptance radius per item and a hold after the last point.
@@ -22,6 +26,7 @@ from __future__ import annotations
 import math
 
 from mavfc.frames import euler_from_q, global_to_local_ned
+from mavfc.lib.auto_yaw import YAW_FIRST, AutoHeading, yaw_aligned
 from mavfc.lib.heading import landing_descent_speed, slew_yaw
 from mavfc.lib.trajectory import LineTrajectory
 from mavfc.modules.base import Module, ModuleContext
@@ -51,6 +56,13 @@ _POSITION_KINDS = {NAV_WAYPOINT, NAV_LOITER_TIME, NAV_TAKEOFF}
 TAKEOFF_ALT_PARAM = Param("MIS_TAKEOFF_ALT", 2.5, 0.5, 100.0, unit="m", description="Takeoff altitude above home")
 CRUISE_SPEED_PARAM = Param("MPC_XY_CRUISE", 5.0, 0.1, 20.0, unit="m/s", description="Default horizontal speed in "
                            "autonomous modes (mission, Goto, orbit approach)")
+YAW_PARAMS = (
+    Param("MPC_YAW_MODE", 0, 0, 4, "int", "", "Heading behavior in autonomous modes (mission, Goto, RTL return "
+          "leg) when the item gives no yaw: 0 = towards waypoint, 1 = towards home, 2 = away from home, "
+          "3 = along trajectory, 4 = towards waypoint (yaw first)"),
+    Param("MIS_YAW_ERR", 12.0, 1.0, 90.0, unit="deg", description="Yaw error within which the heading counts as "
+          "reached (MPC_YAW_MODE 4: a leg starts once the yaw setpoint is this close to its heading)"),
+)
 
 
 class _Takeoff(Mode):
@@ -137,9 +149,16 @@ class _Mission(Mode):
             if math.isfinite(v) and v > 0:
                 nav.cruise_speed = v
         self.traj.set_cruise_speed(nav.cruise_speed)
-        if self.run_start + leg < len(self.items):
-            nav.yaw_target = self.items[self.run_start + leg].yaw_rad  # NaN: keep the heading
+        nav.wait_for_yaw(self.traj, t_s)
         target = self.traj.update(pos, t_s)
+        k = self.traj.current_index
+        if 0 <= k and self.run_start + k < len(self.items):
+            it = self.items[self.run_start + k]
+            if it.kind == NAV_TAKEOFF:
+                nav.yaw_target = it.yaw_rad  # a takeoff keeps its heading unless it gives one
+            else:
+                wp, radius, _ = self.traj.waypoints[k]
+                nav.face(pos, wp, self.traj.target_velocity, radius, it.yaw_rad)
         self.index = self.run_start + min(self.traj.current_index, self.run_end - self.run_start - 1) \
             if self.run_end > self.run_start else self.index
         last = self.traj.reached_index
@@ -190,6 +209,7 @@ class NavigatorModule(Module):
               "yaw setpoint in autonomous modes"),
         Param("MPC_YAWRAUTO_ACC", 60.0, 5.0, 360.0, unit="deg/s^2", description="Maximum acceleration of "
               "the yaw setpoint in autonomous modes"),
+        *YAW_PARAMS,
         Param("MPC_TKO_SPEED", 1.5, 0.1, 5.0, unit="m/s", description="Takeoff climb rate"),
         Param("MPC_Z_V_AUTO_DN", 1.5, 0.2, 4.0, unit="m/s", description="Descent speed in autonomous modes "
               "(landing above MPC_LAND_ALT1)"),
@@ -235,6 +255,8 @@ class NavigatorModule(Module):
         self.yaw_target = math.nan
         self.yaw_rate_ff = math.nan
         self.yaw_free = False
+        self.yaw_aligned = True  # last step's yaw setpoint within MIS_YAW_ERR of its target
+        self._auto_heading = AutoHeading()
         self.current_yaw = math.nan
         self._yaw_sp = math.nan
         self._yaw_rate = 0.0
@@ -296,6 +318,22 @@ class NavigatorModule(Module):
         return (n if have_xy else pos[0], e if have_xy else pos[1], d if math.isfinite(alt) else pos[2])
 
     _global_to_local = global_to_local
+
+    def face(self, pos: Vec3, waypoint: Vec3, velocity_sp: Vec3, acceptance_radius_m: float,
+             explicit_yaw_rad: float = math.nan) -> None:
+        """This step's heading on a leg flown to ``waypoint`` (PX4 FlightTaskAuto): the explicit yaw
+        when finite, else ``MPC_YAW_MODE`` (:mod:`mavfc.lib.auto_yaw`), else the last one."""
+        home = self._home_sub.latest()
+        home_ne = (home.position_ned_m[0], home.position_ned_m[1]) if home is not None and home.valid else None
+        self.yaw_target = self._auto_heading.update(
+            int(self.cfg["MPC_YAW_MODE"]), (pos[0], pos[1]), (waypoint[0], waypoint[1]), home_ne,
+            (velocity_sp[0], velocity_sp[1]), acceptance_radius_m, explicit_yaw_rad)
+
+    def wait_for_yaw(self, traj: LineTrajectory, t_s: float) -> None:
+        """``MPC_YAW_MODE`` 4 (yaw first): hold the leg's schedule while the yaw setpoint is still
+        turning towards the heading (PX4 forces a zero velocity setpoint until it is aligned)."""
+        if int(self.cfg["MPC_YAW_MODE"]) == YAW_FIRST and not self.yaw_aligned and self._last_t_s == self._last_t_s:
+            traj.hold_schedule(t_s - self._last_t_s)
 
     def _commands(self, pos: Vec3) -> None:
         for cmd in self._cmd_sub.drain():
@@ -371,6 +409,8 @@ class NavigatorModule(Module):
             if before is not None:
                 before.on_deactivation()
             self._yaw_sp, self._yaw_rate = self.current_yaw, 0.0  # hold the heading the mode starts with
+            self._auto_heading.reset()
+            self.yaw_aligned = True
             mode.on_activation(pos)
             self._active = nav
         if self._reposition is not None and nav == NavState.AUTO_LOITER:
@@ -399,13 +439,18 @@ class NavigatorModule(Module):
         self._last_t_s = t_s
         if self.yaw_free or self.current_yaw != self.current_yaw:
             self._yaw_sp, self._yaw_rate = self.current_yaw, 0.0
+            self.yaw_aligned = True
             return math.nan, math.nan
         if self._yaw_sp != self._yaw_sp:
             self._yaw_sp = self.current_yaw
-        target = self.yaw_target if self.yaw_target == self.yaw_target else self._yaw_sp
+        target = self.yaw_target
+        if target != target:  # nothing asked this step: finish the turn a leg began, else hold
+            latched = self._auto_heading.target
+            target = latched if latched == latched else self._yaw_sp
         self._yaw_sp, self._yaw_rate = slew_yaw(
             self._yaw_sp, target, math.radians(self.cfg["MPC_YAWRAUTO_MAX"]), min(max(dt, 0.0), 0.1),
             self._yaw_rate, math.radians(self.cfg["MPC_YAWRAUTO_ACC"]))
+        self.yaw_aligned = yaw_aligned(target, self._yaw_sp, math.radians(self.cfg["MIS_YAW_ERR"]))
         rate = self._yaw_rate
         if rate == 0.0 and self.yaw_rate_ff == self.yaw_rate_ff:
             rate = self.yaw_rate_ff

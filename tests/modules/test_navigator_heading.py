@@ -1,0 +1,178 @@
+"""The navigator alone on a bus: the heading of missions, Goto and RTL legs (PX4's MPC_YAW_MODE).
+
+The vehicle here is ideal: it sits on the published carrot each step and its heading is the
+published yaw setpoint, so what is checked is the navigator's own setpoint, not a controller's
+tracking (the SIL flight in tests/sitl/test_fly_like_px4.py checks that)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from mavfc.clock import LockstepClock
+from mavfc.frames import q_from_euler, wrap_pi
+from mavfc.hal.base import Hal
+from mavfc.loop import Autopilot
+from mavfc.modules.navigator import NAV_TAKEOFF, NavigatorModule
+from mavfc.msgs import (
+    HomePosition,
+    Mission,
+    MissionItem,
+    NavState,
+    TrajectorySetpoint,
+    VehicleAttitude,
+    VehicleLocalPosition,
+    VehicleStatus,
+)
+
+DT_US = 20_000  # 50 Hz
+CORNER = ((20.0, 0.0, -5.0), (20.0, 20.0, -5.0))  # north 20 m, then east 20 m
+
+
+class IdealVehicle:
+    """Navigator + a vehicle on the carrot whose heading is the yaw setpoint (north at first)."""
+
+    def __init__(self, params: dict[str, float] | None = None, pos: tuple[float, float, float] = (0.0, 0.0, -5.0),
+                 yaw: float = 0.0) -> None:
+        self.ap = Autopilot(Hal(), LockstepClock(), [NavigatorModule], param_overrides=params or {})
+        self.bus = self.ap.bus
+        self.bus.publication("home_position").publish(HomePosition(0, 0, 47.0, 8.0, 400.0, (0.0, 0.0, 0.0)))
+        self.pos, self.yaw, self.t = pos, yaw, 0
+        self.log: list[tuple[float, tuple[float, float, float], TrajectorySetpoint]] = []
+
+    def mode(self, nav: NavState) -> None:
+        self.bus.publication("vehicle_status").publish(VehicleStatus(0, 0, True, nav))
+
+    def fly(self, seconds: float) -> TrajectorySetpoint:
+        sp = None
+        for _ in range(round(seconds * 1e6 / DT_US)):
+            self.t += DT_US
+            self.ap.clock.set_us(self.t)
+            q = q_from_euler(0.0, 0.0, self.yaw)
+            self.bus.publication("vehicle_attitude").publish(VehicleAttitude(self.t, self.t, q))
+            self.bus.publication("vehicle_local_position").publish(VehicleLocalPosition(
+                self.t, self.t, self.pos, (0.0, 0.0, 0.0), ref_lat_deg=47.0, ref_lon_deg=8.0, ref_alt_amsl_m=400.0))
+            sp = self.bus.latest("trajectory_setpoint")
+            self.log.append((self.t * 1e-6, self.pos, sp))
+            p = sp.position_ned_m
+            self.pos = (p[0] if math.isfinite(p[0]) else self.pos[0], p[1] if math.isfinite(p[1]) else self.pos[1],
+                        p[2] if math.isfinite(p[2]) else self.pos[2])
+            if math.isfinite(sp.yaw_rad):
+                self.yaw = sp.yaw_rad
+        assert sp is not None
+        return sp
+
+    def mission(self, items: tuple[MissionItem, ...]) -> None:
+        self.bus.publication("mission").publish(Mission(0, 0, items, mission_id=1))
+        self.mode(NavState.AUTO_MISSION)
+
+
+def _deg(a: float) -> float:
+    return math.degrees(wrap_pi(a))
+
+
+def _on_leg(log, a, b):  # type: ignore[no-untyped-def]
+    """Setpoints while the vehicle is on the leg a -> b, more than 2 m from both ends."""
+    length = math.dist(a[:2], b[:2])
+    u = ((b[0] - a[0]) / length, (b[1] - a[1]) / length)
+    out = []
+    for t, p, sp in log:
+        s = (p[0] - a[0]) * u[0] + (p[1] - a[1]) * u[1]
+        x = -(p[0] - a[0]) * u[1] + (p[1] - a[1]) * u[0]
+        if abs(x) < 0.05 and 2.0 < s < length - 2.0:
+            out.append((t, sp))
+    return out
+
+
+def test_mission_faces_each_leg_at_the_auto_yaw_rate() -> None:
+    """MPC_YAW_MODE 0 (default): towards the waypoint; the 90 deg corner is turned at MPC_YAWRAUTO_MAX."""
+    v = IdealVehicle()
+    v.mission(tuple(MissionItem(p, 0.3) for p in CORNER))
+    v.fly(40.0)
+    assert v.bus.latest("mission_progress").finished
+    leg1 = _on_leg(v.log, (0.0, 0.0), CORNER[0])
+    leg2 = _on_leg(v.log, CORNER[0], CORNER[1])
+    assert leg1 and leg2
+    # the first leg goes north, the heading it already has; the second east, once the turn is done
+    assert all(abs(_deg(sp.yaw_rad)) < 1e-6 for _, sp in leg1)
+    t_corner = leg2[0][0]
+    turned = [sp for t, sp in leg2 if t > t_corner + 2.5]
+    assert turned and all(abs(_deg(sp.yaw_rad) - 90.0) < 1e-6 for sp in turned)
+    # the yaw setpoint moves at most MPC_YAWRAUTO_MAX (45 deg/s), so the turn takes >= 2 s
+    yaws = [sp.yaw_rad for _, _, sp in v.log]
+    steps = [abs(wrap_pi(b - a)) for a, b in zip(yaws, yaws[1:], strict=False)]
+    assert max(steps) <= math.radians(45.0) * DT_US * 1e-6 + 1e-9
+    t_start = next(t for t, _, sp in v.log if _deg(sp.yaw_rad) > 0.5)
+    t_done = next(t for t, _, sp in v.log if _deg(sp.yaw_rad) > 89.5)
+    assert t_done - t_start > 2.0
+    # at the end (within 2 m of the last waypoint) the heading stays the leg's: no spin on arrival
+    assert _deg(v.log[-1][2].yaw_rad) == pytest.approx(90.0, abs=1e-6)
+
+
+def test_explicit_item_yaw_wins_and_takeoff_keeps_its_heading() -> None:
+    v = IdealVehicle(pos=(0.0, 0.0, 0.0), yaw=math.radians(30.0))
+    v.mission((MissionItem((0.0, 0.0, -5.0), 0.3, kind=NAV_TAKEOFF),
+               MissionItem(CORNER[0], 0.3, yaw_rad=math.radians(-90.0)),  # param4: face west, fly north
+               MissionItem(CORNER[1], 0.3)))
+    v.fly(1.5)  # climbing (a takeoff item without yaw): the heading it started with
+    assert -5.0 < v.pos[2] < -2.0 and _deg(v.log[-1][2].yaw_rad) == pytest.approx(30.0, abs=1e-6)
+    v.fly(40.0)
+    leg1 = _on_leg(v.log, (0.0, 0.0), CORNER[0])
+    assert leg1 and all(abs(_deg(sp.yaw_rad) + 90.0) < 1e-6 for t, sp in leg1 if t > leg1[0][0] + 4.0)
+    assert _deg(v.log[-1][2].yaw_rad) == pytest.approx(90.0, abs=1e-6)  # NaN yaw: back to MPC_YAW_MODE 0
+
+
+@pytest.mark.parametrize(("mode", "expect"), [
+    (1, lambda p: math.atan2(-p[1], -p[0])),  # towards home (the origin)
+    (2, lambda p: math.atan2(p[1], p[0])),  # away from home
+    (3, lambda p: math.pi / 2),  # along the trajectory (the second leg's velocity: east)
+])
+def test_home_and_trajectory_modes(mode: int, expect) -> None:  # type: ignore[no-untyped-def]
+    v = IdealVehicle(params={"MPC_YAW_MODE": mode})
+    v.mission(tuple(MissionItem(p, 0.3) for p in CORNER))
+    v.fly(40.0)
+    leg2 = _on_leg(v.log, CORNER[0], CORNER[1])
+    late = [(t, sp) for t, sp in leg2 if t > leg2[0][0] + 3.0]
+    assert late
+    for t, sp in late:
+        p = next(p for tt, p, _ in v.log if tt == t)
+        assert abs(wrap_pi(sp.yaw_rad - expect(p))) < math.radians(3.0), (t, p, _deg(sp.yaw_rad))
+
+
+def test_yaw_first_turns_before_the_leg_starts() -> None:
+    """MPC_YAW_MODE 4: at the corner the carrot waits until the yaw setpoint is within MIS_YAW_ERR."""
+    v = IdealVehicle(params={"MPC_YAW_MODE": 4, "MIS_YAW_ERR": 12.0})
+    v.mission(tuple(MissionItem(p, 0.3) for p in CORNER))
+    v.fly(40.0)
+    assert v.bus.latest("mission_progress").finished
+    # at the corner (reached within 0.3 m): no move east until the heading is within 12 deg of east
+    moving = [(t, p, sp) for t, p, sp in v.log if p[1] > CORNER[0][1] + 0.4]
+    assert moving
+    assert all(abs(_deg(sp.yaw_rad) - 90.0) < 12.0 + 1.0 for _, _, sp in moving)
+    t_move = moving[0][0]
+    t_turn = next(t for t, p, sp in v.log if p[0] > 19.0 and _deg(sp.yaw_rad) > 0.5)
+    assert t_move - t_turn > 1.5  # waited for most of the 90 deg turn (45 deg/s)
+
+
+def test_goto_faces_the_point_and_rtl_faces_home_on_its_return_leg() -> None:
+    from mavfc.frames import local_ned_to_global
+    from mavfc.msgs import CommandId, VehicleCommandAccepted
+
+    v = IdealVehicle()
+    v.mode(NavState.AUTO_LOITER)
+    v.fly(0.1)
+    lat, lon, alt = local_ned_to_global((0.0, -30.0, -5.0), 47.0, 8.0, 400.0)  # 30 m west
+    v.bus.publication("vehicle_command_accepted").publish(
+        VehicleCommandAccepted(0, 0, CommandId.REPOSITION, -1.0, 1.0, 0.0, math.nan, lat, lon, alt))
+    v.fly(15.0)
+    assert v.pos[1] == pytest.approx(-30.0, abs=0.01)
+    assert _deg(v.log[-1][2].yaw_rad) == pytest.approx(-90.0, abs=0.1)  # faced west, kept it on arrival
+    v.mode(NavState.AUTO_RTL)  # climb (a step for this vehicle), then the return leg east, towards home
+    n0 = len(v.log)
+    v.fly(30.0)
+    rtl = v.log[n0:]
+    mid = [sp for _, p, sp in rtl if -8.0 < p[1] < -3.0]  # after the 180 deg turn (4.75 s)
+    assert mid and all(abs(_deg(sp.yaw_rad) - 90.0) < 1.0 for sp in mid)
+    # over home (descending, landing) the heading stays the return leg's
+    assert all(abs(_deg(sp.yaw_rad) - 90.0) < 1.0 for _, p, sp in rtl if abs(p[1]) < 0.01)
