@@ -3,6 +3,7 @@ default, fixed seed, lockstep) driven over MAVLink with pymavlink, checked again
 simulated vehicle really did.
 
 * a 100 m mission leg at PX4's cruise speed (MPC_XY_CRUISE 5 m/s, MPC_ACC_HOR 3 m/s^2);
+* a mission with a 90 deg corner that faces each leg (MPC_YAW_MODE 0, and 4: turn first);
 * a 180 deg yaw step in offboard and in Hold with the position held;
 * offboard velocity setpoints (LOCAL_NED and BODY_NED) up to 5 m/s while the yaw turns;
 * PX4's Goto (DO_REPOSITION) and Orbit (DO_ORBIT) with their MAVLink faces.
@@ -61,6 +62,62 @@ def test_100m_mission_leg_at_cruise_speed(v: LinkedSil) -> None:
     assert xtrack < 0.5
     end = rows[-1]
     assert abs(end["n"] - 100.0) < 0.6 and abs(end["d"] + 5.0) < 0.5
+
+
+CORNER = ((0.0, 0.0), (0.0, 25.0), (-25.0, 25.0))  # take off facing north; fly east, then south
+
+
+@pytest.mark.parametrize("yaw_mode", [0, 4])
+def test_mission_faces_each_leg_round_a_90_deg_corner(yaw_mode: int) -> None:
+    """PX4's MPC_YAW_MODE: 0 turns towards the next waypoint while flying the leg, 4 turns first and
+    then flies; both at MPC_YAWRAUTO_MAX / ACC (45 deg/s, 60 deg/s^2: 2.25 s for 90 deg)."""
+    v = LinkedSil(params={"MPC_YAW_MODE": yaw_mode})
+    try:
+        v.run(1.0)
+        items = []
+        for k, (n, e) in enumerate(CORNER):
+            lat, lon, _ = v.global_of(n, e, 5.0)
+            cmd = M.MAV_CMD_NAV_TAKEOFF if k == 0 else M.MAV_CMD_NAV_WAYPOINT
+            items.append((6, cmd, 0.0, 0.0, 0.0, math.nan, lat, lon, 5.0))
+        upload_mission(v, items)
+        assert v.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1.0).result == M.MAV_RESULT_ACCEPTED
+        assert v.command_long(M.MAV_CMD_MISSION_START, 0.0, 0.0).result == M.MAV_RESULT_ACCEPTED
+        reached: dict[int, float] = {}
+        i0 = len(v.rows)
+        for _ in range(60 * 4):  # up to 60 s
+            for m in v.step(v.sil.cfg.rate_hz // 4):
+                if m.get_type() == "MISSION_ITEM_REACHED":
+                    reached.setdefault(m.seq, v.sil.t_s)
+            if 2 in reached:
+                break
+        rows = _since(v, i0)
+    finally:
+        v.close()
+    for k, (a, b) in enumerate(zip(CORNER, CORNER[1:], strict=False), start=1):
+        length = math.dist(a, b)
+        u = ((b[0] - a[0]) / length, (b[1] - a[1]) / length)
+        heading = math.atan2(u[1], u[0])
+        leg = [r for r in rows if reached[k - 1] <= r["t"] <= reached[k]]
+        along = [(r["n"] - a[0]) * u[0] + (r["e"] - a[1]) * u[1] for r in leg]
+        xtrack = max(abs(-(r["n"] - a[0]) * u[1] + (r["e"] - a[1]) * u[0]) for r in leg)
+        t0 = leg[0]["t"]
+        t_turned = next(r["t"] for r in leg if yaw_err(r["yaw"], heading) < math.radians(5.0)) - t0
+        # after the turn (3.5 s into the leg) until 2 m before its end: facing the leg
+        settled = [yaw_err(r["yaw"], heading) for r, s in zip(leg, along, strict=True)
+                   if r["t"] > t0 + 3.5 and s < length - 2.0]
+        # how far along the leg the vehicle got while still facing more than 30 deg away from it
+        early = max(s for r, s in zip(leg, along, strict=True) if yaw_err(r["yaw"], heading) > math.radians(30.0))
+        print(f"MPC_YAW_MODE {yaw_mode} leg {k}: {reached[k] - t0:.2f} s, within 5 deg after {t_turned:.2f} s, "
+              f"then off by {math.degrees(max(settled)):.1f} deg at most; {early:.2f} m flown while > 30 deg "
+              f"off; cross-track {xtrack:.3f} m")
+        assert 1.5 < t_turned < 3.5  # rate-limited (a step would take < 1 s), and not lagging behind
+        assert max(settled) < math.radians(6.0)
+        assert xtrack < 0.5
+        if yaw_mode == 4:
+            assert early < 0.8  # turned on the spot (the Hold yaw-step bound is 0.25 m), then flew
+        else:
+            assert early > 2.0  # turned while flying the leg
+    assert reached[2] - reached[0] < 2 * (25.0 / 5.0 + 5.0 / 3.0) + (2 * 2.5 if yaw_mode == 4 else 1.0)
 
 
 def test_yaw_step_180_in_offboard_holds_position(v: LinkedSil) -> None:
