@@ -80,7 +80,7 @@ class LineTrajectory:
                  "_wps", "_next", "_cur", "_reached",
                  "_leg_n", "_leg_i", "_leg_start", "_leg_end", "_leg_step", "_leg_dir", "_leg_t0",
                  "_leg_r2", "_holding", "_hold_until", "_finished", "_target", "_target_vel",
-                 "_latched")
+                 "_latched", "_keep_holding")
 
     def __init__(self, sample_spacing_m: float = 0.25, acceptance_radius_m: float = 0.1,
                  cruise_speed_m_s: float = 0.0, lookahead_m: float = 1.0) -> None:
@@ -104,6 +104,7 @@ class LineTrajectory:
         self._wps: tuple[Waypoint, ...] = ()
         self._reached: list[int] = []
         self._latched: Vec3 | None = None
+        self._keep_holding = False
         self._target: Vec3 = (_NAN, _NAN, _NAN)
         self._target_vel: Vec3 = _ZERO3
         self._clear_progress()
@@ -164,6 +165,12 @@ class LineTrajectory:
         leg, is not affected."""
         if self._leg_n and dt_s > 0.0 and math.isfinite(dt_s):
             self._leg_t0 += dt_s
+
+    def keep_holding(self, keep: bool) -> None:
+        """While ``keep`` is True a reached waypoint is held beyond its hold time: the caller's own
+        acceptance condition for the waypoint being flown to (the navigator's is PX4's heading
+        acceptance of a waypoint with a yaw). Set it before each ``update``; it applies from then on."""
+        self._keep_holding = bool(keep)
 
     def set_waypoints(self, waypoints: Sequence[Waypoint]) -> None:
         """Replace the mission and restart from its first waypoint.
@@ -355,7 +362,7 @@ class LineTrajectory:
                 self._hold_until = t_s + self._wps[self._cur][2]
                 continue
             if self._holding:
-                if t_s < self._hold_until:
+                if t_s < self._hold_until or self._keep_holding:
                     self._target = self._leg_end
                     self._target_vel = self._target_acc = _ZERO3
                     return self._target

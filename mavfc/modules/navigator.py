@@ -15,7 +15,9 @@ with, and a mode that asks for nothing holds the heading it started with (or fin
 last leg began). The setpoint moves at ``MPC_YAWRAUTO_MAX`` / ``MPC_YAWRAUTO_ACC`` (PX4 limits the
 yaw setpoint's rate in autonomous modes), so a large yaw change neither saturates the mixer's
 small yaw authority nor overshoots by tens of degrees; with ``MPC_YAW_MODE`` 4 a leg waits until
-the setpoint is within ``MIS_YAW_ERR`` of its heading (turn first, then fly).
+the setpoint is within ``MIS_YAW_ERR`` of its heading (turn first, then fly), and, as in PX4, a
+mission waypoint with a yaw is reached only once the vehicle's heading is within ``MIS_YAW_ERR``
+of it (unless ``MIS_YAW_TMT`` > 0).
 
 The mission mode flies the paper's trajectory algorithm (:mod:`mavfc.lib.trajectory`) with its
 end-point bug fixed, acceptance radius per item and a hold after the last point.
@@ -60,8 +62,11 @@ YAW_PARAMS = (
     Param("MPC_YAW_MODE", 0, 0, 4, "int", "", "Heading behavior in autonomous modes (mission, Goto, RTL return "
           "leg) when the item gives no yaw: 0 = towards waypoint, 1 = towards home, 2 = away from home, "
           "3 = along trajectory, 4 = towards waypoint (yaw first)"),
-    Param("MIS_YAW_ERR", 12.0, 1.0, 90.0, unit="deg", description="Yaw error within which the heading counts as "
-          "reached (MPC_YAW_MODE 4: a leg starts once the yaw setpoint is this close to its heading)"),
+    Param("MIS_YAW_ERR", 12.0, 1.0, 90.0, unit="deg", description="Max yaw error for waypoint heading "
+          "acceptance (a waypoint with a yaw is reached once the heading is this close; MPC_YAW_MODE 4: a leg "
+          "starts once the yaw setpoint is this close to its heading)"),
+    Param("MIS_YAW_TMT", -1.0, -1.0, 20.0, unit="s", description="Time waited for a forced heading at a waypoint; "
+          "if > 0 a waypoint's (not forced) heading is not waited for (-1 = wait until reached)"),
 )
 
 
@@ -150,6 +155,11 @@ class _Mission(Mode):
                 nav.cruise_speed = v
         self.traj.set_cruise_speed(nav.cruise_speed)
         nav.wait_for_yaw(self.traj, t_s)
+        k = self.traj.current_index
+        if 0 <= k and self.run_start + k < len(self.items):
+            # PX4: a waypoint with a yaw (param4) is reached once the heading is there too
+            it = self.items[self.run_start + k]
+            self.traj.keep_holding(it.kind != NAV_TAKEOFF and not nav.heading_reached(it.yaw_rad))
         target = self.traj.update(pos, t_s)
         k = self.traj.current_index
         if 0 <= k and self.run_start + k < len(self.items):
@@ -329,6 +339,14 @@ class NavigatorModule(Module):
             int(self.cfg["MPC_YAW_MODE"]), (pos[0], pos[1]), (waypoint[0], waypoint[1]), home_ne,
             (velocity_sp[0], velocity_sp[1]), acceptance_radius_m, explicit_yaw_rad)
 
+    def heading_reached(self, yaw_rad: float) -> bool:
+        """PX4's waypoint heading acceptance: the vehicle's heading within ``MIS_YAW_ERR`` of
+        ``yaw_rad``; True for no yaw (NaN), an unknown heading, or ``MIS_YAW_TMT`` > 0 (PX4 then waits
+        only for forced headings, which missions here do not have)."""
+        if self.cfg["MIS_YAW_TMT"] > 0.0:
+            return True
+        return yaw_aligned(yaw_rad, self.current_yaw, math.radians(self.cfg["MIS_YAW_ERR"]))
+
     def wait_for_yaw(self, traj: LineTrajectory, t_s: float) -> None:
         """``MPC_YAW_MODE`` 4 (yaw first): hold the leg's schedule while the yaw setpoint is still
         turning towards the heading (PX4 forces a zero velocity setpoint until it is aligned)."""
@@ -399,6 +417,7 @@ class NavigatorModule(Module):
             self._active = None
             self._requested = None
             self.last_target = None
+            self._last_t_s = math.nan  # the next AUTO step starts the yaw slew afresh
             self._publish_progress()
             return
         att = self._att_sub.latest()
@@ -443,6 +462,10 @@ class NavigatorModule(Module):
             return math.nan, math.nan
         if self._yaw_sp != self._yaw_sp:
             self._yaw_sp = self.current_yaw
+        if not dt > 0.0:
+            # the first step after a pause: no time to turn in (slew_yaw would jump to the target)
+            self._yaw_rate = 0.0
+            return self._yaw_sp, 0.0
         target = self.yaw_target
         if target != target:  # nothing asked this step: finish the turn a leg began, else hold
             latched = self._auto_heading.target

@@ -121,3 +121,20 @@ def test_hold_schedule_keeps_the_carrot_at_the_leg_start_then_the_leg_flies_norm
     held.hold_schedule(math.nan)  # ignored
     held.hold_schedule(-1.0)
     assert held.update(pos, t) == pos
+
+
+def test_keep_holding_holds_a_reached_waypoint_until_released() -> None:
+    """The navigator's heading acceptance: a reached waypoint is held while the caller says so."""
+    tr = LineTrajectory(sample_spacing_m=0.05, acceptance_radius_m=0.3, cruise_speed_m_s=2.0, lookahead_m=1.0)
+    tr.set_waypoints([((1.0, 0.0, -2.0), 0.3, 0.0), ((1.0, 5.0, -2.0), 0.3, 0.0)])
+    pos, t = (0.0, 0.0, -2.0), 0.0
+    tr.keep_holding(True)
+    for _ in range(300):  # 6 s: long enough to fly both legs
+        t += 0.02
+        pos = tr.update(pos, t)
+    assert tr.reached == (0,) and tr.holding and pos == (1.0, 0.0, -2.0)
+    tr.keep_holding(False)
+    for _ in range(300):
+        t += 0.02
+        pos = tr.update(pos, t)
+    assert tr.reached == (0, 1) and tr.finished and pos == (1.0, 5.0, -2.0)

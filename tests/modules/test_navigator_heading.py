@@ -123,6 +123,23 @@ def test_explicit_item_yaw_wins_and_takeoff_keeps_its_heading() -> None:
     assert _deg(v.log[-1][2].yaw_rad) == pytest.approx(90.0, abs=1e-6)  # NaN yaw: back to MPC_YAW_MODE 0
 
 
+@pytest.mark.parametrize(("tmt", "waits"), [(-1.0, True), (5.0, False)])
+def test_a_waypoint_with_a_yaw_is_reached_once_the_heading_is_there(tmt: float, waits: bool) -> None:
+    """PX4's waypoint heading acceptance (MIS_YAW_ERR; MIS_YAW_TMT > 0 switches it off): a 3 m leg
+    with param4 = 180 deg is flown in about 2 s, the half turn takes 4.75 s at 45 deg/s."""
+    v = IdealVehicle(params={"MIS_YAW_TMT": tmt})
+    v.mission((MissionItem((3.0, 0.0, -5.0), 0.3, yaw_rad=math.pi), MissionItem((3.0, 10.0, -5.0), 0.3)))
+    v.fly(15.0)
+    assert v.bus.latest("mission_progress").finished
+    t_leave = next(t for t, p, _ in v.log if p[1] > 0.05)  # setting off towards the second waypoint
+    yaw_then = next(sp.yaw_rad for t, _, sp in v.log if t == t_leave)
+    if waits:
+        assert abs(wrap_pi(yaw_then - math.pi)) < math.radians(12.0) + 0.02  # the vehicle's heading: here the setpoint
+        assert t_leave > 4.0
+    else:
+        assert abs(wrap_pi(yaw_then - math.pi)) > math.radians(60.0) and t_leave < 3.0
+
+
 @pytest.mark.parametrize(("mode", "expect"), [
     (1, lambda p: math.atan2(-p[1], -p[0])),  # towards home (the origin)
     (2, lambda p: math.atan2(p[1], p[0])),  # away from home
