@@ -2,11 +2,13 @@
 
 A mode has ``on_activation`` (latch targets) and ``on_active`` (return this step's position target,
 NaN axes velocity-controlled, and velocity). A mode that wants a heading sets ``nav.yaw_target``
-(and optionally ``nav.yaw_rate_ff``) in ``on_active``; the navigator slews the published yaw
-setpoint to it at ``MPC_YAWRAUTO_MAX``. Left NaN, the heading latched at activation is held;
-``nav.yaw_free`` = True leaves yaw uncontrolled. It lives in its own file so the mode files can
-import it without importing the navigator module that registers them (they import the navigator
-only for type checking, so the navigator imports them at the top without a cycle).
+(and optionally ``nav.yaw_rate_ff``) in ``on_active``, or calls ``nav.face`` for a leg flown to a
+waypoint (PX4's ``MPC_YAW_MODE``); the navigator slews the published yaw setpoint to it at
+``MPC_YAWRAUTO_MAX``. Left NaN, the heading latched at activation is held (or the turn the last
+``face`` began is finished); ``nav.yaw_free`` = True leaves yaw uncontrolled. It lives in its own
+file so the mode files can import it without importing the navigator module that registers them
+(they import the navigator only for type checking, so the navigator imports them at the top
+without a cycle).
 """
 
 from __future__ import annotations
