@@ -3,7 +3,8 @@ default, fixed seed, lockstep) driven over MAVLink with pymavlink, checked again
 simulated vehicle really did.
 
 * a 100 m mission leg at PX4's cruise speed (MPC_XY_CRUISE 5 m/s, MPC_ACC_HOR 3 m/s^2);
-* a mission with a 90 deg corner that faces each leg (MPC_YAW_MODE 0, and 4: turn first);
+* a mission with a 90 deg corner that faces each leg (MPC_YAW_MODE 0, and 4: turn first), and a
+  waypoint's own yaw (param4) that the mission waits for (MIS_YAW_ERR);
 * a 180 deg yaw step in offboard and in Hold with the position held;
 * offboard velocity setpoints (LOCAL_NED and BODY_NED) up to 5 m/s while the yaw turns;
 * PX4's Goto (DO_REPOSITION) and Orbit (DO_ORBIT) with their MAVLink faces.
@@ -118,6 +119,39 @@ def test_mission_faces_each_leg_round_a_90_deg_corner(yaw_mode: int) -> None:
         else:
             assert early > 2.0  # turned while flying the leg
     assert reached[2] - reached[0] < 2 * (25.0 / 5.0 + 5.0 / 3.0) + (2 * 2.5 if yaw_mode == 4 else 1.0)
+
+
+def test_mission_item_yaw_param4_wins_and_is_awaited_at_the_waypoint(v: LinkedSil) -> None:
+    """A waypoint's param4 (degrees) is its heading on the leg to it instead of MPC_YAW_MODE, and
+    (PX4's MIS_YAW_ERR acceptance) the mission goes on only once the heading is there."""
+    v.run(1.0)
+    cmds = [(M.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, math.nan),
+            # a short leg north, flown facing south-west: the turn (3.75 s) outlasts the leg (2.7 s)
+            (M.MAV_CMD_NAV_WAYPOINT, 4.0, 0.0, -135.0),
+            (M.MAV_CMD_NAV_WAYPOINT, 4.0, 10.0, math.nan)]
+    upload_mission(v, [(6, c, 0.0, 0.0, 0.0, yaw_deg, *v.global_of(n, e, 5.0)[:2], 5.0) for c, n, e, yaw_deg in cmds])
+    assert v.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1.0).result == M.MAV_RESULT_ACCEPTED
+    assert v.command_long(M.MAV_CMD_MISSION_START, 0.0, 0.0).result == M.MAV_RESULT_ACCEPTED
+    reached: dict[int, float] = {}
+    current: dict[int, float] = {}  # MISSION_CURRENT seq -> when it became current
+    i0 = len(v.rows)
+    for _ in range(40 * 4):
+        for m in v.step(v.sil.cfg.rate_hz // 4):
+            if m.get_type() == "MISSION_ITEM_REACHED":
+                reached.setdefault(m.seq, v.sil.t_s)
+            elif m.get_type() == "MISSION_CURRENT":
+                current.setdefault(m.seq, v.sil.t_s)
+        if 2 in reached:
+            break
+    rows = _since(v, i0)
+    goal = math.radians(-135.0)
+    at_wp = next(r["t"] for r in rows if r["t"] > reached[0] and math.hypot(r["n"] - 4.0, r["e"]) < 0.3)
+    go_on = next(r for r in rows if r["t"] >= current[2])  # the mission moved on to the last waypoint
+    print(f"param4 -135 deg on a 4 m leg: at the waypoint after {at_wp - reached[0]:.2f} s, went on after "
+          f"{go_on['t'] - reached[0]:.2f} s facing {math.degrees(go_on['yaw']):.1f} deg")
+    assert go_on["t"] - at_wp > 0.5  # waited at the waypoint for the heading
+    assert yaw_err(go_on["yaw"], goal) < math.radians(12.0 + 3.0)  # MIS_YAW_ERR 12 deg, on the estimate
+    assert yaw_err(v.rows[-1]["yaw"], math.pi / 2) < math.radians(6.0)  # the last leg: MPC_YAW_MODE 0, east
 
 
 def test_yaw_step_180_in_offboard_holds_position(v: LinkedSil) -> None:
