@@ -168,6 +168,7 @@ class Wind:
 
 
 StepFn = Callable[[QuadState, Vec4, float, Vec3], None]
+SemiImplicitRun = Callable[..., "tuple[Vec3, Vec3] | None"]
 
 
 class Dynamics:
@@ -193,9 +194,9 @@ class Dynamics:
         self.last_thrust_n = 0.0
         self._g = float(params.gravity_m_s2)
         self._alpha_cache: tuple[float, float, float, float, float] = (-1.0, 0.0, 0.0, 0.0, 0.0)
-        self._step_fn: StepFn = (
-            self._make_rk4() if integrator == "rk4" else self._make_semi_implicit()
-        )
+        # the semi-implicit kernel also advances n steps in one call (``Simulator.step`` uses it)
+        self._run: SemiImplicitRun | None = None if integrator == "rk4" else self._make_semi_implicit()
+        self._step_fn: StepFn = self._make_rk4() if self._run is None else self._run
 
     # ---------------------------------------------------------------- public API
     def step(self, state: QuadState, motor_cmd: Vec4, dt: float,
@@ -272,7 +273,20 @@ class Dynamics:
         return ground
 
     # ---------------------------------------------------------------- semi-implicit Euler
-    def _make_semi_implicit(self) -> StepFn:
+    def _make_semi_implicit(self) -> SemiImplicitRun:
+        """The semi-implicit kernel: ``run(st, cmd, dt, wind, n=1, gust=None, alpha=-1.0, f, w)``.
+
+        It advances ``n`` steps under one held command with the state in locals, and writes the
+        state and the ``last_*`` outputs once at the end (the per-step attribute traffic and the
+        call per step cost as much as half the arithmetic). ``gust``, when given, is called with
+        ``dt`` before every step for the air velocity (``Wind.step``) instead of the fixed ``wind``.
+        ``alpha >= 0`` also runs the IMU's first-order DLPF on the body-frame specific force ``f``
+        and body rate ``w`` after every step, exactly as :meth:`sim.sensors.ImuModel.update_accel`
+        does (same operations in the same order; ``tests/sim/test_sim_sitl.py`` checks the fused
+        and the unfused simulator bit for bit), and returns the filtered ``(f, w)``.
+        Every floating-point operation that reaches the state is the one-step code's, in the same
+        order; only command-only terms (the rotor speed set-points) and ``1/dt`` are hoisted.
+        """
         (inv_m, ixx, iyy, izz, dxc, dyc, dzc, kf, km, omax, crd,
          x0, x1, x2, x3, y0, y1, y2, y3, s0, s1, s2, s3, g, _mu) = self._constants()
         ax_c, ay_c, az_c = (izz - iyy) / ixx, (ixx - izz) / iyy, (iyy - ixx) / izz
@@ -283,100 +297,153 @@ class Dynamics:
         ground = self._make_ground()
         dyn = self
         cache = (math.nan, 0.0, 0.0, 0.0, 0.0)  # (dt, alphas): the method call only when dt changes
+        zero3 = (0.0, 0.0, 0.0)
 
-        def step(st: QuadState, cmd: Vec4, dt: float, wind: Vec3) -> None:
+        def run(st: QuadState, cmd: Vec4, dt: float, wind: Vec3, n: int = 1,
+                gust: Callable[[float], Vec3] | None = None, alpha: float = -1.0,
+                f: Vec3 = zero3, w: Vec3 = zero3) -> tuple[Vec3, Vec3] | None:
             nonlocal cache
             if cache[0] != dt:
                 cache = (dt, *alphas(dt))
             _, a_up, a_dn, h_up, h_dn = cache
-            o0, o1, o2, o3 = st.omega
+            # rotor speed set-points: the command is held, so once per call
             u0, u1, u2, u3 = cmd
-            # --- motors: exact first-order lag; forces use the mid-step speed (2nd order)
-            sp = omax * sqrt(u0 if u0 < 1.0 else 1.0) if u0 > 0.0 else 0.0
-            d = o0 - sp
-            m0 = sp + d * (h_up if d < 0.0 else h_dn)
-            o0 = sp + d * (a_up if d < 0.0 else a_dn)
-            sp = omax * sqrt(u1 if u1 < 1.0 else 1.0) if u1 > 0.0 else 0.0
-            d = o1 - sp
-            m1 = sp + d * (h_up if d < 0.0 else h_dn)
-            o1 = sp + d * (a_up if d < 0.0 else a_dn)
-            sp = omax * sqrt(u2 if u2 < 1.0 else 1.0) if u2 > 0.0 else 0.0
-            d = o2 - sp
-            m2 = sp + d * (h_up if d < 0.0 else h_dn)
-            o2 = sp + d * (a_up if d < 0.0 else a_dn)
-            sp = omax * sqrt(u3 if u3 < 1.0 else 1.0) if u3 > 0.0 else 0.0
-            d = o3 - sp
-            m3 = sp + d * (h_up if d < 0.0 else h_dn)
-            o3 = sp + d * (a_up if d < 0.0 else a_dn)
-            t0, t1, t2, t3 = kf * m0 * m0, kf * m1 * m1, kf * m2 * m2, kf * m3 * m3
-            thrust = t0 + t1 + t2 + t3
-            tx = -(y0 * t0 + y1 * t1 + y2 * t2 + y3 * t3)
-            ty = x0 * t0 + x1 * t1 + x2 * t2 + x3 * t3
-            tz = kms0 * t0 + kms1 * t1 + kms2 * t2 + kms3 * t3
-            cr = crd * (m0 + m1 + m2 + m3)
-            # --- translational: air velocity in body, body forces, back to world
+            sp0 = omax * sqrt(u0 if u0 < 1.0 else 1.0) if u0 > 0.0 else 0.0
+            sp1 = omax * sqrt(u1 if u1 < 1.0 else 1.0) if u1 > 0.0 else 0.0
+            sp2 = omax * sqrt(u2 if u2 < 1.0 else 1.0) if u2 > 0.0 else 0.0
+            sp3 = omax * sqrt(u3 if u3 < 1.0 else 1.0) if u3 > 0.0 else 0.0
+            o0, o1, o2, o3 = st.omega
             px, py, pz = st.position_ned
             vx, vy, vz = st.velocity_ned
             qw, qx, qy, qz = st.q_wxyz
             wx, wy, wz = st.rates_frd
-            r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-            r01 = 2.0 * (qx * qy - qw * qz)
-            r02 = 2.0 * (qx * qz + qw * qy)
-            r10 = 2.0 * (qx * qy + qw * qz)
-            r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-            r12 = 2.0 * (qy * qz - qw * qx)
-            r20 = 2.0 * (qx * qz - qw * qy)
-            r21 = 2.0 * (qy * qz + qw * qx)
-            r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
-            ex, ey, ez = vx - wind[0], vy - wind[1], vz - wind[2]
-            bx = r00 * ex + r10 * ey + r20 * ez
-            by = r01 * ex + r11 * ey + r21 * ez
-            bz = r02 * ex + r12 * ey + r22 * ez
-            fx = -(cr + dxc) * bx
-            fy = -(cr + dyc) * by
-            fz = -thrust - dzc * bz
-            vx0, vy0, vz0 = vx, vy, vz
-            vx += (r00 * fx + r01 * fy + r02 * fz) * inv_m * dt
-            vy += (r10 * fx + r11 * fy + r12 * fz) * inv_m * dt
-            vz += ((r20 * fx + r21 * fy + r22 * fz) * inv_m + g) * dt
-            # --- rotational: Euler's equations, then the exact rotation for the new rate
-            wx, wy, wz = (wx + (tx * inv_ix - ax_c * wy * wz) * dt,
-                          wy + (ty * inv_iy - ay_c * wz * wx) * dt,
-                          wz + (tz * inv_iz - az_c * wx * wy) * dt)
-            px0, py0 = px, py
-            qw0, qx0, qy0, qz0 = qw, qx, qy, qz
-            px += vx * dt
-            py += vy * dt
-            pz += vz * dt
-            n = sqrt(wx * wx + wy * wy + wz * wz)
-            if n > 1e-12:
-                half = 0.5 * n * dt
-                c = cos(half)
-                s = sin(half) / n
-                ex, ey, ez = wx * s, wy * s, wz * s
-                qw, qx, qy, qz = (qw * c - qx * ex - qy * ey - qz * ez,
-                                  qw * ex + qx * c + qy * ez - qz * ey,
-                                  qw * ey - qx * ez + qy * c + qz * ex,
-                                  qw * ez + qx * ey - qy * ex + qz * c)
-                inv = 1.0 / sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-                qw, qx, qy, qz = qw * inv, qx * inv, qy * inv, qz * inv
-            if pz >= 0.0 and vz >= 0.0:
-                t_end = kf * (o0 * o0 + o1 * o1 + o2 * o2 + o3 * o3)
-                (px, py, pz, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz) = ground(
-                    px, py, vx, vy, qw0, qx0, qy0, qz0, px0, py0, t_end, dt)
-                dyn.on_ground = True
-            else:
-                dyn.on_ground = False
+            wnx, wny, wnz = wind
+            filt = alpha >= 0.0
+            f0, f1, f2 = f
+            g0, g1, g2 = w
+            inv_dt = 1.0 / dt
+            on_ground = False
+            thrust = vx0 = vy0 = vz0 = 0.0
+            for _ in range(n):
+                if gust is not None:
+                    wnx, wny, wnz = gust(dt)
+                # --- motors: exact first-order lag; forces use the mid-step speed (2nd order)
+                d = o0 - sp0
+                if d < 0.0:
+                    m0 = sp0 + d * h_up
+                    o0 = sp0 + d * a_up
+                else:
+                    m0 = sp0 + d * h_dn
+                    o0 = sp0 + d * a_dn
+                d = o1 - sp1
+                if d < 0.0:
+                    m1 = sp1 + d * h_up
+                    o1 = sp1 + d * a_up
+                else:
+                    m1 = sp1 + d * h_dn
+                    o1 = sp1 + d * a_dn
+                d = o2 - sp2
+                if d < 0.0:
+                    m2 = sp2 + d * h_up
+                    o2 = sp2 + d * a_up
+                else:
+                    m2 = sp2 + d * h_dn
+                    o2 = sp2 + d * a_dn
+                d = o3 - sp3
+                if d < 0.0:
+                    m3 = sp3 + d * h_up
+                    o3 = sp3 + d * a_up
+                else:
+                    m3 = sp3 + d * h_dn
+                    o3 = sp3 + d * a_dn
+                t0, t1, t2, t3 = kf * m0 * m0, kf * m1 * m1, kf * m2 * m2, kf * m3 * m3
+                thrust = t0 + t1 + t2 + t3
+                tx = -(y0 * t0 + y1 * t1 + y2 * t2 + y3 * t3)
+                ty = x0 * t0 + x1 * t1 + x2 * t2 + x3 * t3
+                tz = kms0 * t0 + kms1 * t1 + kms2 * t2 + kms3 * t3
+                cr = crd * (m0 + m1 + m2 + m3)
+                # --- translational: air velocity in body, body forces, back to world
+                r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+                r01 = 2.0 * (qx * qy - qw * qz)
+                r02 = 2.0 * (qx * qz + qw * qy)
+                r10 = 2.0 * (qx * qy + qw * qz)
+                r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+                r12 = 2.0 * (qy * qz - qw * qx)
+                r20 = 2.0 * (qx * qz - qw * qy)
+                r21 = 2.0 * (qy * qz + qw * qx)
+                r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+                ex, ey, ez = vx - wnx, vy - wny, vz - wnz
+                bx = r00 * ex + r10 * ey + r20 * ez
+                by = r01 * ex + r11 * ey + r21 * ez
+                bz = r02 * ex + r12 * ey + r22 * ez
+                fx = -(cr + dxc) * bx
+                fy = -(cr + dyc) * by
+                fz = -thrust - dzc * bz
+                vx0, vy0, vz0 = vx, vy, vz
+                vx += (r00 * fx + r01 * fy + r02 * fz) * inv_m * dt
+                vy += (r10 * fx + r11 * fy + r12 * fz) * inv_m * dt
+                vz += ((r20 * fx + r21 * fy + r22 * fz) * inv_m + g) * dt
+                # --- rotational: Euler's equations, then the exact rotation for the new rate
+                wx, wy, wz = (wx + (tx * inv_ix - ax_c * wy * wz) * dt,
+                              wy + (ty * inv_iy - ay_c * wz * wx) * dt,
+                              wz + (tz * inv_iz - az_c * wx * wy) * dt)
+                px0, py0 = px, py
+                qw0, qx0, qy0, qz0 = qw, qx, qy, qz
+                px += vx * dt
+                py += vy * dt
+                pz += vz * dt
+                rn = sqrt(wx * wx + wy * wy + wz * wz)
+                if rn > 1e-12:
+                    half = 0.5 * rn * dt
+                    c = cos(half)
+                    s = sin(half) / rn
+                    ex, ey, ez = wx * s, wy * s, wz * s
+                    # (statements, not a 4-tuple: same values, no tuple built and unpacked)
+                    nw = qw * c - qx * ex - qy * ey - qz * ez
+                    nx = qw * ex + qx * c + qy * ez - qz * ey
+                    ny = qw * ey - qx * ez + qy * c + qz * ex
+                    qz = qw * ez + qx * ey - qy * ex + qz * c
+                    qw, qx, qy = nw, nx, ny
+                    inv = 1.0 / sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+                    qw = qw * inv
+                    qx = qx * inv
+                    qy = qy * inv
+                    qz = qz * inv
+                if pz >= 0.0 and vz >= 0.0:
+                    t_end = kf * (o0 * o0 + o1 * o1 + o2 * o2 + o3 * o3)
+                    (px, py, pz, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz) = ground(
+                        px, py, vx, vy, qw0, qx0, qy0, qz0, px0, py0, t_end, dt)
+                    on_ground = True
+                else:
+                    on_ground = False
+                if filt:
+                    # the IMU DLPF (ImuModel.update_accel): specific force = accel - g, into body
+                    ax = (vx - vx0) * inv_dt
+                    ay = (vy - vy0) * inv_dt
+                    az = (vz - vz0) * inv_dt - g
+                    # rotate_inv with the conjugate's negated parts folded into the differences:
+                    # (-a)*b - (-c)*d is c*d - a*b exactly in IEEE arithmetic, so no negations
+                    tx = 2.0 * (qz * ay - qy * az)
+                    ty = 2.0 * (qx * az - qz * ax)
+                    tz = 2.0 * (qy * ax - qx * ay)
+                    f0 += alpha * (ax + qw * tx + (qz * ty - qy * tz) - f0)
+                    f1 += alpha * (ay + qw * ty + (qx * tz - qz * tx) - f1)
+                    f2 += alpha * (az + qw * tz + (qy * tx - qx * ty) - f2)
+                    g0 += alpha * (wx - g0)
+                    g1 += alpha * (wy - g1)
+                    g2 += alpha * (wz - g2)
             st.position_ned = (px, py, pz)
             st.velocity_ned = (vx, vy, vz)
             st.q_wxyz = (qw, qx, qy, qz)
             st.rates_frd = (wx, wy, wz)
             st.omega = (o0, o1, o2, o3)
-            inv_dt = 1.0 / dt
-            dyn.last_accel_ned = ((vx - vx0) * inv_dt, (vy - vy0) * inv_dt, (vz - vz0) * inv_dt)
-            dyn.last_thrust_n = thrust
+            if n > 0:
+                dyn.on_ground = on_ground
+                dyn.last_accel_ned = ((vx - vx0) * inv_dt, (vy - vy0) * inv_dt, (vz - vz0) * inv_dt)
+                dyn.last_thrust_n = thrust
+            return ((f0, f1, f2), (g0, g1, g2)) if filt else None
 
-        return step
+        return run
 
     # ---------------------------------------------------------------- RK4
     def _make_rk4(self) -> StepFn:

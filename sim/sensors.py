@@ -25,7 +25,6 @@ from __future__ import annotations
 import math
 import random
 from collections import deque
-from collections.abc import Callable
 
 from mavfc.frames import local_ned_to_global
 from mavfc.hal.base import BaroSample, BatterySample, GpsSample, ImuSample, MagSample, RangeSample
@@ -35,26 +34,8 @@ from .vehicle import BaroParams, BatteryParams, GpsParams, ImuParams, MagParams,
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
-
-def _gauss_pairs(rng: random.Random) -> Callable[[], tuple[float, float]]:
-    """Two standard normal draws per call, the very values two ``rng.gauss(0.0, 1.0)`` calls give.
-
-    CPython's ``Random.gauss`` (3.11) computes a Box-Muller pair and caches the second value; the
-    IMU draws six per sample, so three pairs with no cache in between produce the same sequence
-    for a generator nobody else draws normals from (``gauss_next`` is None when it starts), at half
-    the Python calls on the physics-rate path. ``tests/sim/test_sim_sensors.py`` checks the
-    equality, so a Python whose ``gauss`` differs fails there instead of silently changing noise.
-    """
-    rnd = rng.random
-    log, sqrt, cos, sin = math.log, math.sqrt, math.cos, math.sin
-    two_pi = math.tau  # random.TWOPI
-
-    def pair() -> tuple[float, float]:
-        x2pi = rnd() * two_pi
-        g2rad = sqrt(-2.0 * log(1.0 - rnd()))
-        return cos(x2pi) * g2rad, sin(x2pi) * g2rad
-
-    return pair
+_new_record = tuple.__new__
+_sqrt, _log, _cos, _sin, _TWO_PI = math.sqrt, math.log, math.cos, math.sin, math.tau  # random.TWOPI
 
 
 def _rng(seed: int | str, name: str) -> random.Random:
@@ -94,7 +75,9 @@ class ImuModel:
         self.imu_hz = float(imu_hz)
         rng = _rng(seed, "imu")
         self._gauss = rng.gauss
-        self._gauss_pair = _gauss_pairs(rng)
+        self._rnd = rng.random  # sample() draws its normals as inline Box-Muller pairs
+        self._gyro_range, self._accel_range = params.gyro_range_rad_s, params.accel_range_m_s2
+        self._temperature_c = params.temperature_c
         if noise:
             bg, ba = params.gyro_bias_max_rad_s, params.accel_bias_max_m_s2
             self.gyro_bias: Vec3 = (rng.uniform(-bg, bg), rng.uniform(-bg, bg), rng.uniform(-bg, bg))
@@ -144,26 +127,40 @@ class ImuModel:
         self._w = (w0 + a * (r0 - w0), w1 + a * (r1 - w1), w2 + a * (r2 - w2))
 
     def sample(self, t_us: int) -> ImuSample:
+        """Bias + white noise on the filtered signal, clipped to full scale (every IMU period).
+
+        The six standard normals are the very values six ``rng.gauss(0.0, 1.0)`` calls give:
+        CPython's ``Random.gauss`` (3.11) computes a Box-Muller pair from two ``random()`` draws
+        and caches the second value, so three pairs with no cache in between are the same
+        sequence for a generator nobody else draws normals from (``gauss_next`` is None when it
+        starts). Written out here they cost no Python call but ``random()`` itself, on a path
+        that runs at the IMU rate. ``tests/sim/test_sim_sensors.py`` checks the equality, so a
+        Python whose ``gauss`` differs fails there instead of silently changing the noise."""
         f0, f1, f2 = self._f
         w0, w1, w2 = self._w
         if self.noise:
-            pair, sg, sa = self._gauss_pair, self.gyro_sigma, self.accel_sigma
-            bg, ba = self.gyro_bias, self.accel_bias
-            n0, n1 = pair()
-            n2, n3 = pair()
-            n4, n5 = pair()
-            w0 += bg[0] + sg * n0
-            w1 += bg[1] + sg * n1
-            w2 += bg[2] + sg * n2
-            f0 += ba[0] + sa * n3
-            f1 += ba[1] + sa * n4
-            f2 += ba[2] + sa * n5
-        rg, ra = self.params.gyro_range_rad_s, self.params.accel_range_m_s2
+            rnd, sg, sa = self._rnd, self.gyro_sigma, self.accel_sigma
+            bg0, bg1, bg2 = self.gyro_bias
+            ba0, ba1, ba2 = self.accel_bias
+            x2pi = rnd() * _TWO_PI
+            g2rad = _sqrt(-2.0 * _log(1.0 - rnd()))
+            w0 += bg0 + sg * (_cos(x2pi) * g2rad)
+            w1 += bg1 + sg * (_sin(x2pi) * g2rad)
+            x2pi = rnd() * _TWO_PI
+            g2rad = _sqrt(-2.0 * _log(1.0 - rnd()))
+            w2 += bg2 + sg * (_cos(x2pi) * g2rad)
+            f0 += ba0 + sa * (_sin(x2pi) * g2rad)
+            x2pi = rnd() * _TWO_PI
+            g2rad = _sqrt(-2.0 * _log(1.0 - rnd()))
+            f1 += ba1 + sa * (_cos(x2pi) * g2rad)
+            f2 += ba2 + sa * (_sin(x2pi) * g2rad)
+        rg, ra = self._gyro_range, self._accel_range
         if not (-rg < w0 < rg and -rg < w1 < rg and -rg < w2 < rg):
             w0, w1, w2 = (max(-rg, min(rg, w0)), max(-rg, min(rg, w1)), max(-rg, min(rg, w2)))
         if not (-ra < f0 < ra and -ra < f1 < ra and -ra < f2 < ra):
             f0, f1, f2 = (max(-ra, min(ra, f0)), max(-ra, min(ra, f1)), max(-ra, min(ra, f2)))
-        return ImuSample(t_us, (w0, w1, w2), (f0, f1, f2), self.params.temperature_c)
+        # the C tuple constructor: the same record as ImuSample(...) without its Python __new__
+        return _new_record(ImuSample, (t_us, (w0, w1, w2), (f0, f1, f2), self._temperature_c))
 
 
 # ------------------------------------------------------------------------------- magnetometer

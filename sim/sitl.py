@@ -192,6 +192,9 @@ class Simulator:
 
         self._t_us = 0
         self._cmd: Vec4 = _ZERO4
+        # semi-implicit: runs of physics steps between sensor events in one plant-kernel call
+        # (False: the one-step reference loop, which the fused one must match bit for bit)
+        self.fused_loop = True
         self.armed = False
         self.state = QuadState()
         self.reset()
@@ -250,6 +253,56 @@ class Simulator:
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps."""
+        run = self.dynamics._run
+        if run is None or not self.fused_loop:
+            self._step_each(n)
+            return
+        if not self.imu._init and n > 0:  # the DLPF's first update seeds it (ImuModel.update_accel)
+            self._step_each(1)
+            n -= 1
+        dt_us, dt = self.physics_period_us, self.dt_s
+        wind = self.wind
+        gust = wind.step if wind._gusty else None
+        mean = wind.mean_ned
+        imu = self.imu
+        alpha = imu._alpha
+        imu_p = self.imu_period_us
+        slow_p = self._slow_period_us
+        gps_queue = self.gps._queue
+        st = self.state
+        t = self._t_us
+        cmd = self._cmd  # the autopilot does not run inside this loop: the command is fixed
+        # Whole runs of physics steps between sensor events go to the plant kernel in one call
+        # (state in its locals, the IMU DLPF fused in); the events are then served in the order
+        # the one-step loop serves them: IMU sample, slow sensors, GPS delivery.
+        while n > 0:
+            k = n
+            ki = (imu_p - t % imu_p) // dt_us
+            if ki < k:
+                k = ki
+            ks = (slow_p - t % slow_p) // dt_us
+            if ks < k:
+                k = ks
+            if gps_queue:  # the first step at or after the queued sample's due time
+                kg = (gps_queue[0][0] - t + dt_us - 1) // dt_us
+                if kg < k:
+                    k = kg if kg > 0 else 1
+            imu._f, imu._w = run(st, cmd, dt, mean, k, gust, alpha, imu._f, imu._w)
+            t += k * dt_us
+            n -= k
+            if k == ki:
+                self._imu_src._sample = imu.sample(t)
+            if k == ks:
+                self._slow_sensors(t)
+            if gps_queue and gps_queue[0][0] <= t:
+                self._gps_src._sample = self.gps.poll(t)
+        self._t_us = t
+        self._truth_src._fresh = True
+
+    def _step_each(self, n: int) -> None:
+        """The one-step reference loop: plant step, IMU DLPF, then the due sensors, per physics
+        step. RK4 runs here; the semi-implicit plant runs the fused loop of :meth:`step`, which
+        must stay bit-identical to this (``fused_loop = False`` selects this one for the test)."""
         dt_us, dt = self.physics_period_us, self.dt_s
         dyn_step = self.dynamics._step_fn
         wind = self.wind
@@ -262,7 +315,7 @@ class Simulator:
         st = self.state
         t = self._t_us
         dyn = self.dynamics
-        cmd = self._cmd  # the autopilot does not run inside this loop: the command is fixed
+        cmd = self._cmd
         imu_update = imu.update_accel
         for _ in range(n):
             w = wind.step(dt) if gusty else wind.mean_ned

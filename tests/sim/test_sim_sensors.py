@@ -218,15 +218,25 @@ def test_noise_off_means_truth_grade_samples() -> None:
     assert imu.accel_frd_m_s2 == pytest.approx((0.0, 0.0, -P.gravity_m_s2), abs=1e-9)
 
 
-def test_gauss_pairs_give_the_values_of_random_gauss() -> None:
-    """The IMU's pairwise normal draws are the very sequence ``Random.gauss(0, 1)`` gives (so the
-    seeded SIL runs did not change when the IMU stopped calling ``gauss`` six times a sample)."""
+def test_imu_noise_is_the_seeded_bias_plus_sigma_times_random_gauss() -> None:
+    """The IMU's inline Box-Muller pairs are the very sequence ``Random.gauss(0, 1)`` gives on
+    the model's stream (so the seeded SIL runs did not change when the IMU stopped calling
+    ``gauss`` six times a sample)."""
     import random
 
-    from sim.sensors import _gauss_pairs
+    from sim.sensors import ImuModel
 
-    ref, mine = random.Random(1234), random.Random(1234)
-    pair = _gauss_pairs(mine)
-    want = [ref.gauss(0.0, 1.0) for _ in range(600)]
-    got = [v for _ in range(300) for v in pair()]
-    assert got == want
+    imu = ImuModel(P.imu, 1000, 250, seed=5)
+    ref = random.Random("mavfc-sim:5:imu")
+    for _ in range(6):  # the six turn-on biases, one uniform draw each
+        ref.random()
+    rates, force = (0.1, -0.2, 0.3), (0.5, -0.25, -P.gravity_m_s2)
+    imu.update(force, (1.0, 0.0, 0.0, 0.0), rates)  # the first update seeds the DLPF: output = input
+    sg, sa, bg, ba = imu.gyro_sigma, imu.accel_sigma, imu.gyro_bias, imu.accel_bias
+    assert sg > 0.0 and sa > 0.0
+    for k in range(300):
+        s = imu.sample(k)
+        n = [ref.gauss(0.0, 1.0) for _ in range(6)]
+        assert s.gyro_frd_rad_s == tuple(rates[i] + (bg[i] + sg * n[i]) for i in range(3))
+        assert s.accel_frd_m_s2 == tuple(force[i] + (ba[i] + sa * n[3 + i]) for i in range(3))
+        assert s.timestamp_sample_us == k and s.temperature_c == P.imu.temperature_c

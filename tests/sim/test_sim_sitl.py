@@ -111,3 +111,45 @@ def test_run_open_loop_records_at_the_requested_rate() -> None:
                          record_every_us=10_000)
     assert [s.timestamp_sample_us for s in traj] == list(range(0, 1_000_001, 10_000))
     assert min(s.position_ned_m[2] for s in traj) < -0.5
+
+
+def _fly_for_bit_compare(fused: bool, vehicle: str, imu_hz: int, gust: float, gps_latency_s: float) -> list[object]:
+    """A seeded flight through every branch of the plant loop: on the ground, take-off, climbing
+    turns with a changing command, gusts, a drop back onto the ground; stepped in runs that start
+    and end on and off the IMU/slow-sensor grid (and a GPS latency off that grid). Returns every
+    HAL sample and the plant outputs."""
+    import dataclasses
+    import random
+
+    p = load_vehicle(vehicle)
+    p = dataclasses.replace(p, gps=dataclasses.replace(p.gps, latency_s=gps_latency_s))
+    sim = Simulator(SimulatorConfig(seed=4, integrator="semi_implicit", imu_hz=imu_hz,
+                                    wind_ned_m_s=(1.0, -0.5, 0.2), wind_gust_sigma_m_s=gust), params=p)
+    sim.fused_loop = fused
+    hal, rng, out = sim.hal(), random.Random(9), []
+    sources = (hal.imu, hal.mag, hal.baro, hal.gps, hal.battery, hal.rangefinder, hal.truth)
+    for k in range(300):
+        if k == 200:
+            sim.set_motors((0.0,) * 4, False)  # disarmed in the air: it falls back to the ground
+        elif k < 200:
+            thrust = UH * (0.5 if k < 20 else 1.3 if k < 120 else 1.0)
+            sim.set_motors(tuple(thrust * (1.0 + 0.05 * rng.uniform(-1.0, 1.0)) for _ in range(4)), True)
+        sim.step(rng.choice((1, 2, 3, 4, 4, 4, 7, 20, 45)))
+        out.append([src.read() if src is not None else None for src in sources])
+        d = sim.dynamics
+        out.append((sim.time_us, sim.state.as_tuple(), d.last_accel_ned, d.on_ground, d.last_thrust_n,
+                    sim.imu._f, sim.imu._w))
+    assert any(row[3] for row in out[1::2]) and not all(row[3] for row in out[1::2])  # ground and air
+    return out
+
+
+@pytest.mark.parametrize(("vehicle", "imu_hz", "gust", "gps_latency_s"),
+                         [("ardrone", 250, 0.0, 0.1013), ("ardrone_rng", 1000, 0.6, 0.12)])
+def test_fused_semi_implicit_loop_is_bit_identical_to_the_one_step_loop(
+        vehicle: str, imu_hz: int, gust: float, gps_latency_s: float) -> None:
+    # GIVEN the same seeded flight stepped by the fused loop (whole runs of physics steps per
+    # plant-kernel call, the IMU DLPF inside) and by the one-step reference loop
+    fused = _fly_for_bit_compare(True, vehicle, imu_hz, gust, gps_latency_s)
+    reference = _fly_for_bit_compare(False, vehicle, imu_hz, gust, gps_latency_s)
+    # THEN every sample, the plant state and its outputs agree bit for bit, step by step
+    assert fused == reference
