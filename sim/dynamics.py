@@ -50,6 +50,7 @@ Quat = tuple[float, float, float, float]
 Vec4 = tuple[float, float, float, float]
 
 INTEGRATORS = ("semi_implicit", "rk4")
+_sqrt, _log, _cos, _sin, _TWO_PI = math.sqrt, math.log, math.cos, math.sin, math.tau  # random.TWOPI
 
 
 class PlantParams(Protocol):
@@ -156,11 +157,33 @@ class Wind:
             self._a = a = math.exp(-dt / self.gust_tau_s)
             k = math.sqrt(1.0 - a * a)
             self._b = (self.gust_sigma_m_s[0] * k, self.gust_sigma_m_s[1] * k, self.gust_sigma_m_s[2] * k)
-        a, (b0, b1, b2), gauss = self._a, self._b, self._rng.gauss
+        a, (b0, b1, b2), rng = self._a, self._b, self._rng
+        # Three ``rng.gauss(0.0, 1.0)`` draws written out (this runs every physics step): the
+        # same Box-Muller pairs, the same cached second value in ``rng.gauss_next``, and the same
+        # ``mu + z * sigma`` = ``0.0 + z`` (z * 1.0 is z exactly), so the very numbers gauss gives
+        # (tests/sim/test_sim_dynamics.py checks it against random.gauss).
+        rnd = rng.random
+        z = rng.gauss_next
+        if z is None:
+            x2pi = rnd() * _TWO_PI
+            g2rad = _sqrt(-2.0 * _log(1.0 - rnd()))
+            n0 = _cos(x2pi) * g2rad
+            n1 = _sin(x2pi) * g2rad
+            x2pi = rnd() * _TWO_PI
+            g2rad = _sqrt(-2.0 * _log(1.0 - rnd()))
+            n2 = _cos(x2pi) * g2rad
+            rng.gauss_next = _sin(x2pi) * g2rad
+        else:
+            n0 = z
+            x2pi = rnd() * _TWO_PI
+            g2rad = _sqrt(-2.0 * _log(1.0 - rnd()))
+            n1 = _cos(x2pi) * g2rad
+            n2 = _sin(x2pi) * g2rad
+            rng.gauss_next = None
         g0, g1, g2 = self._g
-        g0 = a * g0 + b0 * gauss(0.0, 1.0)
-        g1 = a * g1 + b1 * gauss(0.0, 1.0)
-        g2 = a * g2 + b2 * gauss(0.0, 1.0)
+        g0 = a * g0 + b0 * (0.0 + n0)
+        g1 = a * g1 + b1 * (0.0 + n1)
+        g2 = a * g2 + b2 * (0.0 + n2)
         self._g = (g0, g1, g2)
         m = self.mean_ned
         self.value = (m[0] + g0, m[1] + g1, m[2] + g2)

@@ -108,6 +108,19 @@ class Sil:
 
     def run_for(self, seconds: float, each_tick: Callable[[Sil], None] | None = None) -> None:
         n = int(round(seconds * 1e6 / self.period_us))
+        sim, clock = self.sim, self.clock
+        if each_tick is None and sim.time_us == clock.now_us():
+            # What ``step`` does, without re-deriving the step count every tick: the plant and
+            # the clock start in lockstep and both advance one control period per tick.
+            per, k = self.period_us, self.period_us // sim.physics_period_us
+            sim_step, set_us = sim.step, clock.set_us
+            t = clock.now_us()
+            for _ in range(n):
+                t += per
+                sim_step(k)
+                set_us(t)
+                self.ap.tick()
+            return
         step = self.step
         if each_tick is None:
             for _ in range(n):

@@ -192,6 +192,22 @@ def test_gusts_have_the_requested_statistics_and_are_seeded() -> None:
     assert Wind((1.0, 2.0, 3.0)).step(0.01) == (1.0, 2.0, 3.0)  # no gusts -> the mean
 
 
+def test_gusts_are_the_gauss_markov_recursion_on_random_gauss_exactly() -> None:
+    """Wind.step draws its normals inline (Box-Muller pairs with gauss's cached second value): the
+    numbers must be the very ones three ``random.gauss(0, 1)`` calls per step give."""
+    import random
+
+    sigma, tau, dt = (0.8, 0.5, 0.3), 0.7, 0.004
+    wind = Wind((1.0, -2.0, 0.5), gust_sigma_m_s=sigma, gust_tau_s=tau, seed="x")
+    ref = random.Random("mavfc-sim:x:wind")
+    a = math.exp(-dt / tau)
+    b = [s * math.sqrt(1.0 - a * a) for s in sigma]
+    g = [0.0, 0.0, 0.0]
+    for _ in range(301):  # an odd count of draws per step: both cache states, many times
+        g = [a * g[i] + b[i] * ref.gauss(0.0, 1.0) for i in range(3)]
+        assert wind.step(dt) == (1.0 + g[0], -2.0 + g[1], 0.5 + g[2])
+
+
 # ------------------------------------------------------------------------------ dependency rules
 
 
