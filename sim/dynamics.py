@@ -386,15 +386,19 @@ class Dynamics:
                 tz = kms0 * t0 + kms1 * t1 + kms2 * t2 + kms3 * t3
                 cr = crd * (m0 + m1 + m2 + m3)
                 # --- translational: air velocity in body, body forces, back to world
-                r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
-                r01 = 2.0 * (qx * qy - qw * qz)
-                r02 = 2.0 * (qx * qz + qw * qy)
-                r10 = 2.0 * (qx * qy + qw * qz)
-                r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
-                r12 = 2.0 * (qy * qz - qw * qx)
-                r20 = 2.0 * (qx * qz - qw * qy)
-                r21 = 2.0 * (qy * qz + qw * qx)
-                r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+                # (each quaternion product once: the same values the one-step form computes twice)
+                qxx, qyy, qzz = qx * qx, qy * qy, qz * qz
+                qxy, qxz, qyz = qx * qy, qx * qz, qy * qz
+                qwx, qwy, qwz = qw * qx, qw * qy, qw * qz
+                r00 = 1.0 - 2.0 * (qyy + qzz)
+                r01 = 2.0 * (qxy - qwz)
+                r02 = 2.0 * (qxz + qwy)
+                r10 = 2.0 * (qxy + qwz)
+                r11 = 1.0 - 2.0 * (qxx + qzz)
+                r12 = 2.0 * (qyz - qwx)
+                r20 = 2.0 * (qxz - qwy)
+                r21 = 2.0 * (qyz + qwx)
+                r22 = 1.0 - 2.0 * (qxx + qyy)
                 ex, ey, ez = vx - wnx, vy - wny, vz - wnz
                 bx = r00 * ex + r10 * ey + r20 * ez
                 by = r01 * ex + r11 * ey + r21 * ez

@@ -80,15 +80,27 @@ def step_cost_us(integrator: str, number: int = 20000, rounds: int = 7) -> float
     return _median_us(one, number, rounds)
 
 
-def sim_step_cost_us(integrator: str, imu_hz: int = 1000, steps: int = 20000, rounds: int = 5) -> float:
-    """Median wall time per physics step of ``Simulator.step`` (plant + wind + all sensors)."""
+def sim_step_cost_us(integrator: str, imu_hz: int = 1000, steps: int = 20000, rounds: int = 5,
+                     per_call: int | None = None) -> float:
+    """Median wall time per physics step of ``Simulator.step`` (plant + wind + all sensors).
+
+    ``per_call`` steps per ``step`` call, as a lockstep SIL calls it once per control tick (4 at
+    250 Hz control over 1 kHz physics, 1 at 1 kHz); None: all ``steps`` in one call."""
     times = []
     for _ in range(rounds):
         sim = Simulator(SimulatorConfig(integrator=integrator, imu_hz=imu_hz, seed=1))
         sim.reset((0.0, 0.0, -1000.0), rotor_speed_rad_s=sim.params.hover_omega_rad_s)
         u = sim.params.hover_thrust_norm
         sim.set_motors((u, u, u, u), True)
-        times.append(timeit.timeit(lambda s=sim: s.step(steps), number=1) / steps * 1e6)
+        k = per_call or steps
+        calls = max(1, steps // k)
+
+        def run(s: Simulator = sim, k: int = k, calls: int = calls) -> None:
+            step = s.step
+            for _ in range(calls):
+                step(k)
+
+        times.append(timeit.timeit(run, number=1) / (k * calls) * 1e6)
     return statistics.median(times)
 
 
@@ -103,6 +115,9 @@ def main() -> None:
     for integ in ("semi_implicit", "rk4"):
         print(f"Dynamics.step {integ:>13}: {step_cost_us(integ):6.2f} us   "
               f"Simulator.step (IMU 1 kHz, all sensors): {sim_step_cost_us(integ):6.2f} us")
+    for imu_hz, k in ((250, 4), (1000, 1)):
+        print(f"Simulator.step({k}) per physics step, semi_implicit, IMU {imu_hz} Hz (a SIL tick at "
+              f"{1000 // k} Hz control): {sim_step_cost_us('semi_implicit', imu_hz, per_call=k):6.2f} us")
     print(f"IMU sample: {imu_sample_cost_us():.2f} us")
     for integ, e in integration_errors().items():
         print(f"{integ:>13} @1 ms vs RK4 @0.1 ms over {e['travelled_m']:.2f} m: "

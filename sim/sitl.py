@@ -48,6 +48,7 @@ Vec4 = tuple[float, float, float, float]
 T = TypeVar("T")
 
 US_PER_S = 1_000_000
+_new_record = tuple.__new__
 _ZERO4: Vec4 = (0.0, 0.0, 0.0, 0.0)
 _SIM_DEVICES = ("imu", "mag", "baro", "gps", "motors")
 _SIM_HEALTH = tuple(DeviceHealth(name, "sim", True, True, True) for name in _SIM_DEVICES)
@@ -353,8 +354,9 @@ class Simulator:
         """Ground truth now (what ``hal().truth`` returns); the reference fields carry the home
         point, the geodetic origin of the NED frame."""
         s, c = self.state, self.config
-        return TruthState(self._t_us, s.position_ned, s.velocity_ned, self.dynamics.last_accel_ned,
-                          s.q_wxyz, s.rates_frd, c.home_lat_deg, c.home_lon_deg, c.home_alt_m)
+        # every field given, so the C tuple constructor builds the same record as TruthState(...)
+        return _new_record(TruthState, (self._t_us, s.position_ned, s.velocity_ned, self.dynamics.last_accel_ned,
+                                        s.q_wxyz, s.rates_frd, c.home_lat_deg, c.home_lon_deg, c.home_alt_m))
 
     @property
     def on_ground(self) -> bool:

@@ -153,3 +153,17 @@ def test_fused_semi_implicit_loop_is_bit_identical_to_the_one_step_loop(
     reference = _fly_for_bit_compare(False, vehicle, imu_hz, gust, gps_latency_s)
     # THEN every sample, the plant state and its outputs agree bit for bit, step by step
     assert fused == reference
+
+
+def test_records_built_with_the_c_tuple_constructor_have_every_field() -> None:
+    # The simulator builds its per-tick records (truth, IMU) with tuple.__new__, which fills in
+    # no defaults: a field added to the HAL record must be added there too, or this fails.
+    from mavfc.hal.base import ImuSample, TruthState
+
+    sim = Simulator(SimulatorConfig(imu_hz=250))
+    sim.step_to(8000)
+    truth, imu = sim.truth(), sim.hal().imu.read()
+    assert type(truth) is TruthState and len(truth) == len(TruthState._fields)
+    assert truth == TruthState(*truth)
+    assert type(imu) is ImuSample and len(imu) == len(ImuSample._fields)
+    assert imu == ImuSample(*imu)
