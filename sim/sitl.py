@@ -196,6 +196,11 @@ class Simulator:
         # semi-implicit: runs of physics steps between sensor events in one plant-kernel call
         # (False: the one-step reference loop, which the fused one must match bit for bit)
         self.fused_loop = True
+        run = self.dynamics._run
+        # what the fused loop needs, fetched once per call (the models are never replaced)
+        self._fused_ctx = None if run is None else (
+            run, dt_us, self.dt_s, self.wind, self.imu, self.imu._alpha, self.imu_period_us,
+            self._slow_period_us, self.gps._queue, self._imu_src)
         self.armed = False
         self.state = QuadState()
         self.reset()
@@ -254,25 +259,31 @@ class Simulator:
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps."""
-        run = self.dynamics._run
-        if run is None or not self.fused_loop:
-            self._step_each(n)
-            return
-        if not self.imu._init and n > 0:  # the DLPF's first update seeds it (ImuModel.update_accel)
-            self._step_each(1)
-            n -= 1
-        dt_us, dt = self.physics_period_us, self.dt_s
-        wind = self.wind
+        ctx = self._fused_ctx
+        if ctx is None or not self.fused_loop or not self.imu._init:
+            if ctx is None or not self.fused_loop:
+                self._step_each(n)
+                return
+            if n > 0:  # the DLPF's first update seeds it (ImuModel.update_accel): one-step loop
+                self._step_each(1)
+                n -= 1
+        run, dt_us, dt, wind, imu, alpha, imu_p, slow_p, gps_queue, imu_src = ctx
         gust = wind.step if wind._gusty else None
         mean = wind.mean_ned
-        imu = self.imu
-        alpha = imu._alpha
-        imu_p = self.imu_period_us
-        slow_p = self._slow_period_us
-        gps_queue = self.gps._queue
         st = self.state
-        t = self._t_us
         cmd = self._cmd  # the autopilot does not run inside this loop: the command is fixed
+        t = self._t_us
+        if n == 1:  # a lockstep tick at the physics rate: no run to measure out
+            imu._f, imu._w = run(st, cmd, dt, mean, 1, gust, alpha, imu._f, imu._w)
+            self._t_us = t = t + dt_us
+            if t % imu_p == 0:
+                imu_src._sample = imu.sample(t)
+            if t % slow_p == 0:
+                self._slow_sensors(t)
+            if gps_queue and gps_queue[0][0] <= t:
+                self._gps_src._sample = self.gps.poll(t)
+            self._truth_src._fresh = True
+            return
         # Whole runs of physics steps between sensor events go to the plant kernel in one call
         # (state in its locals, the IMU DLPF fused in); the events are then served in the order
         # the one-step loop serves them: IMU sample, slow sensors, GPS delivery.
@@ -292,7 +303,7 @@ class Simulator:
             t += k * dt_us
             n -= k
             if k == ki:
-                self._imu_src._sample = imu.sample(t)
+                imu_src._sample = imu.sample(t)
             if k == ks:
                 self._slow_sensors(t)
             if gps_queue and gps_queue[0][0] <= t:
