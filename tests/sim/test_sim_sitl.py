@@ -128,13 +128,14 @@ def _fly_for_bit_compare(fused: bool, vehicle: str, imu_hz: int, gust: float, gp
     sim.fused_loop = fused
     hal, rng, out = sim.hal(), random.Random(9), []
     sources = (hal.imu, hal.mag, hal.baro, hal.gps, hal.battery, hal.rangefinder, hal.truth)
-    for k in range(300):
+    for k in range(450):
         if k == 200:
             sim.set_motors((0.0,) * 4, False)  # disarmed in the air: it falls back to the ground
-        elif k < 200:
-            thrust = UH * (0.5 if k < 20 else 1.3 if k < 120 else 1.0)
+        elif k < 200 or k >= 300:
+            thrust = UH * (0.5 if k < 20 else 1.3 if k < 120 or k >= 300 else 1.0)
             sim.set_motors(tuple(thrust * (1.0 + 0.05 * rng.uniform(-1.0, 1.0)) for _ in range(4)), True)
-        sim.step(rng.choice((1, 2, 3, 4, 4, 4, 7, 20, 45)))
+        # runs of every length, then 150 single steps (a tick at the physics rate; GPS arrivals too)
+        sim.step(rng.choice((1, 2, 3, 4, 4, 4, 7, 20, 45)) if k < 300 else 1)
         out.append([src.read() if src is not None else None for src in sources])
         d = sim.dynamics
         out.append((sim.time_us, sim.state.as_tuple(), d.last_accel_ned, d.on_ground, d.last_thrust_n,
