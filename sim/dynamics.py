@@ -158,10 +158,8 @@ class Wind:
             k = math.sqrt(1.0 - a * a)
             self._b = (self.gust_sigma_m_s[0] * k, self.gust_sigma_m_s[1] * k, self.gust_sigma_m_s[2] * k)
         a, (b0, b1, b2), rng = self._a, self._b, self._rng
-        # Three ``rng.gauss(0.0, 1.0)`` draws written out (this runs every physics step): the
-        # same Box-Muller pairs, the same cached second value in ``rng.gauss_next``, and the same
-        # ``mu + z * sigma`` = ``0.0 + z`` (z * 1.0 is z exactly), so the very numbers gauss gives
-        # (tests/sim/test_sim_dynamics.py checks it against random.gauss).
+        # Three rng.gauss(0.0, 1.0) written out (every physics step): its Box-Muller pairs, its
+        # cached second value in gauss_next, its mu + z * sigma = 0.0 + z (tested against gauss).
         rnd = rng.random
         z = rng.gauss_next
         if z is None:
@@ -297,19 +295,14 @@ class Dynamics:
 
     # ---------------------------------------------------------------- semi-implicit Euler
     def _make_semi_implicit(self) -> SemiImplicitRun:
-        """The semi-implicit kernel: ``run(st, cmd, dt, wind, n=1, gust=None, alpha=-1.0, f, w)``.
-
-        It advances ``n`` steps under one held command with the state in locals, and writes the
-        state and the ``last_*`` outputs once at the end (the per-step attribute traffic and the
-        call per step cost as much as half the arithmetic). ``gust``, when given, is called with
-        ``dt`` before every step for the air velocity (``Wind.step``) instead of the fixed ``wind``.
-        ``alpha >= 0`` also runs the IMU's first-order DLPF on the body-frame specific force ``f``
-        and body rate ``w`` after every step, exactly as :meth:`sim.sensors.ImuModel.update_accel`
-        does (same operations in the same order; ``tests/sim/test_sim_sitl.py`` checks the fused
-        and the unfused simulator bit for bit), and returns the filtered ``(f, w)``.
-        Every floating-point operation that reaches the state is the one-step code's, in the same
-        order; only command-only terms (the rotor speed set-points) and ``1/dt`` are hoisted.
-        """
+        """The semi-implicit kernel ``run(st, cmd, dt, wind, n=1, gust=None, alpha=-1.0, f, w)``:
+        ``n`` steps under one held command, state in locals, written back once at the end (per-step
+        attribute traffic and calls cost as much as half the arithmetic). ``gust`` (``Wind.step``),
+        when given, gives the air velocity before every step instead of ``wind``. ``alpha >= 0``
+        also runs the IMU DLPF on the body specific force ``f`` and rate ``w`` after every step with
+        :meth:`sim.sensors.ImuModel.update_accel`'s operations in its order, returning ``(f, w)``.
+        Every floating-point result is the one-step code's (command-only set-points and ``1/dt``
+        hoisted); ``tests/sim/test_sim_sitl.py`` checks fused against one-step bit for bit."""
         (inv_m, ixx, iyy, izz, dxc, dyc, dzc, kf, km, omax, crd,
          x0, x1, x2, x3, y0, y1, y2, y3, s0, s1, s2, s3, g, _mu) = self._constants()
         ax_c, ay_c, az_c = (izz - iyy) / ixx, (ixx - izz) / iyy, (iyy - ixx) / izz
