@@ -48,6 +48,7 @@ Vec4 = tuple[float, float, float, float]
 T = TypeVar("T")
 
 US_PER_S = 1_000_000
+_new_record = tuple.__new__
 _ZERO4: Vec4 = (0.0, 0.0, 0.0, 0.0)
 _SIM_DEVICES = ("imu", "mag", "baro", "gps", "motors")
 _SIM_HEALTH = tuple(DeviceHealth(name, "sim", True, True, True) for name in _SIM_DEVICES)
@@ -192,6 +193,14 @@ class Simulator:
 
         self._t_us = 0
         self._cmd: Vec4 = _ZERO4
+        # semi-implicit: runs of physics steps between sensor events in one plant-kernel call
+        # (False: the one-step reference loop, which the fused one must match bit for bit)
+        self.fused_loop = True
+        run = self.dynamics._run
+        # what the fused loop needs, fetched once per call (the models are never replaced)
+        self._fused_ctx = None if run is None else (
+            run, dt_us, self.dt_s, self.wind, self.imu, self.imu._alpha, self.imu_period_us,
+            self._slow_period_us, self.gps._queue, self._imu_src)
         self.armed = False
         self.state = QuadState()
         self.reset()
@@ -250,6 +259,62 @@ class Simulator:
 
     def step(self, n: int = 1) -> None:
         """Advance ``n`` physics steps."""
+        ctx = self._fused_ctx
+        if ctx is None or not self.fused_loop or not self.imu._init:
+            if ctx is None or not self.fused_loop:
+                self._step_each(n)
+                return
+            if n > 0:  # the DLPF's first update seeds it (ImuModel.update_accel): one-step loop
+                self._step_each(1)
+                n -= 1
+        run, dt_us, dt, wind, imu, alpha, imu_p, slow_p, gps_queue, imu_src = ctx
+        gust = wind.step if wind._gusty else None
+        mean = wind.mean_ned
+        st = self.state
+        cmd = self._cmd  # the autopilot does not run inside this loop: the command is fixed
+        t = self._t_us
+        if n == 1:  # a lockstep tick at the physics rate: no run to measure out
+            imu._f, imu._w = run(st, cmd, dt, mean, 1, gust, alpha, imu._f, imu._w)
+            self._t_us = t = t + dt_us
+            if t % imu_p == 0:
+                imu_src._sample = imu.sample(t)
+            if t % slow_p == 0:
+                self._slow_sensors(t)
+            if gps_queue and gps_queue[0][0] <= t:
+                self._gps_src._sample = self.gps.poll(t)
+            self._truth_src._fresh = True
+            return
+        # Whole runs of physics steps between sensor events go to the plant kernel in one call
+        # (state in its locals, the IMU DLPF fused in); the events are then served in the order
+        # the one-step loop serves them: IMU sample, slow sensors, GPS delivery.
+        while n > 0:
+            k = n
+            ki = (imu_p - t % imu_p) // dt_us
+            if ki < k:
+                k = ki
+            ks = (slow_p - t % slow_p) // dt_us
+            if ks < k:
+                k = ks
+            if gps_queue:  # the first step at or after the queued sample's due time
+                kg = (gps_queue[0][0] - t + dt_us - 1) // dt_us
+                if kg < k:
+                    k = kg if kg > 0 else 1
+            imu._f, imu._w = run(st, cmd, dt, mean, k, gust, alpha, imu._f, imu._w)
+            t += k * dt_us
+            n -= k
+            if k == ki:
+                imu_src._sample = imu.sample(t)
+            if k == ks:
+                self._slow_sensors(t)
+            if gps_queue and gps_queue[0][0] <= t:
+                self._gps_src._sample = self.gps.poll(t)
+        self._t_us = t
+        self._truth_src._fresh = True
+
+    def _step_each(self, n: int) -> None:
+        """The one-step reference loop: plant step, IMU DLPF, then the due sensors, per physics
+        step. RK4 runs here; the semi-implicit plant runs the fused loop of :meth:`step`, which
+        must stay bit-identical to this (``fused_loop = False`` selects this one for the test)."""
         dt_us, dt = self.physics_period_us, self.dt_s
         dyn_step = self.dynamics._step_fn
         wind = self.wind
@@ -262,7 +327,7 @@ class Simulator:
         st = self.state
         t = self._t_us
         dyn = self.dynamics
-        cmd = self._cmd  # the autopilot does not run inside this loop: the command is fixed
+        cmd = self._cmd
         imu_update = imu.update_accel
         for _ in range(n):
             w = wind.step(dt) if gusty else wind.mean_ned
@@ -300,8 +365,9 @@ class Simulator:
         """Ground truth now (what ``hal().truth`` returns); the reference fields carry the home
         point, the geodetic origin of the NED frame."""
         s, c = self.state, self.config
-        return TruthState(self._t_us, s.position_ned, s.velocity_ned, self.dynamics.last_accel_ned,
-                          s.q_wxyz, s.rates_frd, c.home_lat_deg, c.home_lon_deg, c.home_alt_m)
+        # every field given, so the C tuple constructor builds the same record as TruthState(...)
+        return _new_record(TruthState, (self._t_us, s.position_ned, s.velocity_ned, self.dynamics.last_accel_ned,
+                                        s.q_wxyz, s.rates_frd, c.home_lat_deg, c.home_lon_deg, c.home_alt_m))
 
     @property
     def on_ground(self) -> bool:
