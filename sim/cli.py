@@ -251,7 +251,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         for r in res["rtf"]:
             print(f"SIL real-time factor, {r['rate_hz']} Hz control / {r['physics_hz']} Hz physics, "
                   f"{r['sim_s']:.0f} s hover, full stack, no truth: {r['rtf']:.1f}x ({rng(r, 'rtf', '.1f')}) "
-                  f"-- {verdict(r, 'x')}")
+                  f"-- {verdict(r, 'x')}; on CPU time {r['rtf_cpu']:.1f}x ({rng(r, 'rtf_cpu', '.1f')})")
     if "kernels_us" in res:
         print("maths kernels, cost per call (best of 5 batches):")
         for name, us in res["kernels_us"].items():

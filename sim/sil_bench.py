@@ -142,16 +142,17 @@ def rtf(seconds: float, rate_hz: int, physics_hz: int = 1000) -> dict[str, float
     sil = Sil(SilConfig(rate_hz=rate_hz, physics_hz=physics_hz, feedback="estimator"))
     sil.run_for(0.5)  # first GPS fix before arming
     _hover(sil)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     left = seconds
     while left > 0:
         chunk = min(0.5, left)
         sil.run_for(chunk)
         _keep_pilot(sil)
         left -= chunk
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
+    # the CPU-time figure beside the judged wall-clock one: on a shared machine it moves less with the load
     return {"rate_hz": rate_hz, "physics_hz": physics_hz, "sim_s": seconds, "wall_s": wall,
-            "rtf": seconds / wall}
+            "rtf": seconds / wall, "cpu_s": cpu, "rtf_cpu": seconds / cpu if cpu > 0 else float("nan")}
 
 
 def _rounds(runs: list[dict[str, float]], keys: tuple[str, ...]) -> dict[str, object]:
@@ -177,6 +178,7 @@ def run_bench(seconds: float = 60.0, ticks: int = 5000, repeats: int = 3) -> dic
         r1k.append(rtf(seconds, 1000))
     il = judge(_rounds(loops, ("replay_median_us", "replay_p99_us", "median_us", "p99_us", "reference_chain_us",
                                "ratio_to_reference")), "inner_loop")
-    rt = [judge(_rounds(r250, ("rtf", "wall_s")), "rtf_250"), judge(_rounds(r1k, ("rtf", "wall_s")), "rtf_1000")]
+    keys = ("rtf", "wall_s", "rtf_cpu")
+    rt = [judge(_rounds(r250, keys), "rtf_250"), judge(_rounds(r1k, keys), "rtf_1000")]
     return {"inner_loop": il, "rtf": rt,
             "load_average": {"start": list(load_start), "end": list(os.getloadavg())}}
