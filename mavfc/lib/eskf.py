@@ -61,20 +61,29 @@ from __future__ import annotations
 import math
 from bisect import bisect_left
 from dataclasses import dataclass
+from itertools import combinations_with_replacement as _pairs
+from itertools import starmap as _starmap
+from operator import mul as _mul
+from operator import sub as _sub
 
 from mavfc.lib.eskf_aids import _P_MIN, EskfAids
-from mavfc.lib.eskf_math import N_STATES as _N
 from mavfc.lib.eskf_math import (  # noqa: F401  (re-exported for tests and callers)
+    DIAG,
+    ROW,
     Quat,
     Vec3,
+    _diag_packed,
     _euler,
-    _eye_diag,
     _mag_heading,
     _q_from_euler,
     _rot,
     _wrap,
+    get_diag,
+    pack,
     propagate_covariance,
+    unpack,
 )
+from mavfc.lib.eskf_math import N_STATES as _N
 from mavfc.lib.eskf_range import EskfRange
 
 _G = 9.80665
@@ -171,8 +180,10 @@ class Eskf(EskfAids, EskfRange):
         self._sacc = [0.0, 0.0, 0.0]  # sum of s * dt since the last covariance step
         self._tacc = 0.0
         self._next_pred_us = 0
-        self.P = _eye_diag([_INIT_POS ** 2] * 3 + [_INIT_VEL ** 2] * 3 + [_INIT_TILT ** 2] * 2 + [_INIT_YAW ** 2]
-                           + [self.cfg.gyro_bias_init ** 2] * 3 + [self.cfg.accel_bias_init ** 2] * 3 + [1.0])
+        # the covariance, packed (upper triangle, see mavfc.lib.eskf_math): ``P`` gives the full matrix
+        self._Pk = _diag_packed([_INIT_POS ** 2] * 3 + [_INIT_VEL ** 2] * 3 + [_INIT_TILT ** 2] * 2
+                                + [_INIT_YAW ** 2] + [self.cfg.gyro_bias_init ** 2] * 3
+                                + [self.cfg.accel_bias_init ** 2] * 3 + [1.0])
         self._S1: Vec3 = (0.0, 0.0, 0.0)
         self._S2: Vec3 = (0.0, 0.0, 0.0)
         self._hist_t: list[int] = []
@@ -248,14 +259,25 @@ class Eskf(EskfAids, EskfRange):
     @property
     def eph_m(self) -> float:
         """1-sigma horizontal position accuracy, PX4's ``eph`` (the larger horizontal axis)."""
-        return math.sqrt(max(self.P[0][0], self.P[1][1]))
+        Pk = self._Pk
+        return math.sqrt(max(Pk[DIAG[0]], Pk[DIAG[1]]))
 
     @property
     def epv_m(self) -> float:
-        return math.sqrt(self.P[2][2])
+        return math.sqrt(self._Pk[DIAG[2]])
 
     def variances(self) -> list[float]:
-        return [self.P[i][i] for i in range(_N)]
+        return list(get_diag(self._Pk))
+
+    @property
+    def P(self) -> tuple[tuple[float, ...], ...]:
+        """The covariance as a full 16 x 16 matrix (a read-only copy: the filter keeps it packed)."""
+        Pk = self._Pk
+        return tuple(r(Pk) for r in ROW)
+
+    def set_variance(self, i: int, var: float) -> None:
+        """Set the variance of state ``i`` (its correlations kept), e.g. a prior before the start."""
+        self._Pk[DIAG[i]] = var
 
     # ------------------------------------------------------------------ prediction
     def align(self, accel: Vec3, mag: Vec3 | None = None, mag_decl_rad: float = 0.0) -> bool:
@@ -271,7 +293,7 @@ class Eskf(EskfAids, EskfRange):
             yaw_m = _mag_heading(_q_from_euler(roll, pitch, 0.0), mag)
             if yaw_m is not None:
                 yaw = yaw_m + mag_decl_rad
-                self.P[8][8] = 0.05 ** 2
+                self._Pk[DIAG[8]] = 0.05 ** 2
                 self._yaw_aligned = True
         self._q = _q_from_euler(roll, pitch, yaw)
         self._R = _rot(self._q)
@@ -363,7 +385,7 @@ class Eskf(EskfAids, EskfRange):
         qa = cfg.accel_bias_noise ** 2 * T
         qc = cfg.baro_bias_noise ** 2 * T
         k = T * T / 3.0
-        self.P = propagate_covariance(self.P, T, s, self._R, [qv * k, qv * k, qvz * k, qv, qv, qvz, qt, qt, qt,
+        self._Pk = propagate_covariance(self._Pk, T, s, self._R, [qv * k, qv * k, qvz * k, qv, qv, qvz, qt, qt, qt,
                                                               qg, qg, qg, qa, qa, qa, qc])
         self._sacc = [0.0, 0.0, 0.0]
         self._tacc = 0.0
@@ -395,41 +417,64 @@ class Eskf(EskfAids, EskfRange):
 
     # ------------------------------------------------------------------ the update
     def _innov(self, H: tuple[tuple[int, float], ...], r: float) -> tuple[list[float], float]:
-        P = self.P
-        if len(H) == 1:
+        """``P H^T`` and ``S = H P H^T + r`` for a sparse row (rows of P gathered from the packed
+        form; the sums in the same order as ever)."""
+        Pk = self._Pk
+        n = len(H)
+        if n == 1:
             i, h = H[0]
-            ph = [h * x for x in P[i]]
+            row = ROW[i](Pk)
+            ph = list(row) if h == 1.0 else [h * x for x in row]
+            return ph, h * ph[i] + r
+        if n == 2:
+            (i, h), (j, g) = H
+            ph = [h * a + g * b for a, b in zip(ROW[i](Pk), ROW[j](Pk))]
+            return ph, h * ph[i] + g * ph[j] + r
+        if n == 3:
+            (i, h), (j, g), (k, f) = H
+            ph = [h * a + g * b + f * c for a, b, c in zip(ROW[i](Pk), ROW[j](Pk), ROW[k](Pk))]
+            return ph, h * ph[i] + g * ph[j] + f * ph[k] + r
+        if n == 6:  # a delayed velocity row (_vel_row)
+            (i0, h0), (i1, h1), (i2, h2), (i3, h3), (i4, h4), (i5, h5) = H
+            ph = [h0 * a + h1 * b + h2 * c + h3 * d + h4 * e + h5 * f for a, b, c, d, e, f in
+                  zip(ROW[i0](Pk), ROW[i1](Pk), ROW[i2](Pk), ROW[i3](Pk), ROW[i4](Pk), ROW[i5](Pk))]
         else:
             ph = [0.0] * _N
             for i, h in H:
-                ph = [a + h * b for a, b in zip(ph, P[i])]
+                ph = [a + h * b for a, b in zip(ph, ROW[i](Pk))]
         return ph, sum(h * ph[i] for i, h in H) + r
 
     def _update(self, ph: list[float], s: float, y: float) -> None:
-        """Apply ``K = P H^T / S`` with innovation ``y``: covariance, then inject into the nominal state."""
+        """Apply ``K = P H^T / S`` with innovation ``y``: covariance, then inject into the nominal state.
+
+        ``P -= (P H^T)(P H^T)^T / S`` as ``u u^T`` with ``u = P H^T / sqrt(S)``: on the packed
+        triangle that is one C-level pass over the products ``u_i u_j`` (i <= j), in the packed
+        order. The variances are floored at ``_P_MIN`` against rounding."""
         inv = 1.0 / s
-        P = self.P
-        for i in range(_N):
-            k = ph[i] * inv
-            if k:
-                P[i] = [a - k * b for a, b in zip(P[i], ph)]
-        for i in range(_N):
-            if P[i][i] < _P_MIN:
-                P[i][i] = _P_MIN
+        g = _sqrt(inv)
+        u = [x * g for x in ph]
+        Pk = list(map(_sub, self._Pk, _starmap(_mul, _pairs(u, 2))))
+        if min(get_diag(Pk)) < _P_MIN:
+            for i in DIAG:
+                if Pk[i] < _P_MIN:
+                    Pk[i] = _P_MIN
+        self._Pk = Pk
         k = y * inv
         self._inject([k * x for x in ph])
 
     def _inject(self, dx: list[float]) -> None:
+        d0, d1, d2, e0, e1, e2, ex, ey, ez, g0, g1, g2, a0, a1, a2, dc = dx
         p, v = self._p, self._v
-        dp, dv = dx[0:3], dx[3:6]
-        for i in range(3):
-            p[i] += dp[i]
-            v[i] += dv[i]
+        p[0] += d0
+        p[1] += d1
+        p[2] += d2
+        v[0] += e0
+        v[1] += e1
+        v[2] += e2
         ts = (self._t_us - self._t0_us) * 1e-6
         S1, S2 = self._S1, self._S2
-        self._S1 = (S1[0] + dp[0] - ts * dv[0], S1[1] + dp[1] - ts * dv[1], S1[2] + dp[2] - ts * dv[2])
-        self._S2 = (S2[0] + dv[0], S2[1] + dv[1], S2[2] + dv[2])
-        ex, ey, ez = dx[6], dx[7], dx[8]
+        self._S1 = (S1[0] + d0 - ts * e0, S1[1] + d1 - ts * e1, S1[2] + d2 - ts * e2)
+        self._S2 = (S2[0] + e0, S2[1] + e1, S2[2] + e2)
         if ex or ey or ez:  # q <- Exp(dtheta) (x) q (world-frame error)
             q0, q1, q2, q3 = self._q
             hx, hy, hz = 0.5 * ex, 0.5 * ey, 0.5 * ez
@@ -441,10 +486,13 @@ class Eskf(EskfAids, EskfRange):
             self._q = (n0 * inv, n1 * inv, n2 * inv, n3 * inv)
             self._R = _rot(self._q)
         bg, ba = self._bg, self._ba
-        for i in range(3):
-            bg[i] += dx[9 + i]
-            ba[i] += dx[12 + i]
-        self._c += dx[15]
+        bg[0] += g0
+        bg[1] += g1
+        bg[2] += g2
+        ba[0] += a0
+        ba[1] += a1
+        ba[2] += a2
+        self._c += dc
 
     def _scalar(self, H: tuple[tuple[int, float], ...], r: float, y: float) -> bool:
         ph, s = self._innov(H, r)

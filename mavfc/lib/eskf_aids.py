@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import math
 
+from mavfc.lib.eskf_math import DIAG, ROW_INDEX, Vec3, _euler, _mag_heading, _q_from_euler, _rot, _wrap
 from mavfc.lib.eskf_math import N_STATES as _N
-from mavfc.lib.eskf_math import Vec3, _euler, _mag_heading, _q_from_euler, _rot, _wrap
 
 _isfinite = math.isfinite
 _P_MIN = 1e-14
@@ -109,11 +109,10 @@ class EskfAids:
             self._reset_state_cov(i, var)
 
     def _reset_state_cov(self, i: int, var: float) -> None:
-        P = self.P
-        for j in range(_N):
-            P[i][j] = 0.0
-            P[j][i] = 0.0
-        P[i][i] = var
+        Pk = self._Pk
+        for k in ROW_INDEX[i]:
+            Pk[k] = 0.0
+        Pk[DIAG[i]] = var
 
     def fuse_baro(self, t_us: int, alt_amsl_m: float) -> None:
         """One barometric altitude (AMSL from pressure), sampled at ``t_us``."""

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from mavfc.frames import q_from_euler, q_mul, q_rotate, q_rotate_inv
-from mavfc.lib.eskf import Eskf, EskfConfig, _euler, _rot, propagate_covariance
+from mavfc.lib.eskf import Eskf, EskfConfig, _euler, _rot, pack, propagate_covariance, unpack
 
 G = 9.80665
 FIELD = (0.214, 0.0, 0.429)  # gauss, NED (magnetic north, inclination ~63.5 deg)
@@ -129,7 +129,7 @@ def test_planted_bias_without_estimation_would_tilt():
     cfg = EskfConfig(gyro_bias_noise=0.0)
     f = Eskf(cfg)
     for i in (9, 10, 11):
-        f.P[i][i] = 1e-14
+        f.set_variance(i, 1e-14)
     w = World(f, gyro_bias=(0.002, -0.0015, 0.001))
     w.start()
     w.run(30.0)
@@ -181,7 +181,7 @@ def test_gps_delay_compensation(compensate):
     told the GPS has no delay, it trails by about 0.12 s * 2 m/s."""
     cfg = EskfConfig(gps_delay_s=0.12 if compensate else 0.0)
     w = World(Eskf(cfg), noise=False, vel0=(2.0, 0.0, 0.0))
-    w.f.P[3][3] = 4.0
+    w.f.set_variance(3, 4.0)
     w.start()
     w.run(20.0)
     err_n = w.f.position[0] - w.p[0]
@@ -256,10 +256,51 @@ def test_covariance_propagation_matches_numpy():
     R = _rot(q)
     s = q_rotate(q, (0.4, -0.3, -G))
     Q = list(rng.uniform(0, 1e-3, 16))
-    out = np.array(propagate_covariance(P.tolist(), 0.01, s, R, Q))
+    Pk = pack(P.tolist())
+    out = np.array(unpack(propagate_covariance(Pk, 0.01, s, R, Q)))
     ref = _numpy_F(0.01, s, R) @ P @ _numpy_F(0.01, s, R).T + np.diag(Q)
     assert np.allclose(out, ref, rtol=1e-12, atol=1e-12)
-    assert np.allclose(out, out.T, atol=1e-12)
+    assert (out == out.T).all()  # packed: exactly symmetric
+    assert np.array_equal(np.array(unpack(Pk)), P)  # the input is not modified
+
+
+def test_packed_storage_round_trip_and_rows():
+    """The packed upper triangle holds every entry of a symmetric matrix once; rows gather back."""
+    from mavfc.lib.eskf_math import DIAG, N_PACKED, ROW, ROW_INDEX, get_diag
+    P = _random_spd(np.random.default_rng(5))
+    Pk = pack(P.tolist())
+    assert len(Pk) == N_PACKED == 136
+    assert np.array_equal(np.array(unpack(Pk)), P)
+    for i in range(16):
+        assert list(ROW[i](Pk)) == P[i].tolist()
+        assert [Pk[k] for k in ROW_INDEX[i]] == P[:, i].tolist()
+    assert list(get_diag(Pk)) == [Pk[k] for k in DIAG] == np.diag(P).tolist()
+
+
+def test_measurement_update_matches_dense_kalman():
+    """One scalar update on the packed P equals the textbook ``P - K H P`` with ``K = P H^T / S``
+    (numpy, dense), and the state moves by ``K y``; P stays exactly symmetric."""
+    f = Eskf()
+    f.align((0.0, 0.0, -G))
+    f.predict(0, (0.0, 0.0, 0.0), (0.0, 0.0, -G))
+    rng = np.random.default_rng(7)
+    P = _random_spd(rng) * 1e-3
+    f._Pk = pack(P.tolist())
+    H = ((3, 1.0), (7, -0.02), (8, 0.03), (12, 0.001), (13, -0.002), (14, 0.0005))
+    h = np.zeros(16)
+    for i, v in H:
+        h[i] = v
+    r, y = 0.01, 0.05
+    ph, s = f._innov(H, r)
+    assert np.allclose(ph, P @ h, rtol=1e-13) and abs(s - (h @ P @ h + r)) < 1e-15
+    v0 = f.velocity
+    f._update(ph, s, y)
+    K = P @ h / s
+    ref = P - np.outer(K, h @ P)
+    got = np.array(f.P)
+    assert np.allclose(got, ref, rtol=1e-12, atol=1e-15)
+    assert (got == got.T).all()
+    assert abs(f.velocity[0] - v0[0] - K[3] * y) < 1e-15
 
 
 def test_cost(capsys):
@@ -269,7 +310,7 @@ def test_cost(capsys):
     P = _random_spd(rng)
     q = q_from_euler(0.1, 0.1, 0.5)
     R, s, Q = _rot(q), q_rotate(q, (0.0, 0.0, -G)), [1e-6] * 16
-    Pl = P.tolist()
+    Pl = pack(P.tolist())
     n = 300
 
     def best(fn) -> float:
