@@ -323,19 +323,22 @@ class Eskf(EskfAids, EskfRange):
         bg, ba = self._bg, self._ba
         wx, wy, wz = gx - bg[0], gy - bg[1], gz - bg[2]
         fx, fy, fz = ax - ba[0], ay - ba[1], az - ba[2]
-        R = self._R
-        sx = R[0] * fx + R[1] * fy + R[2] * fz
-        sy = R[3] * fx + R[4] * fy + R[5] * fz
-        sz = R[6] * fx + R[7] * fy + R[8] * fz
-        axn, ayn, azn = sx, sy, sz + _G
+        R0, R1, R2, R3, R4, R5, R6, R7, R8 = self._R
+        sx = R0 * fx + R1 * fy + R2 * fz
+        sy = R3 * fx + R4 * fy + R5 * fz
+        sz = R6 * fx + R7 * fy + R8 * fz
+        azn = sz + _G
         p, v = self._p, self._v
+        v0, v1, v2 = v
         h2 = 0.5 * dt * dt
-        p[0] += v[0] * dt + axn * h2
-        p[1] += v[1] * dt + ayn * h2
-        p[2] += v[2] * dt + azn * h2
-        v[0] += axn * dt
-        v[1] += ayn * dt
-        v[2] += azn * dt
+        p0 = p[0] + (v0 * dt + sx * h2)
+        p1 = p[1] + (v1 * dt + sy * h2)
+        p2 = p[2] + (v2 * dt + azn * h2)
+        p[0], p[1], p[2] = p0, p1, p2
+        v0 += sx * dt
+        v1 += sy * dt
+        v2 += azn * dt
+        v[0], v[1], v[2] = v0, v1, v2
         # q <- q (x) Exp(w dt), second-order accurate for the small rotations of one sample
         hx, hy, hz = 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt
         c = 1.0 - 0.5 * (hx * hx + hy * hy + hz * hz)
@@ -345,17 +348,26 @@ class Eskf(EskfAids, EskfRange):
         n2 = q0 * hy - q1 * hz + q2 * c + q3 * hx
         n3 = q0 * hz + q1 * hy - q2 * hx + q3 * c
         inv = 1.0 / _sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
-        self._q = (n0 * inv, n1 * inv, n2 * inv, n3 * inv)
-        self._R = _rot(self._q)
+        w, x, y, z = n0 * inv, n1 * inv, n2 * inv, n3 * inv
+        self._q = (w, x, y, z)
+        # _rot inlined (once per sample): the rotation of the new attitude, for the next sample
+        self._R = (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                   2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                   2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
         self._rates = (wx, wy, wz)
-        self._acc = (axn, ayn, azn)
+        self._acc = (sx, sy, azn)
         self._s = (sx, sy, sz)
         sa = self._sacc
         sa[0] += sx * dt
         sa[1] += sy * dt
         sa[2] += sz * dt
         self._tacc += dt
-        self._push_history()
+        # _push_history inlined: the delayed-state history gets this sample
+        ht = self._hist_t
+        ht.append(t_us)
+        self._hist.append(((t_us - self._t0_us) * 1e-6, (p0, p1, p2), (v0, v1, v2), self._S1, self._S2))
+        if ht[0] < t_us - self._keep_us - 100_000 and len(ht) > 64:
+            self._trim_history()
         if t_us >= self._next_pred_us:
             self._next_pred_us += self._pred_us
             if self._next_pred_us <= t_us:
@@ -366,7 +378,7 @@ class Eskf(EskfAids, EskfRange):
             elif t_us >= self._fake_next_us:
                 self._fake_next_us = t_us + 100_000
                 self._fuse_fake_position()
-        if not _isfinite(p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + n0):
+        if not _isfinite(p0 + p1 + p2 + v0 + v1 + v2 + n0):
             self.divergences += 1
             self._restart()
 
@@ -392,13 +404,14 @@ class Eskf(EskfAids, EskfRange):
 
     # ------------------------------------------------------------------ history (delay compensation)
     def _push_history(self) -> None:
+        self._hist_t.append(self._t_us)
+        self._hist.append(((self._t_us - self._t0_us) * 1e-6, self.position, self.velocity, self._S1, self._S2))
+
+    def _trim_history(self) -> None:
         ht, h = self._hist_t, self._hist
-        ht.append(self._t_us)
-        h.append(((self._t_us - self._t0_us) * 1e-6, self.position, self.velocity, self._S1, self._S2))
-        if len(ht) > 64 and ht[0] < self._t_us - self._keep_us - 100_000:
-            k = bisect_left(ht, self._t_us - self._keep_us)
-            del ht[:k]
-            del h[:k]
+        k = bisect_left(ht, self._t_us - self._keep_us)
+        del ht[:k]
+        del h[:k]
 
     def _state_at(self, t_us: int) -> tuple[Vec3, Vec3]:
         """Corrected position and velocity at ``t_us`` (nearest stored sample at or after it)."""

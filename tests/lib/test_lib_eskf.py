@@ -264,6 +264,15 @@ def test_covariance_propagation_matches_numpy():
     assert np.array_equal(np.array(unpack(Pk)), P)  # the input is not modified
 
 
+def test_generated_propagation_is_current():
+    """``mavfc/lib/eskf_prop.py`` is what ``mavfc.lib.eskf_codegen`` writes (regenerate after changing F)."""
+    from pathlib import Path
+
+    import mavfc.lib.eskf_prop as gen
+    from mavfc.lib.eskf_codegen import source
+    assert Path(gen.__file__).read_text() == source()
+
+
 def test_packed_storage_round_trip_and_rows():
     """The packed upper triangle holds every entry of a symmetric matrix once; rows gather back."""
     from mavfc.lib.eskf_math import DIAG, N_PACKED, ROW, ROW_INDEX, get_diag
