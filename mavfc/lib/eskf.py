@@ -61,10 +61,6 @@ from __future__ import annotations
 import math
 from bisect import bisect_left
 from dataclasses import dataclass
-from itertools import combinations_with_replacement as _pairs
-from itertools import starmap as _starmap
-from operator import mul as _mul
-from operator import sub as _sub
 
 from mavfc.lib.eskf_aids import _P_MIN, EskfAids
 from mavfc.lib.eskf_math import (  # noqa: F401  (re-exported for tests and callers)
@@ -84,6 +80,7 @@ from mavfc.lib.eskf_math import (  # noqa: F401  (re-exported for tests and call
     unpack,
 )
 from mavfc.lib.eskf_math import N_STATES as _N
+from mavfc.lib.eskf_prop import downdate
 from mavfc.lib.eskf_range import EskfRange
 
 _G = 9.80665
@@ -460,13 +457,11 @@ class Eskf(EskfAids, EskfRange):
     def _update(self, ph: list[float], s: float, y: float) -> None:
         """Apply ``K = P H^T / S`` with innovation ``y``: covariance, then inject into the nominal state.
 
-        ``P -= (P H^T)(P H^T)^T / S`` as ``u u^T`` with ``u = P H^T / sqrt(S)``: on the packed
-        triangle that is one C-level pass over the products ``u_i u_j`` (i <= j), in the packed
-        order. The variances are floored at ``_P_MIN`` against rounding."""
+        ``P -= (P H^T)(P H^T)^T / S`` as ``u u^T`` with ``u = P H^T / sqrt(S)`` (exactly
+        symmetric), on the packed triangle, written out (:func:`mavfc.lib.eskf_prop.downdate`).
+        The variances are floored at ``_P_MIN`` against rounding."""
         inv = 1.0 / s
-        g = _sqrt(inv)
-        u = [x * g for x in ph]
-        Pk = list(map(_sub, self._Pk, _starmap(_mul, _pairs(u, 2))))
+        Pk = downdate(self._Pk, ph, _sqrt(inv))
         if min(get_diag(Pk)) < _P_MIN:
             for i in DIAG:
                 if Pk[i] < _P_MIN:

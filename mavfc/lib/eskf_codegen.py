@@ -20,6 +20,9 @@ Each sum runs in the order of the row-by-row comprehension form this replaced (`
 only the skipped (unneeded or mirrored) entries differ from it; ``tests/lib/test_lib_eskf.py``
 checks the result against numpy's ``F @ P @ F.T``.
 
+The measurement update's ``P - u u^T`` (:func:`downdate`) is written out the same way: 136
+products of locals, about twice as fast as the C-level ``map``/``starmap`` pass.
+
 Regenerate after changing F: ``python -m mavfc.lib.eskf_codegen > mavfc/lib/eskf_prop.py``
 (``tests/lib/test_lib_eskf.py`` checks the file is current)."""
 
@@ -101,6 +104,24 @@ def source() -> str:
             if a == b:
                 e += f" + q{a}"
             out.append(f"        {e},")
+    out.append("    ]")
+    out += [
+        "",
+        "",
+        "def downdate(Pk: list[float], ph: list[float], g: float) -> list[float]:",
+        '    """``P - u u^T`` with ``u = g ph`` (the measurement update: ``ph = P H^T``, ``g = 1 / sqrt(S)``):',
+        '    packed in, a new packed list out."""',
+        "    (",
+    ]
+    out += _wrap([_p(i, j) for i in range(N) for j in range(i, N)], "        ")
+    out.append("    ) = Pk")
+    out.append("    " + ", ".join(f"h{i}" for i in range(N)) + " = ph")
+    for i in range(0, N, 4):
+        out.append("    " + ", ".join(f"u{j}" for j in range(i, i + 4)) + " = "
+                   + ", ".join(f"h{j} * g" for j in range(i, i + 4)))
+    out.append("    return [")
+    for a in range(N):
+        out += _wrap([f"{_p(a, b)} - u{a} * u{b}" for b in range(a, N)], "        ")
     out.append("    ]")
     return "\n".join(out) + "\n"
 

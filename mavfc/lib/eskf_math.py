@@ -5,10 +5,10 @@ documented there.
 
 **Packed covariance.** P is symmetric, so only its upper triangle is stored: one flat list of 136
 floats, row by row (``(0,0) (0,1) .. (0,15) (1,1) .. (15,15)``). Why: the scalar measurement update
-``P -= u u^T`` is then one C-level pass, ``map(sub, P, starmap(mul, combinations_with_replacement(u,
-2)))`` (the pairs come out in exactly that order), over 136 entries instead of 16 Python list
-comprehensions over 256, about 2.7 times cheaper; and P is exactly symmetric by construction. A
-full row (what ``P H^T`` needs) is one ``itemgetter`` call (:data:`ROW`).
+``P -= u u^T`` then touches 136 entries instead of 256, written out as one expression list
+(:func:`mavfc.lib.eskf_prop.downdate`, about 4 times cheaper than the 16 list comprehensions over
+full rows), and P is exactly symmetric by construction. A full row (what ``P H^T`` needs) is one
+``itemgetter`` call (:data:`ROW`).
 
 **Propagation.** ``propagate_covariance`` (re-exported from the generated :mod:`mavfc.lib.eskf_prop`,
 see :mod:`mavfc.lib.eskf_codegen` for the maths) works on the packed form and returns a new one."""
