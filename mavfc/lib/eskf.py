@@ -151,6 +151,9 @@ class Eskf(EskfAids, EskfRange):
         self._gate2 = cfg.gate_sigma ** 2
         self._reset_us = int(cfg.reset_timeout_s * 1e6)
         self._noaid_us = int(cfg.noaid_timeout_s * 1e6)
+        # squared process-noise densities, for the covariance step (times T there)
+        self._noise2 = (cfg.accel_noise ** 2, cfg.accel_noise_z ** 2, cfg.gyro_noise ** 2, cfg.gyro_bias_noise ** 2,
+                        cfg.accel_bias_noise ** 2, cfg.baro_bias_noise ** 2)
 
     def reset(self) -> None:
         """Back to uninitialised (boot), counters cleared."""
@@ -386,15 +389,11 @@ class Eskf(EskfAids, EskfRange):
         inv = 1.0 / T
         sa = self._sacc
         s = (sa[0] * inv, sa[1] * inv, sa[2] * inv)
-        cfg = self.cfg
-        qv = cfg.accel_noise ** 2 * T
-        qvz = cfg.accel_noise_z ** 2 * T
-        qt = cfg.gyro_noise ** 2 * T
-        qg = cfg.gyro_bias_noise ** 2 * T
-        qa = cfg.accel_bias_noise ** 2 * T
-        qc = cfg.baro_bias_noise ** 2 * T
+        nv, nvz, nt, ng, na, nc = self._noise2
+        qv, qvz, qt, qg, qa, qc = nv * T, nvz * T, nt * T, ng * T, na * T, nc * T
         k = T * T / 3.0
-        self._Pk = propagate_covariance(self._Pk, T, s, self._R, [qv * k, qv * k, qvz * k, qv, qv, qvz, qt, qt, qt,
+        qpv = qv * k
+        self._Pk = propagate_covariance(self._Pk, T, s, self._R, [qpv, qpv, qvz * k, qv, qv, qvz, qt, qt, qt,
                                                               qg, qg, qg, qa, qa, qa, qc])
         self._sacc = [0.0, 0.0, 0.0]
         self._tacc = 0.0
