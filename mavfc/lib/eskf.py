@@ -26,13 +26,15 @@ form). Over an interval ``T`` with mean world specific force ``s = R f``::
     dtheta' = dtheta - T R dbg
     dbg, dba, dc: random walks
 
-The nominal state above runs every IMU sample (~2.6 us). The covariance is propagated at
+The nominal state above runs every IMU sample (~3.5 us). The covariance is propagated at
 ``pred_rate_hz`` (default 100 Hz, as EKF2 runs its filter at a lower rate than the IMU), ``P <- F
-P F^T + Q``, as two passes of a row operation that touches only rows 0-8 (the only rows of F that
-differ from I), written as list comprehensions. Everything is plain floats. numpy is measured
-faster for this 16x16 step (about 10 us against 35-74 us, ``tests/lib/test_lib_eskf.py::
-test_cost`` with ``-s``), but numpy is not a run-time dependency of mavfc (the Pi install), so
-the plain version is the one used; the test checks it against ``F @ P @ F.T``.
+P F^T + Q``. P is stored packed (its upper triangle, :mod:`mavfc.lib.eskf_math`), and the
+propagation is generated straight-line code (:mod:`mavfc.lib.eskf_codegen` writes
+:mod:`mavfc.lib.eskf_prop`) that computes only what differs from P: rows 0-8 of ``F P`` (the only
+rows of F that differ from I) and one triangle of the 0-8 block, ~460 multiply-adds. Everything is
+plain floats (numpy is not a run-time dependency of mavfc, the Pi install); it is also faster
+than numpy's ``F @ P @ F.T`` for this 16 x 16 step (``tests/lib/test_lib_eskf.py::test_cost``
+with ``-s`` prints both), and the test checks it against that.
 
 **Measurements** (scalar, sequential; sparse rows ``H`` as ``((index, value), ...)``):
 GPS position and velocity, GPS altitude (weighted low: it only steers the baro offset), baro

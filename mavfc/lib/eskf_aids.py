@@ -14,7 +14,7 @@ _isfinite = math.isfinite
 _P_MIN = 1e-14
 # Baro and magnetometer samples (50 Hz) are averaged over this long and fused once with the
 # variance divided by their number, as EKF2 down-samples its aids to the filter rate: the same
-# information for a fifth of the updates (each scalar update costs ~25 us).
+# information for a fifth of the updates (each scalar update costs ~8 us; ~25 us before the packed P).
 _AID_AVG_US = 80_000
 _ORIGIN_VAR = 0.01 ** 2  # m^2: horizontal position variance at the first fix (the origin, up to its noise)
 
