@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 
-from mavfc.lib.eskf_math import DIAG, ROW_INDEX, Vec3, _euler, _mag_heading, _q_from_euler, _rot, _wrap
+from mavfc.lib.eskf_math import DIAG, ROW_INDEX, Vec3, _euler, _rot, _wrap
 from mavfc.lib.eskf_math import N_STATES as _N
 
 _isfinite = math.isfinite
@@ -167,20 +167,27 @@ class EskfAids:
     def fuse_mag_heading(self, mag_frd: Vec3, decl_rad: float = 0.0) -> None:
         """Heading from one magnetometer sample (any unit), tilt-compensated with the current
         attitude; ``decl_rad`` turns magnetic into true north."""
-        if self._t_us < 0 or not _isfinite(mag_frd[0] + mag_frd[1] + mag_frd[2]):
+        mx, my, mz = mag_frd
+        if self._t_us < 0 or not _isfinite(mx + my + mz):
             return
-        roll, pitch, yaw = _euler(self._q)
-        yaw_m = _mag_heading(_q_from_euler(roll, pitch, 0.0), mag_frd)
-        if yaw_m is None:
+        # The tilt-compensated heading minus the filter's yaw, ``yaw_m - yaw`` (yaw_m: the field
+        # levelled by the current roll and pitch, atan2(-h_y, h_x)), is simply minus the direction
+        # of the field rotated into the world frame by the current attitude: the levelled field is
+        # that world field turned by -yaw. So no Euler angles: one rotation and one atan2.
+        R = self._R
+        wx = R[0] * mx + R[1] * my + R[2] * mz
+        wy = R[3] * mx + R[4] * my + R[5] * mz
+        if wx == 0.0 and wy == 0.0:
             return
+        y = _wrap(math.atan2(-wy, wx) + decl_rad)
         if not self._yaw_aligned:  # aligned before the first magnetometer sample: take its heading
-            self._yaw_reset(_wrap(yaw_m + decl_rad - yaw), self.cfg.heading_noise_rad ** 2)
+            self._yaw_reset(y, self.cfg.heading_noise_rad ** 2)
             return
         acc = self._mag_acc  # [n, sum y, first call time]: averaged over _AID_AVG_US
         if acc[0] == 0:
             acc[2] = self._t_us
         acc[0] += 1
-        acc[1] += _wrap(yaw_m + decl_rad - yaw)
+        acc[1] += y
         if self._t_us - acc[2] < _AID_AVG_US:
             return
         n = acc[0]
