@@ -468,11 +468,16 @@ class Eskf(EskfAids, EskfRange):
                 if Pk[i] < _P_MIN:
                     Pk[i] = _P_MIN
         self._Pk = Pk
-        k = y * inv
-        self._inject([k * x for x in ph])
+        self._inject(ph, y * inv)
 
-    def _inject(self, dx: list[float]) -> None:
+    def _inject(self, dx: list[float], k: float = 1.0) -> None:
+        """Add the error-state correction ``k dx`` to the nominal state (``_update`` passes ``P H^T``
+        and ``y / S``, so the gain vector is never built)."""
         d0, d1, d2, e0, e1, e2, ex, ey, ez, g0, g1, g2, a0, a1, a2, dc = dx
+        if k != 1.0:
+            d0, d1, d2, e0, e1, e2 = k * d0, k * d1, k * d2, k * e0, k * e1, k * e2
+            ex, ey, ez, g0, g1, g2 = k * ex, k * ey, k * ez, k * g0, k * g1, k * g2
+            a0, a1, a2, dc = k * a0, k * a1, k * a2, k * dc
         p, v = self._p, self._v
         p[0] += d0
         p[1] += d1
