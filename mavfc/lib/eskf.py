@@ -497,8 +497,11 @@ class Eskf(EskfAids, EskfRange):
             n2 = q2 - hx * q3 + hy * q0 + hz * q1
             n3 = q3 + hx * q2 - hy * q1 + hz * q0
             inv = 1.0 / _sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
-            self._q = (n0 * inv, n1 * inv, n2 * inv, n3 * inv)
-            self._R = _rot(self._q)
+            w, x, y, z = n0 * inv, n1 * inv, n2 * inv, n3 * inv
+            self._q = (w, x, y, z)
+            self._R = (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),  # _rot inlined
+                       2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                       2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
         bg, ba = self._bg, self._ba
         bg[0] += g0
         bg[1] += g1
