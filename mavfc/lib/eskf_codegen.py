@@ -16,9 +16,10 @@ The maths, with F of :mod:`mavfc.lib.eskf` (identity except rows 0-8)::
                     = P[i][j]                     9 <= i <= j
     plus qdiag on the diagonal.
 
-Each sum runs in the order of the row-by-row comprehension form this replaced (``F (F P)^T``), so
-only the skipped (unneeded or mirrored) entries differ from it; ``tests/lib/test_lib_eskf.py``
-checks the result against numpy's ``F @ P @ F.T``.
+Each entry is computed with the operations, in the order, that the row-by-row form this replaced
+(``F (F P)^T`` by list comprehensions) used for that entry's lower-triangle copy; its upper
+triangle, which differed by rounding, is now the mirror. ``tests/lib/test_lib_eskf.py`` checks
+the result against numpy's ``F @ P @ F.T``.
 
 The measurement update's ``P - u u^T`` (:func:`downdate`) is written out the same way: 136
 products of locals, about twice as fast as the C-level ``map``/``starmap`` pass.
