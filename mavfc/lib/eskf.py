@@ -26,13 +26,15 @@ form). Over an interval ``T`` with mean world specific force ``s = R f``::
     dtheta' = dtheta - T R dbg
     dbg, dba, dc: random walks
 
-The nominal state above runs every IMU sample (~2.6 us). The covariance is propagated at
+The nominal state above runs every IMU sample (~3.5 us). The covariance is propagated at
 ``pred_rate_hz`` (default 100 Hz, as EKF2 runs its filter at a lower rate than the IMU), ``P <- F
-P F^T + Q``, as two passes of a row operation that touches only rows 0-8 (the only rows of F that
-differ from I), written as list comprehensions. Everything is plain floats. numpy is measured
-faster for this 16x16 step (about 10 us against 35-74 us, ``tests/lib/test_lib_eskf.py::
-test_cost`` with ``-s``), but numpy is not a run-time dependency of mavfc (the Pi install), so
-the plain version is the one used; the test checks it against ``F @ P @ F.T``.
+P F^T + Q``. P is stored packed (its upper triangle, :mod:`mavfc.lib.eskf_math`), and the
+propagation is generated straight-line code (:mod:`mavfc.lib.eskf_codegen` writes
+:mod:`mavfc.lib.eskf_prop`) that computes only what differs from P: rows 0-8 of ``F P`` (the only
+rows of F that differ from I) and one triangle of the 0-8 block, ~460 multiply-adds. Everything is
+plain floats (numpy is not a run-time dependency of mavfc, the Pi install); it is also faster
+than numpy's ``F @ P @ F.T`` for this 16 x 16 step (``tests/lib/test_lib_eskf.py::test_cost``
+with ``-s`` prints both), and the test checks it against that.
 
 **Measurements** (scalar, sequential; sparse rows ``H`` as ``((index, value), ...)``):
 GPS position and velocity, GPS altitude (weighted low: it only steers the baro offset), baro
@@ -63,18 +65,24 @@ from bisect import bisect_left
 from dataclasses import dataclass
 
 from mavfc.lib.eskf_aids import _P_MIN, EskfAids
-from mavfc.lib.eskf_math import N_STATES as _N
 from mavfc.lib.eskf_math import (  # noqa: F401  (re-exported for tests and callers)
+    DIAG,
+    ROW,
     Quat,
     Vec3,
+    _diag_packed,
     _euler,
-    _eye_diag,
     _mag_heading,
     _q_from_euler,
     _rot,
     _wrap,
+    get_diag,
+    pack,
     propagate_covariance,
+    unpack,
 )
+from mavfc.lib.eskf_math import N_STATES as _N
+from mavfc.lib.eskf_prop import downdate
 from mavfc.lib.eskf_range import EskfRange
 
 _G = 9.80665
@@ -145,6 +153,9 @@ class Eskf(EskfAids, EskfRange):
         self._gate2 = cfg.gate_sigma ** 2
         self._reset_us = int(cfg.reset_timeout_s * 1e6)
         self._noaid_us = int(cfg.noaid_timeout_s * 1e6)
+        # squared process-noise densities, for the covariance step (times T there)
+        self._noise2 = (cfg.accel_noise ** 2, cfg.accel_noise_z ** 2, cfg.gyro_noise ** 2, cfg.gyro_bias_noise ** 2,
+                        cfg.accel_bias_noise ** 2, cfg.baro_bias_noise ** 2)
 
     def reset(self) -> None:
         """Back to uninitialised (boot), counters cleared."""
@@ -171,8 +182,10 @@ class Eskf(EskfAids, EskfRange):
         self._sacc = [0.0, 0.0, 0.0]  # sum of s * dt since the last covariance step
         self._tacc = 0.0
         self._next_pred_us = 0
-        self.P = _eye_diag([_INIT_POS ** 2] * 3 + [_INIT_VEL ** 2] * 3 + [_INIT_TILT ** 2] * 2 + [_INIT_YAW ** 2]
-                           + [self.cfg.gyro_bias_init ** 2] * 3 + [self.cfg.accel_bias_init ** 2] * 3 + [1.0])
+        # the covariance, packed (upper triangle, see mavfc.lib.eskf_math): ``P`` gives the full matrix
+        self._Pk = _diag_packed([_INIT_POS ** 2] * 3 + [_INIT_VEL ** 2] * 3 + [_INIT_TILT ** 2] * 2
+                                + [_INIT_YAW ** 2] + [self.cfg.gyro_bias_init ** 2] * 3
+                                + [self.cfg.accel_bias_init ** 2] * 3 + [1.0])
         self._S1: Vec3 = (0.0, 0.0, 0.0)
         self._S2: Vec3 = (0.0, 0.0, 0.0)
         self._hist_t: list[int] = []
@@ -248,14 +261,25 @@ class Eskf(EskfAids, EskfRange):
     @property
     def eph_m(self) -> float:
         """1-sigma horizontal position accuracy, PX4's ``eph`` (the larger horizontal axis)."""
-        return math.sqrt(max(self.P[0][0], self.P[1][1]))
+        Pk = self._Pk
+        return math.sqrt(max(Pk[DIAG[0]], Pk[DIAG[1]]))
 
     @property
     def epv_m(self) -> float:
-        return math.sqrt(self.P[2][2])
+        return math.sqrt(self._Pk[DIAG[2]])
 
     def variances(self) -> list[float]:
-        return [self.P[i][i] for i in range(_N)]
+        return list(get_diag(self._Pk))
+
+    @property
+    def P(self) -> tuple[tuple[float, ...], ...]:
+        """The covariance as a full 16 x 16 matrix (a read-only copy: the filter keeps it packed)."""
+        Pk = self._Pk
+        return tuple(r(Pk) for r in ROW)
+
+    def set_variance(self, i: int, var: float) -> None:
+        """Set the variance of state ``i`` (its correlations kept), e.g. a prior before the start."""
+        self._Pk[DIAG[i]] = var
 
     # ------------------------------------------------------------------ prediction
     def align(self, accel: Vec3, mag: Vec3 | None = None, mag_decl_rad: float = 0.0) -> bool:
@@ -271,7 +295,7 @@ class Eskf(EskfAids, EskfRange):
             yaw_m = _mag_heading(_q_from_euler(roll, pitch, 0.0), mag)
             if yaw_m is not None:
                 yaw = yaw_m + mag_decl_rad
-                self.P[8][8] = 0.05 ** 2
+                self._Pk[DIAG[8]] = 0.05 ** 2
                 self._yaw_aligned = True
         self._q = _q_from_euler(roll, pitch, yaw)
         self._R = _rot(self._q)
@@ -301,19 +325,22 @@ class Eskf(EskfAids, EskfRange):
         bg, ba = self._bg, self._ba
         wx, wy, wz = gx - bg[0], gy - bg[1], gz - bg[2]
         fx, fy, fz = ax - ba[0], ay - ba[1], az - ba[2]
-        R = self._R
-        sx = R[0] * fx + R[1] * fy + R[2] * fz
-        sy = R[3] * fx + R[4] * fy + R[5] * fz
-        sz = R[6] * fx + R[7] * fy + R[8] * fz
-        axn, ayn, azn = sx, sy, sz + _G
+        R0, R1, R2, R3, R4, R5, R6, R7, R8 = self._R
+        sx = R0 * fx + R1 * fy + R2 * fz
+        sy = R3 * fx + R4 * fy + R5 * fz
+        sz = R6 * fx + R7 * fy + R8 * fz
+        azn = sz + _G
         p, v = self._p, self._v
+        v0, v1, v2 = v
         h2 = 0.5 * dt * dt
-        p[0] += v[0] * dt + axn * h2
-        p[1] += v[1] * dt + ayn * h2
-        p[2] += v[2] * dt + azn * h2
-        v[0] += axn * dt
-        v[1] += ayn * dt
-        v[2] += azn * dt
+        p0 = p[0] + (v0 * dt + sx * h2)
+        p1 = p[1] + (v1 * dt + sy * h2)
+        p2 = p[2] + (v2 * dt + azn * h2)
+        p[0], p[1], p[2] = p0, p1, p2
+        v0 += sx * dt
+        v1 += sy * dt
+        v2 += azn * dt
+        v[0], v[1], v[2] = v0, v1, v2
         # q <- q (x) Exp(w dt), second-order accurate for the small rotations of one sample
         hx, hy, hz = 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt
         c = 1.0 - 0.5 * (hx * hx + hy * hy + hz * hz)
@@ -323,17 +350,26 @@ class Eskf(EskfAids, EskfRange):
         n2 = q0 * hy - q1 * hz + q2 * c + q3 * hx
         n3 = q0 * hz + q1 * hy - q2 * hx + q3 * c
         inv = 1.0 / _sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
-        self._q = (n0 * inv, n1 * inv, n2 * inv, n3 * inv)
-        self._R = _rot(self._q)
+        w, x, y, z = n0 * inv, n1 * inv, n2 * inv, n3 * inv
+        self._q = (w, x, y, z)
+        # _rot inlined (once per sample): the rotation of the new attitude, for the next sample
+        self._R = (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
+                   2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                   2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
         self._rates = (wx, wy, wz)
-        self._acc = (axn, ayn, azn)
+        self._acc = (sx, sy, azn)
         self._s = (sx, sy, sz)
         sa = self._sacc
         sa[0] += sx * dt
         sa[1] += sy * dt
         sa[2] += sz * dt
         self._tacc += dt
-        self._push_history()
+        # _push_history inlined: the delayed-state history gets this sample
+        ht = self._hist_t
+        ht.append(t_us)
+        self._hist.append(((t_us - self._t0_us) * 1e-6, (p0, p1, p2), (v0, v1, v2), self._S1, self._S2))
+        if ht[0] < t_us - self._keep_us - 100_000 and len(ht) > 64:
+            self._trim_history()
         if t_us >= self._next_pred_us:
             self._next_pred_us += self._pred_us
             if self._next_pred_us <= t_us:
@@ -344,7 +380,7 @@ class Eskf(EskfAids, EskfRange):
             elif t_us >= self._fake_next_us:
                 self._fake_next_us = t_us + 100_000
                 self._fuse_fake_position()
-        if not _isfinite(p[0] + p[1] + p[2] + v[0] + v[1] + v[2] + n0):
+        if not _isfinite(p0 + p1 + p2 + v0 + v1 + v2 + n0):
             self.divergences += 1
             self._restart()
 
@@ -355,28 +391,25 @@ class Eskf(EskfAids, EskfRange):
         inv = 1.0 / T
         sa = self._sacc
         s = (sa[0] * inv, sa[1] * inv, sa[2] * inv)
-        cfg = self.cfg
-        qv = cfg.accel_noise ** 2 * T
-        qvz = cfg.accel_noise_z ** 2 * T
-        qt = cfg.gyro_noise ** 2 * T
-        qg = cfg.gyro_bias_noise ** 2 * T
-        qa = cfg.accel_bias_noise ** 2 * T
-        qc = cfg.baro_bias_noise ** 2 * T
+        nv, nvz, nt, ng, na, nc = self._noise2
+        qv, qvz, qt, qg, qa, qc = nv * T, nvz * T, nt * T, ng * T, na * T, nc * T
         k = T * T / 3.0
-        self.P = propagate_covariance(self.P, T, s, self._R, [qv * k, qv * k, qvz * k, qv, qv, qvz, qt, qt, qt,
+        qpv = qv * k
+        self._Pk = propagate_covariance(self._Pk, T, s, self._R, [qpv, qpv, qvz * k, qv, qv, qvz, qt, qt, qt,
                                                               qg, qg, qg, qa, qa, qa, qc])
         self._sacc = [0.0, 0.0, 0.0]
         self._tacc = 0.0
 
     # ------------------------------------------------------------------ history (delay compensation)
     def _push_history(self) -> None:
+        self._hist_t.append(self._t_us)
+        self._hist.append(((self._t_us - self._t0_us) * 1e-6, self.position, self.velocity, self._S1, self._S2))
+
+    def _trim_history(self) -> None:
         ht, h = self._hist_t, self._hist
-        ht.append(self._t_us)
-        h.append(((self._t_us - self._t0_us) * 1e-6, self.position, self.velocity, self._S1, self._S2))
-        if len(ht) > 64 and ht[0] < self._t_us - self._keep_us - 100_000:
-            k = bisect_left(ht, self._t_us - self._keep_us)
-            del ht[:k]
-            del h[:k]
+        k = bisect_left(ht, self._t_us - self._keep_us)
+        del ht[:k]
+        del h[:k]
 
     def _state_at(self, t_us: int) -> tuple[Vec3, Vec3]:
         """Corrected position and velocity at ``t_us`` (nearest stored sample at or after it)."""
@@ -395,41 +428,67 @@ class Eskf(EskfAids, EskfRange):
 
     # ------------------------------------------------------------------ the update
     def _innov(self, H: tuple[tuple[int, float], ...], r: float) -> tuple[list[float], float]:
-        P = self.P
-        if len(H) == 1:
+        """``P H^T`` and ``S = H P H^T + r`` for a sparse row (rows of P gathered from the packed
+        form; the sums in the same order as ever)."""
+        Pk = self._Pk
+        n = len(H)
+        if n == 1:
             i, h = H[0]
-            ph = [h * x for x in P[i]]
+            row = ROW[i](Pk)
+            ph = list(row) if h == 1.0 else [h * x for x in row]
+            return ph, h * ph[i] + r
+        if n == 2:
+            (i, h), (j, g) = H
+            ph = [h * a + g * b for a, b in zip(ROW[i](Pk), ROW[j](Pk))]
+            return ph, h * ph[i] + g * ph[j] + r
+        if n == 3:
+            (i, h), (j, g), (k, f) = H
+            ph = [h * a + g * b + f * c for a, b, c in zip(ROW[i](Pk), ROW[j](Pk), ROW[k](Pk))]
+            return ph, h * ph[i] + g * ph[j] + f * ph[k] + r
+        if n == 6:  # a delayed velocity row (_vel_row)
+            (i0, h0), (i1, h1), (i2, h2), (i3, h3), (i4, h4), (i5, h5) = H
+            ph = [h0 * a + h1 * b + h2 * c + h3 * d + h4 * e + h5 * f for a, b, c, d, e, f in
+                  zip(ROW[i0](Pk), ROW[i1](Pk), ROW[i2](Pk), ROW[i3](Pk), ROW[i4](Pk), ROW[i5](Pk))]
         else:
             ph = [0.0] * _N
             for i, h in H:
-                ph = [a + h * b for a, b in zip(ph, P[i])]
+                ph = [a + h * b for a, b in zip(ph, ROW[i](Pk))]
         return ph, sum(h * ph[i] for i, h in H) + r
 
     def _update(self, ph: list[float], s: float, y: float) -> None:
-        """Apply ``K = P H^T / S`` with innovation ``y``: covariance, then inject into the nominal state."""
-        inv = 1.0 / s
-        P = self.P
-        for i in range(_N):
-            k = ph[i] * inv
-            if k:
-                P[i] = [a - k * b for a, b in zip(P[i], ph)]
-        for i in range(_N):
-            if P[i][i] < _P_MIN:
-                P[i][i] = _P_MIN
-        k = y * inv
-        self._inject([k * x for x in ph])
+        """Apply ``K = P H^T / S`` with innovation ``y``: covariance, then inject into the nominal state.
 
-    def _inject(self, dx: list[float]) -> None:
+        ``P -= (P H^T)(P H^T)^T / S`` as ``u u^T`` with ``u = P H^T / sqrt(S)`` (exactly
+        symmetric), on the packed triangle, written out (:func:`mavfc.lib.eskf_prop.downdate`).
+        The variances are floored at ``_P_MIN`` against rounding."""
+        inv = 1.0 / s
+        Pk = downdate(self._Pk, ph, _sqrt(inv))
+        if min(get_diag(Pk)) < _P_MIN:
+            for i in DIAG:
+                if Pk[i] < _P_MIN:
+                    Pk[i] = _P_MIN
+        self._Pk = Pk
+        self._inject(ph, y * inv)
+
+    def _inject(self, dx: list[float], k: float = 1.0) -> None:
+        """Add the error-state correction ``k dx`` to the nominal state (``_update`` passes ``P H^T``
+        and ``y / S``, so the gain vector is never built)."""
+        d0, d1, d2, e0, e1, e2, ex, ey, ez, g0, g1, g2, a0, a1, a2, dc = dx
+        if k != 1.0:
+            d0, d1, d2, e0, e1, e2 = k * d0, k * d1, k * d2, k * e0, k * e1, k * e2
+            ex, ey, ez, g0, g1, g2 = k * ex, k * ey, k * ez, k * g0, k * g1, k * g2
+            a0, a1, a2, dc = k * a0, k * a1, k * a2, k * dc
         p, v = self._p, self._v
-        dp, dv = dx[0:3], dx[3:6]
-        for i in range(3):
-            p[i] += dp[i]
-            v[i] += dv[i]
+        p[0] += d0
+        p[1] += d1
+        p[2] += d2
+        v[0] += e0
+        v[1] += e1
+        v[2] += e2
         ts = (self._t_us - self._t0_us) * 1e-6
         S1, S2 = self._S1, self._S2
-        self._S1 = (S1[0] + dp[0] - ts * dv[0], S1[1] + dp[1] - ts * dv[1], S1[2] + dp[2] - ts * dv[2])
-        self._S2 = (S2[0] + dv[0], S2[1] + dv[1], S2[2] + dv[2])
-        ex, ey, ez = dx[6], dx[7], dx[8]
+        self._S1 = (S1[0] + d0 - ts * e0, S1[1] + d1 - ts * e1, S1[2] + d2 - ts * e2)
+        self._S2 = (S2[0] + e0, S2[1] + e1, S2[2] + e2)
         if ex or ey or ez:  # q <- Exp(dtheta) (x) q (world-frame error)
             q0, q1, q2, q3 = self._q
             hx, hy, hz = 0.5 * ex, 0.5 * ey, 0.5 * ez
@@ -438,13 +497,19 @@ class Eskf(EskfAids, EskfRange):
             n2 = q2 - hx * q3 + hy * q0 + hz * q1
             n3 = q3 + hx * q2 - hy * q1 + hz * q0
             inv = 1.0 / _sqrt(n0 * n0 + n1 * n1 + n2 * n2 + n3 * n3)
-            self._q = (n0 * inv, n1 * inv, n2 * inv, n3 * inv)
-            self._R = _rot(self._q)
+            w, x, y, z = n0 * inv, n1 * inv, n2 * inv, n3 * inv
+            self._q = (w, x, y, z)
+            self._R = (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),  # _rot inlined
+                       2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+                       2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y))
         bg, ba = self._bg, self._ba
-        for i in range(3):
-            bg[i] += dx[9 + i]
-            ba[i] += dx[12 + i]
-        self._c += dx[15]
+        bg[0] += g0
+        bg[1] += g1
+        bg[2] += g2
+        ba[0] += a0
+        ba[1] += a1
+        ba[2] += a2
+        self._c += dc
 
     def _scalar(self, H: tuple[tuple[int, float], ...], r: float, y: float) -> bool:
         ph, s = self._innov(H, r)
