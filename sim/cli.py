@@ -66,7 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     b.add_argument("--repeats", type=int, default=3,
                    help="rounds of the loop part (median judged, range reported; the machine is noisy)")
     b.add_argument("--only", action="append",
-                   choices=["loop", "kernels", "drivers", "logger", "hil", "transfer", "abuse"],
+                   choices=["loop", "kernels", "eskf", "drivers", "logger", "hil", "transfer", "abuse"],
                    default=None,
                    help="run only these parts (repeatable; default: all)")
     b.set_defaults(func=cmd_bench)
@@ -196,7 +196,7 @@ def _cmd_sweep(args: argparse.Namespace, names: list[str], seeds: list[int], opt
 def cmd_bench(args: argparse.Namespace) -> int:
     from .sil_bench import run_bench
 
-    parts = set(args.only or ["loop", "kernels", "drivers", "logger", "hil", "transfer", "abuse"])
+    parts = set(args.only or ["loop", "kernels", "eskf", "drivers", "logger", "hil", "transfer", "abuse"])
     res: dict[str, object] = {}
     if "loop" in parts:
         res.update(run_bench(seconds=args.seconds, ticks=args.ticks, repeats=args.repeats))
@@ -224,6 +224,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         from .abuse_bench import abuse_bench
 
         res["abuse"] = abuse_bench()
+    if "eskf" in parts:
+        from .eskf_bench import eskf_bench
+
+        res["eskf"] = eskf_bench()
     if args.json:
         print(json.dumps(res, indent=1))
         return 0
@@ -252,6 +256,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
             print(f"SIL real-time factor, {r['rate_hz']} Hz control / {r['physics_hz']} Hz physics, "
                   f"{r['sim_s']:.0f} s hover, full stack, no truth: {r['rtf']:.1f}x ({rng(r, 'rtf', '.1f')}) "
                   f"-- {verdict(r, 'x')}; on CPU time {r['rtf_cpu']:.1f}x ({rng(r, 'rtf_cpu', '.1f')})")
+    if "eskf" in res:
+        e = res["eskf"]
+        lo, hi = e["us_per_tick_range"]
+        print(f"ESKF per IMU sample, replaying a recorded {e['sim_s']:g} s SIL flight: {e['us_per_tick']:.1f} us CPU "
+              f"(range {lo:.1f}-{hi:.1f} over {e['repeats']} rounds)")
     if "kernels_us" in res:
         print("maths kernels, cost per call (best of 5 batches):")
         for name, us in res["kernels_us"].items():
