@@ -66,7 +66,11 @@ _ALGOS = tuple(ESTIMATORS)
 # Shared with the AHRS (same meaning, and the simulator sets the site's declination by this name).
 _SHARED = {p.name: p for p in AhrsModule.PARAMS if p.name in ("ATT_MAG_EN", "ATT_MAG_DECL")}
 _MAG_WAIT_US = 200_000
-_ACC_MAX = ACCEL.max_abs
+# A reading at the chip's full scale (16 g; the sensor checks' limit is 1 % inside it) is a clipped
+# true reading and is used as it is: a hard touchdown's deceleration clips for a sample or two, and
+# replacing it by the unaccelerated value made the height sink through the ground after landing (up
+# to 0.3 m on seed 0). Beyond the full scale no chip can read: that is garbage.
+_ACC_MAX = ACCEL.max_abs / 0.99 * 1.001
 _ACC_FALLBACK_NOISE = 2.0  # m/s^2/rtHz: EKF2_ACC_NOISE's maximum
 
 
@@ -241,7 +245,7 @@ class EkfModule(Module):
             est.configure(self._cfg_no_accel if accel_failed else self._cfg)
         if accel_failed or not (
                 -_ACC_MAX < ax < _ACC_MAX and -_ACC_MAX < ay < _ACC_MAX and -_ACC_MAX < az < _ACC_MAX):
-            # failed, or this sample beyond the chip's range (garbage before the monitor has seen enough of it)
+            # failed, or this sample beyond the chip's full scale (garbage before the monitor has seen enough of it)
             r, b = _rot(est.q), est.accel_bias  # hover: R f = (0, 0, -g), plus the bias predict removes
             accel = (b[0] - _G * r[6], b[1] - _G * r[7], b[2] - _G * r[8])
         est.predict(t, imu.gyro_frd_rad_s, accel)
