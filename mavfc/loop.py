@@ -38,6 +38,7 @@ from mavfc.params import PROFILES, ParamRegistry
 
 WINDOW_US = 1_000_000  # achieved rates and mean times are over windows of this much autopilot time
 SAMPLE_EVERY = 64  # time the triggered modules on one tick in this many (0: never)
+_NEVER = 1 << 62  # next_us of a module with no period (rate 0): never due
 
 
 class ModuleLoopStats(NamedTuple):
@@ -91,7 +92,7 @@ class _Scheduled:
         self.module = module
         self.run: Callable[[], None] = module.run
         self.period_us = 0
-        self.next_us = 0
+        self.next_us = _NEVER  # no period yet (Autopilot._update_periods sets both)
         self.budget_ns = 1 << 62
         self.runs = self.ns = self.max_ns = self.overruns = self.skipped = self.self_n = self.self_ns = 0
         self.snap = (0, 0, 0, 0)  # runs, ns, self_n, self_ns at the start of the current window
@@ -251,12 +252,13 @@ class Autopilot:
             period = int(round(1e6 / hz)) if hz > 0 and math.isfinite(hz) else 0
             if period != s.period_us:
                 s.period_us = period
-                s.next_us = now
+                s.next_us = now if period else _NEVER  # never due: tick() compares next_us alone
                 s.budget_ns = period * 1000 if period else 1 << 62
 
     # ------------------------------------------------------------------ running
     def tick(self) -> None:
-        """Run every scheduled module that is due (in declaration order)."""
+        """Run every scheduled module that is due (in declaration order). A module without a
+        period has ``next_us`` = ``_NEVER``, so one comparison per module decides."""
         now = self.clock.now_us()
         self.ticks += 1
         if now >= self._window_end_us:
@@ -266,12 +268,13 @@ class Autopilot:
             self._sampled_tick(now)
             return
         for s in self._scheduled:
-            if s.period_us and now >= s.next_us:
+            if now >= s.next_us:
                 s.run()
-                s.next_us += s.period_us
-                if s.next_us <= now:  # fell behind by more than a period: skip, do not burst
-                    s.skipped += (now - s.next_us) // s.period_us + 1
-                    s.next_us = now + s.period_us
+                nxt = s.next_us + s.period_us  # read after run(): a parameter change may reset both
+                if nxt <= now and s.period_us:  # fell behind by more than a period: skip, do not burst
+                    s.skipped += (now - nxt) // s.period_us + 1
+                    nxt = now + s.period_us
+                s.next_us = nxt
 
     @property
     def sample_every(self) -> int:
@@ -294,16 +297,17 @@ class Autopilot:
         clock_ns = time.perf_counter_ns
         try:
             for s in self._scheduled:
-                if s.period_us and now >= s.next_us:
+                if now >= s.next_us:
                     self._child_ns = 0
                     t0 = clock_ns()
                     s.run()
                     s.self_ns += clock_ns() - t0 - self._child_ns
                     s.self_n += 1
-                    s.next_us += s.period_us
-                    if s.next_us <= now:
-                        s.skipped += (now - s.next_us) // s.period_us + 1
-                        s.next_us = now + s.period_us
+                    nxt = s.next_us + s.period_us
+                    if nxt <= now and s.period_us:
+                        s.skipped += (now - nxt) // s.period_us + 1
+                        nxt = now + s.period_us
+                    s.next_us = nxt
         finally:
             for name, cbs in plain.items():
                 bus.swap_triggers(name, cbs)

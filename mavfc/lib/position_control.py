@@ -389,7 +389,7 @@ class CascadePositionControl(_PositionControlBase):
               "velocity-controlled modes)"),
     )
     __slots__ = ("_kp_xy", "_kpv_xy", "_kiv_xy", "_kdv_xy", "_vmax_xy", "_ix", "_iy", "_prev_v",
-                 "_acc_f", "_d_cutoff_hz", "_vel_sp_out")
+                 "_acc_f", "_d_cutoff_hz", "_vel_sp_out", "_alpha_dt", "_alpha")
 
     def __init__(self) -> None:
         super().__init__()
@@ -401,6 +401,8 @@ class CascadePositionControl(_PositionControlBase):
         self._acc_f: tuple[float, float] = (0.0, 0.0)
         self._d_cutoff_hz = 5.0
         self._vel_sp_out: tuple[float, float] = (0.0, 0.0)
+        self._alpha_dt = math.nan  # the D low-pass gain for this dt (the loop's period, as a rule) ...
+        self._alpha = 0.0  # ... at the cutoff then: an exp() per call saved
 
     def configure(self, params: ParamGetter) -> None:
         self.set_position_gains(params("MPC_XY_P"))
@@ -420,6 +422,7 @@ class CascadePositionControl(_PositionControlBase):
         """Low-pass on the differentiated velocity (used when no ``acc`` is given); 0 = off."""
         hz = float(hz)
         self._d_cutoff_hz = hz if 0.0 < hz < _INF else 0.0
+        self._alpha_dt = math.nan  # the cached gain was for the old cutoff
 
     @property
     def integrator(self) -> tuple[float, float]:
@@ -465,7 +468,10 @@ class CascadePositionControl(_PositionControlBase):
             rx = (vx - pvx) / dt
             ry = (vy - pvy) / dt
             if self._d_cutoff_hz > 0.0:
-                al = 1.0 - math.exp(-2.0 * math.pi * self._d_cutoff_hz * dt)
+                if dt != self._alpha_dt:
+                    self._alpha = 1.0 - math.exp(-2.0 * math.pi * self._d_cutoff_hz * dt)
+                    self._alpha_dt = dt
+                al = self._alpha
                 fax, fay = self._acc_f
                 ax = fax + al * (rx - fax)
                 ay = fay + al * (ry - fay)

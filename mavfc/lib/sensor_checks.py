@@ -39,6 +39,8 @@ STALE = "STALE"
 ERR_DENSITY = "ERR DNST"
 INCONSISTENT = "INCONSISTENT"
 
+_INF = math.inf
+
 EARTH_FIELD_GAUSS = 0.45  # EKF2's average Earth field strength, used without a world magnetic model
 EARTH_FIELD_GATE_GAUSS = 0.40
 
@@ -94,10 +96,17 @@ class SensorCheck:
         self._last_t = t_sample_us
         cfg = self.cfg
         bad = self.implausible(values)
-        if not bad and self._last is not None and cfg.jump_max < math.inf and all(map(math.isfinite, self._last)):
-            jump = max(abs(a - b) for a, b in zip(values, self._last))
-            if jump > cfg.jump_max:
-                bad = f"jump {jump:.1f}"
+        last = self._last
+        if not bad and last is not None and cfg.jump_max < _INF:
+            if len(values) == 1 and len(last) == 1:  # the baro's altitude: the max below, of one value
+                if math.isfinite(last[0]):
+                    jump = abs(values[0] - last[0])
+                    if jump > cfg.jump_max:
+                        bad = f"jump {jump:.1f}"
+            elif all(map(math.isfinite, last)):
+                jump = max(abs(a - b) for a, b in zip(values, last))
+                if jump > cfg.jump_max:
+                    bad = f"jump {jump:.1f}"
         if values == self._last:
             self._equal += 1
         elif self._last is not None:
@@ -114,6 +123,14 @@ class SensorCheck:
     def implausible(self, values: tuple[float, ...]) -> str:
         """Why one sample cannot be true ("" when it can)."""
         cfg = self.cfg
+        mx = cfg.max_abs
+        if mx < _INF and cfg.norm_max == _INF:
+            # the usual sample, in one comparison per value: within a finite range is finite too
+            for v in values:
+                if not -mx <= v <= mx:
+                    break
+            else:
+                return ""
         for v in values:
             if not math.isfinite(v):
                 return "not finite"

@@ -32,6 +32,7 @@ from mavfc.modules.navigator import CRUISE_SPEED_PARAM, TAKEOFF_ALT_PARAM
 from mavfc.msgs import (
     CommandId,
     CommandResult,
+    DeviceHealth,
     HomePosition,
     NavState,
     OffboardLevel,
@@ -50,10 +51,26 @@ FORCE_ARM_QGC = 2989.0  # QGC's force-arm param2
 
 _POSITION_MODES = {NavState.POSCTL, NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER, NavState.AUTO_MISSION,
                    NavState.AUTO_RTL, NavState.AUTO_LAND, NavState.ORBIT}
+# Members read on every 50 Hz step, looked up once (an enum attribute costs about 0.1 us each time).
+_ORBIT, _AUTO_DESCEND, _AUTO_TAKEOFF, _OFFBOARD = NavState.ORBIT, NavState.AUTO_DESCEND, NavState.AUTO_TAKEOFF, \
+    NavState.OFFBOARD
+_OB_VELOCITY = OffboardLevel.VELOCITY
+_FLAGS: dict[tuple[NavState, bool, OffboardLevel], tuple[bool, bool, bool, bool]] = {}  # control_flags' answers
 
 
 def control_flags(nav: NavState, alt_hold_in_acro: bool, offboard: OffboardLevel) -> tuple[bool, bool, bool, bool]:
-    """(rates, attitude, altitude, position) enabled for a mode: the whole mode table in one place."""
+    """(rates, attitude, altitude, position) enabled for a mode: the whole mode table in one place.
+
+    Pure, and asked 50 times a second with the same arguments: the answers are kept in
+    ``_FLAGS`` (an enum member's attribute lookup costs about 0.1 us, the table a microsecond)."""
+    key = (nav, alt_hold_in_acro, offboard)
+    flags = _FLAGS.get(key)
+    if flags is None:
+        flags = _FLAGS[key] = _control_flags(nav, alt_hold_in_acro, offboard)
+    return flags
+
+
+def _control_flags(nav: NavState, alt_hold_in_acro: bool, offboard: OffboardLevel) -> tuple[bool, bool, bool, bool]:
     if nav == NavState.ACRO:
         return True, False, alt_hold_in_acro, False
     if nav in (NavState.MANUAL, NavState.STABILIZED):
@@ -100,6 +117,7 @@ class CommanderModule(Module):
         self._lpos_sub = self.sub("vehicle_local_position")
         self._land_sub = self.sub("vehicle_land_detected")
         self._ob_sub = self.sub("offboard_setpoint")
+        self._ob_topic = self._ob_sub.live  # read-only: its generation counts the setpoints
         self._mission_sub = self.sub("mission")
         self._bat_sub = self.sub("battery_status")
         self._tel_sub = self.sub("telemetry_status")
@@ -123,6 +141,8 @@ class CommanderModule(Module):
         self._ob_seen_gen = -1
         self._ob_last_peer_us = -(10**12)
         self._home: HomePosition | None = None
+        self._pf_devices: tuple[DeviceHealth, ...] | None = None  # what _pf_why was worked out for
+        self._pf_why = ""
         self._handler_table = self._handlers()
         self._failsafes = Failsafes(self)
         self.sensor_failsafes = SensorFailsafes(self)
@@ -165,26 +185,28 @@ class CommanderModule(Module):
         counts as healthy; once published, a report older than ``SENSOR_HEALTH_STALE_US`` refuses
         arming, since a silent monitor proves nothing. The sensor monitor's verdict on the data
         (``sensors_status``: stalled, stale, implausible, inconsistent) refuses too."""
+        now = self.clock.now_us()
         health = self._health_sub.latest()
         if health is not None:
-            if self.clock.now_us() - health.timestamp_us > SENSOR_HEALTH_STALE_US:
+            if now - health.timestamp_us > SENSOR_HEALTH_STALE_US:
                 return "Preflight Fail: sensor health not reported"
-            why = preflight_failure(health.devices)
+            why = self._device_failure(health.devices)
             if why:
                 return why
         verdict = self._sensors_sub.latest()  # the data itself (the sensor monitor)
-        if verdict is not None and self.clock.now_us() - verdict.timestamp_us > SENSOR_HEALTH_STALE_US:
+        if verdict is not None and now - verdict.timestamp_us > SENSOR_HEALTH_STALE_US:
             return "Preflight Fail: sensor monitor not reporting"
         why = sensors_prearm_failure(verdict)
         if why:
             return why
         if self._att_sub.latest() is None:
             return "Preflight Fail: attitude estimate missing"
-        if self.nav == NavState.ORBIT:  # PX4: the orbit is entered in flight, never armed into
+        nav = self.nav
+        if nav == _ORBIT:  # PX4: the orbit is entered in flight, never armed into
             return "Arming denied: not in Orbit"
-        if self.nav in _POSITION_MODES and not self._position_valid():
+        if nav in _POSITION_MODES and not self._position_valid():
             return "Preflight Fail: position estimate missing"
-        if self.nav == NavState.AUTO_DESCEND:
+        if nav == _AUTO_DESCEND:
             return "Preflight Fail: Descend mode (select another mode to arm)"
         why = self._failsafes.geofence.prearm_failure()
         if why:
@@ -193,6 +215,16 @@ class CommanderModule(Module):
         if bat is not None and bat.remaining_frac < 0.1:
             return "Preflight Fail: battery low"
         return ""
+
+    def _device_failure(self, devices: tuple[DeviceHealth, ...]) -> str:
+        """``preflight_failure(devices)``, worked out again only when the devices' health changed:
+        the health module republishes the same verdicts at 10 Hz and the commander asks at 50 Hz
+        (``vehicle_status``). The list is all strings, booleans and integers, so equal means the
+        same text."""
+        if devices != self._pf_devices:
+            self._pf_why = preflight_failure(devices)
+        self._pf_devices = devices  # the newest (equal) copy: the next comparison is by identity
+        return self._pf_why
 
     # ------------------------------------------------------------------ state changes
     def set_armed(self, armed: bool, reason: str = "") -> None:
@@ -223,6 +255,8 @@ class CommanderModule(Module):
         self._home_pub.publish(self._home)
 
     def _update_home(self, arming: bool) -> None:
+        if not arming and self._home is not None and math.isfinite(self._home.lat_deg):
+            return  # complete: update_home keeps it until the next arming (the usual 50 Hz step)
         home = update_home(self._home, self._lpos_sub.latest(), self.clock.now_us(), arming=arming,
                            landed=not self._in_air())
         if home is not None:
@@ -376,7 +410,7 @@ class CommanderModule(Module):
 
     def _note_offboard(self) -> None:
         ob = self._ob_sub.latest()
-        gen = self.bus.generation("offboard_setpoint")
+        gen = self._ob_topic.generation  # bus.generation("offboard_setpoint"), without the lookup
         if ob is not None and gen != self._ob_seen_gen:
             self._ob_seen_gen = gen
             self._ob_last_peer_us = self.peer_clock.now_us()
@@ -384,7 +418,7 @@ class CommanderModule(Module):
 
     def _track_offboard(self) -> None:
         self._note_offboard()
-        if self.nav == NavState.OFFBOARD and not self._offboard_fresh():
+        if self.nav == _OFFBOARD and not self._offboard_fresh():
             action = NavState.AUTO_LAND if self.cfg["COM_OBL_RC_ACT"] else NavState.AUTO_LOITER
             what = "landing" if action == NavState.AUTO_LAND else "holding"
             self._text(4, f"Failsafe: offboard setpoints lost, {what}")
@@ -406,18 +440,17 @@ class CommanderModule(Module):
             self._landed_since_us = now
         limit = self.cfg["COM_DISARM_LAND"] if self._took_off else self.cfg["COM_DISARM_PRFLT"]
         if limit >= 0 and now - self._landed_since_us >= limit * 1e6 and (
-                self._took_off or self.nav not in (NavState.AUTO_TAKEOFF,)):
+                self._took_off or self.nav != _AUTO_TAKEOFF):
             self.set_armed(False, "auto-disarm (landed)")
 
     def _publish(self) -> None:
         now = self.clock.now_us()
-        alt_acro = bool(self.cfg["COM_ACRO_ALTH"])
-        rates, att, alt, pos = control_flags(self.nav, alt_acro, self._offboard_level)
+        nav, armed, level = self.nav, self.armed, self._offboard_level
+        rates, att, alt, pos = control_flags(nav, bool(self.cfg["COM_ACRO_ALTH"]), level)
         alt_hold = alt and not pos
-        fs = self._failsafes
-        self._status_pub.publish(VehicleStatus(now, now, self.armed, self.nav, alt_hold, self.failsafe,
+        fence = self._failsafes.geofence
+        self._status_pub.publish(VehicleStatus(now, now, armed, nav, alt_hold, self.failsafe,
                                                self._arm_time_us, not self.prearm_failure(),
-                                               fs.geofence_enabled, fs.geofence_breached))
-        self._mode_pub.publish(VehicleControlMode(now, now, self.armed, rates, att, alt, pos,
-                                                  self.nav == NavState.OFFBOARD
-                                                  and self._offboard_level == OffboardLevel.VELOCITY))
+                                               fence.enabled, fence.breached))
+        self._mode_pub.publish(VehicleControlMode(now, now, armed, rates, att, alt, pos,
+                                                  nav == _OFFBOARD and level == _OB_VELOCITY))

@@ -83,6 +83,7 @@ class Failsafes:
         self._rc_last_peer_us: int | None = None  # None: no RC ever (a GCS-only vehicle)
         self._rc_lost = False
         self._pos_lost = False
+        self._rc_topic = commander._rc_sub.live  # read-only: its generation counts the RC messages
         self.geofence = GeofenceCheck(commander, self)
 
     # ------------------------------------------------------------------ the action
@@ -160,7 +161,7 @@ class Failsafes:
 
     def _note_rc(self) -> None:
         c = self.c
-        gen = c.bus.generation("manual_control_setpoint")
+        gen = self._rc_topic.generation  # bus.generation("manual_control_setpoint"), without the lookup
         if gen != self._rc_seen_gen and c._rc_sub.latest() is not None:
             self._rc_seen_gen = gen
             self._rc_last_peer_us = c.peer_clock.now_us()

@@ -49,14 +49,25 @@ SENSOR_FAILSAFE_PARAMS: tuple[Param, ...] = (
 _NAMES = ("gyro", "accel", "mag", "baro")
 
 
+def failed_names(status: SensorsStatus | None) -> tuple[str, ...]:
+    """The sensors the monitor declared failed, in ``_NAMES`` order (``SensorsStatus.failed`` for
+    each, spelt out: the commander asks twice per 50 Hz step, and the usual answer is none)."""
+    if status is None:
+        return ()
+    s = status
+    if (not s.gyro_present or s.gyro_healthy) and (not s.accel_present or s.accel_healthy) and \
+            (not s.mag_present or s.mag_healthy) and (not s.baro_present or s.baro_healthy):
+        return ()
+    return tuple(n for n in _NAMES if s.failed(n))
+
+
 def sensors_prearm_failure(status: SensorsStatus | None) -> str:
     """PX4's pre-arm text for the first sensor the monitor declared failed ("" when none)."""
-    if status is None:
+    failed = failed_names(status)
+    if not failed:
         return ""
-    for name in _NAMES:
-        if status.failed(name):
-            return preflight_text(name, getattr(status, f"{name}_fault"), "")
-    return ""
+    name = failed[0]
+    return preflight_text(name, getattr(status, f"{name}_fault"), "")
 
 
 class SensorFailsafes:
@@ -69,15 +80,15 @@ class SensorFailsafes:
     def step(self, fs: Failsafes) -> None:
         c = self.c
         status = c._sensors_sub.latest()
+        failed = failed_names(status)
         if not c.armed:
-            self._failed = {n for n in _NAMES if status is not None and status.failed(n)}  # no edge at arming
+            self._failed = set(failed)  # no edge at arming
             return
-        new = []
-        for name in _NAMES:
-            failed = status is not None and status.failed(name)
-            if failed and name not in self._failed:
-                new.append(name)
-            (self._failed.add if failed else self._failed.discard)(name)
+        if not failed:  # the usual step: nothing failed, so nothing new (and nothing left to remember)
+            self._failed.clear()
+            return
+        new = [name for name in failed if name not in self._failed]
+        self._failed = set(failed)
         if "gyro" in new:
             self._attitude_invalid(fs, fail_text("gyro", status.gyro_fault))  # type: ignore[union-attr]
         elif "accel" in new:

@@ -36,6 +36,9 @@ class LandDetectorModule(Module):
         self._ctl_sub = self.sub("actuator_controls")
         self._hover_sub = self.sub("hover_thrust_estimate")
         self._pub = self.pub("vehicle_land_detected")
+        # last values read as attributes (Subscription.live, read-only): four method calls fewer a run
+        self._lpos_t, self._status_t = self._lpos_sub.live, self._status_sub.live
+        self._ctl_t, self._hover_t = self._ctl_sub.live, self._hover_sub.live
         self.landed = True
         self._cond_since_us = -1
 
@@ -44,10 +47,10 @@ class LandDetectorModule(Module):
 
     def run(self) -> None:
         now = self.clock.now_us()
-        status = self._status_sub.latest()
-        lpos = self._lpos_sub.latest()
-        ctl = self._ctl_sub.latest()
-        est = self._hover_sub.latest()
+        status = self._status_t.last
+        lpos = self._lpos_t.last
+        ctl = self._ctl_t.last
+        est = self._hover_t.last
         hover = est.hover_thrust_norm if est is not None and est.valid else math.nan
         cfg = self.cfg
         if status is None or not status.armed or lpos is None or ctl is None:

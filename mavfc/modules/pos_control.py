@@ -64,6 +64,13 @@ class PosControlModule(Module):
         self._att_sub = self.sub("vehicle_attitude")
         self._sat_sub = self.sub("control_allocator_status")
         self._land_sub = self.sub("vehicle_land_detected")
+        # The last values read as attributes (Subscription.live: read-only), not through latest():
+        # five method calls fewer per 100 Hz step.
+        self._sp_t = self._sp_sub.live
+        self._mode_t = self._mode_sub.live
+        self._att_t = self._att_sub.live
+        self._sat_t = self._sat_sub.live
+        self._land_t = self._land_sub.live
         self._att_sp_pub = self.pub("vehicle_attitude_setpoint")
         self._thr_pub = self.pub("vehicle_thrust_setpoint")
         self._hover_pub = self.pub("hover_thrust_estimate")
@@ -104,7 +111,7 @@ class PosControlModule(Module):
         lpos = self._lpos_sub.update()
         if lpos is None:
             return
-        mode = self._mode_sub.latest()
+        mode = self._mode_t.last
         t = lpos.timestamp_sample_us
         active = mode is not None and mode.armed and (mode.altitude_enabled or mode.position_enabled)
         if not active:
@@ -119,7 +126,7 @@ class PosControlModule(Module):
         dt = (t - self._last_us) * 1e-6 if self._last_us >= 0 else 0.01
         self._last_us = t
         dt = _DT_MIN if dt < _DT_MIN else (_DT_MAX if dt > _DT_MAX else dt)
-        sp = self._sp_sub.latest()
+        sp = self._sp_t.last
         pos, vel = lpos.position_ned_m, lpos.velocity_ned_m_s
         acc_sp: Vec3 | None = None
         if sp is None:  # nothing commanded yet: hold where we are
@@ -127,10 +134,10 @@ class PosControlModule(Module):
         else:
             pos_sp, vel_sp, yaw_sp, yaw_rate_sp = sp.position_ned_m, sp.velocity_ned_m_s, sp.yaw_rad, sp.yaw_rate_rad_s
             acc_sp = sp.acceleration_ned_m_s2  # NaN components = none; a law without feed-forward ignores it
-        sat = self._sat_sub.latest()
+        sat = self._sat_t.last
         thr_sat = sat.thrust_saturation if sat is not None else 0
         now = self.clock.now_us()
-        att = self._att_sub.latest()
+        att = self._att_t.last
         if att is not None:
             roll, pitch, yaw = euler_from_q(att.q_wxyz)
             cos_tilt = math.cos(roll) * math.cos(pitch)
@@ -141,19 +148,18 @@ class PosControlModule(Module):
         else:
             yaw, cos_tilt = 0.0, 1.0
         if mode.position_enabled:
-            land = self._land_sub.latest()
-            thr_z = self._vertical(land, pos, vel, pos_sp, vel_sp, dt,
-                                   thr_sat or self._pos.vertical_saturation or self._vsat)
-            roll_sp, pitch_sp, _ = self._pos.update(pos, vel, pos_sp, vel_sp, yaw, dt, thr_z, None, acc_sp)
+            ctl = self._pos
+            thr_z = self._vertical(self._land_t.last, pos, vel, pos_sp, vel_sp, dt,
+                                   thr_sat or ctl.vertical_saturation or self._vsat)
+            roll_sp, pitch_sp, _ = ctl.update(pos, vel, pos_sp, vel_sp, yaw, dt, thr_z, None, acc_sp)
             if not (math.isfinite(roll_sp) and math.isfinite(pitch_sp)):
                 roll_sp = pitch_sp = 0.0
-            thrust, self._vsat = tilt_compensate(self._pos.vertical_thrust, cos_tilt, self._thr_min, self._thr_max)
+            thrust, self._vsat = tilt_compensate(ctl.vertical_thrust, cos_tilt, self._thr_min, self._thr_max)
             self._att_sp_pub.publish(VehicleAttitudeSetpoint(
                 now, t, roll_sp, pitch_sp, yaw_sp, yaw_rate_sp if math.isfinite(yaw_rate_sp) else 0.0))
             self._thr_pub.publish(VehicleThrustSetpoint(now, t, thrust))
         elif mode.altitude_enabled:
-            land = self._land_sub.latest()
-            thr_z = self._vertical(land, pos, vel, pos_sp, vel_sp, dt, thr_sat or self._vsat)
+            thr_z = self._vertical(self._land_t.last, pos, vel, pos_sp, vel_sp, dt, thr_sat or self._vsat)
             thrust, self._vsat = tilt_compensate(thr_z, cos_tilt, self._thr_min, self._thr_max)
             self._thr_pub.publish(VehicleThrustSetpoint(now, t, thrust))
 

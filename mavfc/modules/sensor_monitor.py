@@ -70,29 +70,36 @@ class SensorMonitorModule(Module):
 
     def run(self) -> None:
         c = self.checks
+        gyro, accel, magc, baroc = c["gyro"], c["accel"], c["mag"], c["baro"]
         imu = self._imu_sub.latest()
         if imu is not None:
-            c["gyro"].sample(imu.timestamp_sample_us, imu.gyro_frd_rad_s)
-            c["accel"].sample(imu.timestamp_sample_us, imu.accel_frd_m_s2)
+            gyro.sample(imu.timestamp_sample_us, imu.gyro_frd_rad_s)
+            accel.sample(imu.timestamp_sample_us, imu.accel_frd_m_s2)
         mag = self._mag_sub.latest()
-        if mag is not None and mag.timestamp_sample_us != c["mag"].last_sample_us:
-            c["mag"].sample(mag.timestamp_sample_us, mag.field_frd_gauss)
+        if mag is not None and mag.timestamp_sample_us != magc.last_sample_us:
+            magc.sample(mag.timestamp_sample_us, mag.field_frd_gauss)
             if self._strength is not None:
                 why = self._strength.check(mag.field_frd_gauss)
-                c["mag"].set_raw(INCONSISTENT if why else "", why)
+                magc.set_raw(INCONSISTENT if why else "", why)
         baro = self._baro_sub.latest()
         if baro is not None:
-            c["baro"].sample(baro.timestamp_sample_us, (baro.altitude_amsl_m,))
+            baroc.sample(baro.timestamp_sample_us, (baro.altitude_amsl_m,))
         now = self.clock.now_us()
-        for name in NAMES:
-            chk = c[name]
-            if chk.evaluate(now):
-                if chk.fault:
-                    self._text(0, fail_text(name, chk.fault) + (f" ({chk.detail})" if chk.detail else ""))
-                else:
-                    self._text(6, f"{LABELS[name]} #0 recovered")
+        # evaluate() is True only on a change of verdict, which is said once (in NAMES order)
+        changed = (gyro.evaluate(now), accel.evaluate(now), magc.evaluate(now), baroc.evaluate(now))
+        if True in changed:
+            for name, chk, said in zip(NAMES, (gyro, accel, magc, baroc), changed):
+                if said:
+                    if chk.fault:
+                        self._text(0, fail_text(name, chk.fault) + (f" ({chk.detail})" if chk.detail else ""))
+                    else:
+                        self._text(6, f"{LABELS[name]} #0 recovered")
+        # SensorCheck.healthy spelt out (present and no fault), twelve fields without a generator
         self._pub.publish(SensorsStatus(
-            now, now, *(v for name in NAMES for v in (c[name].present, c[name].healthy, c[name].fault))))
+            now, now, gyro.present, gyro.present and not gyro.fault, gyro.fault,
+            accel.present, accel.present and not accel.fault, accel.fault,
+            magc.present, magc.present and not magc.fault, magc.fault,
+            baroc.present, baroc.present and not baroc.fault, baroc.fault))
 
     def _text(self, severity: int, text: str) -> None:
         now = self.clock.now_us()

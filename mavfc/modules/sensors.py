@@ -76,6 +76,8 @@ class SensorsModule(Module):
     def on_params(self) -> None:
         self.mag_correction = mag_correction(self.p)
         self._mag = None if self.mag_correction.identity else affine(self.mag_correction)
+        p = self.p  # the battery's, copied here and not read from the registry at every sample
+        self._bat = (p("BAT1_CAPACITY"), int(p("BAT1_N_CELLS")), p("BAT1_V_EMPTY"), p("BAT1_V_CHARGED"))
 
     def run(self) -> None:
         now = self.clock.now_us()
@@ -94,10 +96,8 @@ class SensorsModule(Module):
             self._rng_pub.publish(DistanceSensor(now, r.timestamp_sample_us, r.distance_m, r.min_distance_m,
                                                  r.max_distance_m, r.variance_m2, r.signal_quality))
         if hal.battery is not None and (s := hal.battery.read()) is not None:
-            cap = self.p("BAT1_CAPACITY")
+            cap, cells, v_empty, v_full = self._bat
             by_charge = 1.0 - s.discharged_mah / cap
-            cells = int(self.p("BAT1_N_CELLS"))
-            v_empty, v_full = self.p("BAT1_V_EMPTY"), self.p("BAT1_V_CHARGED")
             by_voltage = (s.voltage_v / cells - v_empty) / (v_full - v_empty)
             remaining = max(0.0, min(1.0, min(by_charge, by_voltage + 0.15)))
             self._bat_pub.publish(BatteryStatus(now, s.timestamp_sample_us, s.voltage_v, s.current_a, remaining,

@@ -47,6 +47,12 @@ class TruthEstimatorModule(Module):
         self._pos = bool(self.p("EST_TRUTH_POS"))
         self._pos_period_us = int(1e6 / self.p("EST_POS_RATE_HZ"))
 
+    def rate_hz(self) -> float:
+        """0 (not scheduled) with no truth in the loop (``--feedback estimator``): ``run`` would
+        publish nothing and read nothing, and calling it cost the scheduler a microsecond a tick.
+        The scheduler asks again after every parameter change, so setting ``EST_TRUTH_*`` starts it."""
+        return super().rate_hz() if self._att or self._pos else 0.0
+
     def run(self) -> None:
         if not (self._att or self._pos):  # no truth in the loop: nothing to publish, read nothing
             return
