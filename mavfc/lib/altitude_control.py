@@ -38,11 +38,8 @@ __all__ = ["ALTITUDE_CONTROLLERS", "AltitudeController", "CascadeAltitudeControl
            "tilt_compensate"]
 
 G = 9.80665
+_isfinite = math.isfinite  # bound once: the loop runs at 50-250 Hz
 _COS_MIN = 0.5  # do not compensate beyond 60 deg of tilt: at that point thrust is needed for attitude
-
-
-def _clamp(x: float, lo: float, hi: float) -> float:
-    return lo if x < lo else (hi if x > hi else x)
 
 
 def tilt_compensate(thr_z: float, cos_tilt: float, thr_min: float, thr_max: float) -> tuple[float, int]:
@@ -91,7 +88,8 @@ class _AltitudeBase:
     def _integrate(self, rate: float, dt: float, saturation: int) -> None:
         if (saturation > 0 and rate > 0.0) or (saturation < 0 and rate < 0.0):
             return
-        self.integ = _clamp(self.integ + rate * dt, -self.i_limit, self.i_limit)
+        x, lim = self.integ + rate * dt, self.i_limit  # clamped to +-lim
+        self.integ = -lim if x < -lim else (lim if x > lim else x)
 
 
 class PaperAltitudeControl(_AltitudeBase):
@@ -118,10 +116,10 @@ class PaperAltitudeControl(_AltitudeBase):
 
     def update(self, z: float, vz: float, z_sp: float, vz_sp: float, dt: float,
                saturation: int = 0) -> float:
-        if not (dt > 0.0) or not (math.isfinite(z) and math.isfinite(vz)):
+        if not (dt > 0.0) or not (_isfinite(z) and _isfinite(vz)):
             return self.last_output
-        vz_ff = vz_sp if math.isfinite(vz_sp) else 0.0
-        e = (z - z_sp) if math.isfinite(z_sp) else 0.0  # height error = -(z_sp - z)
+        vz_ff = vz_sp if _isfinite(vz_sp) else 0.0
+        e = (z - z_sp) if _isfinite(z_sp) else 0.0  # height error = -(z_sp - z)
         self._integrate(self.ki * e, dt, saturation)
         u = self.kp * e + self.integ + self.kd * (vz - vz_ff)  # D on measured climb rate (-vz)
         out = self.hover + u
@@ -162,12 +160,13 @@ class CascadeAltitudeControl(_AltitudeBase):
 
     def update(self, z: float, vz: float, z_sp: float, vz_sp: float, dt: float,
                saturation: int = 0) -> float:
-        if not (dt > 0.0) or not (math.isfinite(z) and math.isfinite(vz)):
+        if not (dt > 0.0) or not (_isfinite(z) and _isfinite(vz)):
             return self.last_output
-        vz_ff = vz_sp if math.isfinite(vz_sp) else 0.0
-        vz_cmd = self.kp_pos * (z_sp - z) + vz_ff if math.isfinite(z_sp) else vz_ff
-        limited = vz_cmd < -self.v_up or vz_cmd > self.v_down
-        vz_cmd = _clamp(vz_cmd, -self.v_up, self.v_down)  # NED: negative = climbing
+        vz_ff = vz_sp if _isfinite(vz_sp) else 0.0
+        vz_cmd = self.kp_pos * (z_sp - z) + vz_ff if _isfinite(z_sp) else vz_ff
+        lo, hi = -self.v_up, self.v_down  # NED: negative = climbing
+        limited = vz_cmd < lo or vz_cmd > hi
+        vz_cmd = lo if vz_cmd < lo else (hi if vz_cmd > hi else vz_cmd)
         err_up = vz - vz_cmd  # climb-rate error, positive = should climb faster
         accel_meas = 0.0
         if self.kd_vel and self._last_vz == self._last_vz:

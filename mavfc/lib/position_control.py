@@ -81,6 +81,7 @@ _G = GRAVITY_M_S2
 _INF = math.inf
 _isfinite = math.isfinite
 _sqrt = math.sqrt
+_cos, _sin, _asin, _atan2 = math.cos, math.sin, math.asin, math.atan2
 _TILT_HARD_MAX = math.radians(89.0)
 
 
@@ -156,13 +157,13 @@ def attitude_from_acceleration(a_n: float, a_e: float, thr_z: float, yaw: float,
         sin_t = tan_t * cos_t
         dn = a_n / a_h
         de = a_e / a_h
-        cy = math.cos(yaw)
-        sy = math.sin(yaw)
+        cy = _cos(yaw)
+        sy = _sin(yaw)
         d_f = cy * dn + sy * de
         d_r = -sy * dn + cy * de
         s = sin_t * d_r
-        roll = math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
-        pitch = math.atan2(-sin_t * d_f, cos_t)
+        roll = _asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
+        pitch = _atan2(-sin_t * d_f, cos_t)
     else:
         roll = 0.0
         pitch = 0.0 * yaw  # NaN yaw still propagates so the caller's NaN guard sees it

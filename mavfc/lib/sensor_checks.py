@@ -95,7 +95,18 @@ class SensorCheck:
         self.present = True
         self._last_t = t_sample_us
         cfg = self.cfg
-        bad = self.implausible(values)
+        mx = cfg.max_abs
+        if mx < _INF and cfg.norm_max == _INF:
+            # implausible()'s usual answer without the call, in one comparison per value: within a
+            # finite range is finite too, and with no norm bound nothing else is checked
+            for v in values:
+                if not -mx <= v <= mx:
+                    bad = self.implausible(values)
+                    break
+            else:
+                bad = ""
+        else:
+            bad = self.implausible(values)
         last = self._last
         if not bad and last is not None and cfg.jump_max < _INF:
             if len(values) == 1 and len(last) == 1:  # the baro's altitude: the max below, of one value
@@ -107,12 +118,17 @@ class SensorCheck:
                 jump = max(abs(a - b) for a, b in zip(values, last))
                 if jump > cfg.jump_max:
                     bad = f"jump {jump:.1f}"
-        if values == self._last:
+        if values == last:
             self._equal += 1
-        elif self._last is not None:
+        elif last is not None:
             self._equal, self._varied = 0, True
         self._last = values
-        self._density = min(self._density + 1, 2 * cfg.err_samples) if bad else max(self._density - 1, 0)
+        if bad:  # min(density + 1, 2 err_samples) / max(density - 1, 0), spelt out (no builtin calls)
+            d, top = self._density + 1, 2 * cfg.err_samples
+            self._density = d if d <= top else top
+        else:
+            d = self._density - 1
+            self._density = d if d >= 0 else 0
         if self._density >= cfg.err_samples:
             self._raw, self._raw_detail = ERR_DENSITY, bad or self._raw_detail
         elif self._equal >= cfg.stale_samples and self._varied:
@@ -123,14 +139,6 @@ class SensorCheck:
     def implausible(self, values: tuple[float, ...]) -> str:
         """Why one sample cannot be true ("" when it can)."""
         cfg = self.cfg
-        mx = cfg.max_abs
-        if mx < _INF and cfg.norm_max == _INF:
-            # the usual sample, in one comparison per value: within a finite range is finite too
-            for v in values:
-                if not -mx <= v <= mx:
-                    break
-            else:
-                return ""
         for v in values:
             if not math.isfinite(v):
                 return "not finite"

@@ -117,7 +117,6 @@ class CommanderModule(Module):
         self._lpos_sub = self.sub("vehicle_local_position")
         self._land_sub = self.sub("vehicle_land_detected")
         self._ob_sub = self.sub("offboard_setpoint")
-        self._ob_topic = self._ob_sub.live  # read-only: its generation counts the setpoints
         self._mission_sub = self.sub("mission")
         self._bat_sub = self.sub("battery_status")
         self._tel_sub = self.sub("telemetry_status")
@@ -125,6 +124,14 @@ class CommanderModule(Module):
         self._rc_sub = self.sub("manual_control_setpoint")
         self._fence_sub = self.sub("geofence")
         self._sensors_sub = self.sub("sensors_status")
+        # Last values read as attributes (Subscription.live, read-only) on the 50 Hz path, where
+        # latest() was called about 16 times a step: ``self._x_t.last`` is ``self._x_sub.latest()``.
+        self._lpos_t, self._land_t, self._att_t = self._lpos_sub.live, self._land_sub.live, self._att_sub.live
+        self._health_t, self._sensors_t, self._bat_t = self._health_sub.live, self._sensors_sub.live, \
+            self._bat_sub.live
+        self._mission_t, self._tel_t, self._fence_t = self._mission_sub.live, self._tel_sub.live, \
+            self._fence_sub.live
+        self._rc_t, self._ob_t = self._rc_sub.live, self._ob_sub.live  # also their generation (counts)
         self._status_pub = self.pub("vehicle_status")
         self._mode_pub = self.pub("vehicle_control_mode")
         self._ack_pub = self.pub("vehicle_command_ack")
@@ -168,7 +175,7 @@ class CommanderModule(Module):
                 self.nav if cmd.command == CommandId.SET_MODE else None))
 
     def _position_valid(self) -> bool:
-        lpos = self._lpos_sub.latest()
+        lpos = self._lpos_t.last
         if lpos is None or not (lpos.xy_valid and lpos.z_valid):
             return False
         lim = self.cfg["COM_POS_FS_EPH"]  # PX4: a position whose accuracy is worse than this is lost
@@ -186,20 +193,20 @@ class CommanderModule(Module):
         arming, since a silent monitor proves nothing. The sensor monitor's verdict on the data
         (``sensors_status``: stalled, stale, implausible, inconsistent) refuses too."""
         now = self.clock.now_us()
-        health = self._health_sub.latest()
+        health = self._health_t.last
         if health is not None:
             if now - health.timestamp_us > SENSOR_HEALTH_STALE_US:
                 return "Preflight Fail: sensor health not reported"
             why = self._device_failure(health.devices)
             if why:
                 return why
-        verdict = self._sensors_sub.latest()  # the data itself (the sensor monitor)
+        verdict = self._sensors_t.last  # the data itself (the sensor monitor)
         if verdict is not None and now - verdict.timestamp_us > SENSOR_HEALTH_STALE_US:
             return "Preflight Fail: sensor monitor not reporting"
         why = sensors_prearm_failure(verdict)
         if why:
             return why
-        if self._att_sub.latest() is None:
+        if self._att_t.last is None:
             return "Preflight Fail: attitude estimate missing"
         nav = self.nav
         if nav == _ORBIT:  # PX4: the orbit is entered in flight, never armed into
@@ -211,7 +218,7 @@ class CommanderModule(Module):
         why = self._failsafes.geofence.prearm_failure()
         if why:
             return why
-        bat = self._bat_sub.latest()
+        bat = self._bat_t.last
         if bat is not None and bat.remaining_frac < 0.1:
             return "Preflight Fail: battery low"
         return ""
@@ -240,7 +247,7 @@ class CommanderModule(Module):
         self._text(6, ("Armed" if armed else "Disarmed") + (f" by {reason}" if reason else ""))
 
     def _set_home(self, lat: float = math.nan, lon: float = math.nan, alt: float = math.nan) -> None:
-        lpos = self._lpos_sub.latest()
+        lpos = self._lpos_t.last
         if lpos is None:
             return
         now = self.clock.now_us()
@@ -257,7 +264,7 @@ class CommanderModule(Module):
     def _update_home(self, arming: bool) -> None:
         if not arming and self._home is not None and math.isfinite(self._home.lat_deg):
             return  # complete: update_home keeps it until the next arming (the usual 50 Hz step)
-        home = update_home(self._home, self._lpos_sub.latest(), self.clock.now_us(), arming=arming,
+        home = update_home(self._home, self._lpos_t.last, self.clock.now_us(), arming=arming,
                            landed=not self._in_air())
         if home is not None:
             self._home = home
@@ -270,7 +277,7 @@ class CommanderModule(Module):
         if nav == NavState.OFFBOARD and not self._offboard_fresh():
             return "Offboard: no setpoints streaming"
         if nav == NavState.AUTO_MISSION:
-            m = self._mission_sub.latest()
+            m = self._mission_t.last
             if m is None or not m.items:
                 return "Mission: no mission uploaded"
         if nav != self.nav:
@@ -281,12 +288,12 @@ class CommanderModule(Module):
     # ------------------------------------------------------------------ command handlers
     # Each returns None (accepted: the change is made) or the refusal, having changed nothing.
     def _limits(self) -> Limits:
-        lpos = self._lpos_sub.latest()
+        lpos = self._lpos_t.last
         origin = None
         if lpos is not None and lpos.xy_valid and math.isfinite(lpos.ref_lat_deg):
             origin = (lpos.ref_lat_deg, lpos.ref_lon_deg, lpos.ref_alt_amsl_m)
         home_alt = self._home.alt_amsl_m if self._home is not None else math.nan
-        m = self._mission_sub.latest()
+        m = self._mission_t.last
         return Limits(CRUISE_SPEED_PARAM.min, CRUISE_SPEED_PARAM.max, TAKEOFF_ALT_PARAM.min,
                       TAKEOFF_ALT_PARAM.max, home_alt, origin, len(m.items) if m is not None else 0)
 
@@ -295,7 +302,7 @@ class CommanderModule(Module):
         return Verdict(CommandResult.DENIED, why) if why else None
 
     def _in_air(self) -> bool:
-        land = self._land_sub.latest()
+        land = self._land_t.last
         return land is not None and not land.landed
 
     def _cmd_arm(self, cmd: VehicleCommand) -> Verdict | None:
@@ -409,8 +416,8 @@ class CommanderModule(Module):
         self._publish()
 
     def _note_offboard(self) -> None:
-        ob = self._ob_sub.latest()
-        gen = self._ob_topic.generation  # bus.generation("offboard_setpoint"), without the lookup
+        ob = self._ob_t.last
+        gen = self._ob_t.generation  # bus.generation("offboard_setpoint"), without the lookup
         if ob is not None and gen != self._ob_seen_gen:
             self._ob_seen_gen = gen
             self._ob_last_peer_us = self.peer_clock.now_us()
@@ -427,7 +434,7 @@ class CommanderModule(Module):
             self.failsafe = True
 
     def _auto_disarm(self) -> None:
-        land = self._land_sub.latest()
+        land = self._land_t.last
         now = self.clock.now_us()
         if not self.armed or land is None:
             self._landed_since_us = -1

@@ -83,7 +83,6 @@ class Failsafes:
         self._rc_last_peer_us: int | None = None  # None: no RC ever (a GCS-only vehicle)
         self._rc_lost = False
         self._pos_lost = False
-        self._rc_topic = commander._rc_sub.live  # read-only: its generation counts the RC messages
         self.geofence = GeofenceCheck(commander, self)
 
     # ------------------------------------------------------------------ the action
@@ -92,7 +91,7 @@ class Failsafes:
         that cannot run (no position) falls back as PX4's does: to Land, and without a position to
         Descend, which always can."""
         c = self.c
-        land = c._land_sub.latest()
+        land = c._land_t.last
         if land is not None and land.landed:
             c._text(4, f"Failsafe: {why} (on the ground, no action)")
             return
@@ -161,8 +160,8 @@ class Failsafes:
 
     def _note_rc(self) -> None:
         c = self.c
-        gen = self._rc_topic.generation  # bus.generation("manual_control_setpoint"), without the lookup
-        if gen != self._rc_seen_gen and c._rc_sub.latest() is not None:
+        gen = c._rc_t.generation  # bus.generation("manual_control_setpoint"), without the lookup
+        if gen != self._rc_seen_gen and c._rc_t.last is not None:
             self._rc_seen_gen = gen
             self._rc_last_peer_us = c.peer_clock.now_us()
 
@@ -187,7 +186,7 @@ class Failsafes:
 
     def _link(self) -> None:
         c = self.c
-        tel = c._tel_sub.latest()
+        tel = c._tel_t.last
         if tel is None or not tel.gcs_seen:
             return
         lost = tel.gcs_heartbeat_age_s > c.cfg["COM_DL_LOSS_T"]
@@ -204,7 +203,7 @@ class Failsafes:
 
     def _battery(self) -> None:
         c = self.c
-        bat = c._bat_sub.latest()
+        bat = c._bat_t.last
         if bat is None:
             return
         r = bat.remaining_frac

@@ -44,8 +44,8 @@ class GeofenceCheck:
 
     def local_fence(self) -> LocalFence:
         """The stored areas in the local frame (empty without a fence or a local origin)."""
-        msg = self.c._fence_sub.latest()
-        lpos = self.c._lpos_sub.latest()
+        msg = self.c._fence_t.last
+        lpos = self.c._lpos_t.last
         if msg is None or not msg.shapes or lpos is None or not math.isfinite(lpos.ref_lat_deg):
             self._placed, self._fence = None, LocalFence()
             return self._fence
@@ -61,13 +61,13 @@ class GeofenceCheck:
             return False
         if cfg["GF_MAX_HOR_DIST"] > 0 or cfg["GF_MAX_VER_DIST"] > 0:
             return True
-        msg = self.c._fence_sub.latest()
+        msg = self.c._fence_t.last
         return msg is not None and bool(msg.shapes)
 
     def violation(self) -> str:
         """Why the vehicle is outside now ("" inside, or when no position says where it is)."""
         c, cfg = self.c, self.c.cfg
-        lpos, home = c._lpos_sub.latest(), c._home
+        lpos, home = c._lpos_t.last, c._home
         if lpos is None or not c._position_valid():
             return ""
         n, e, d = lpos.position_ned_m

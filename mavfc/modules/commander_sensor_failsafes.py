@@ -79,7 +79,7 @@ class SensorFailsafes:
 
     def step(self, fs: Failsafes) -> None:
         c = self.c
-        status = c._sensors_sub.latest()
+        status = c._sensors_t.last
         failed = failed_names(status)
         if not c.armed:
             self._failed = set(failed)  # no edge at arming

@@ -37,6 +37,7 @@ from mavfc.msgs import (
 from mavfc.params import Param
 
 _DT_MIN, _DT_MAX = 0.001, 0.1
+_cos, _isfinite = math.cos, math.isfinite  # bound once: read at 100 Hz
 
 
 class PosControlModule(Module):
@@ -140,8 +141,8 @@ class PosControlModule(Module):
         att = self._att_t.last
         if att is not None:
             roll, pitch, yaw = euler_from_q(att.q_wxyz)
-            cos_tilt = math.cos(roll) * math.cos(pitch)
-            if att.yaw_valid and math.isfinite(yaw_sp):
+            cos_tilt = _cos(roll) * _cos(pitch)
+            if att.yaw_valid and _isfinite(yaw_sp):
                 # The attitude controller holds yaw_sp, and the setpoint's tilt is in yaw_sp's frame:
                 # computing it in the current heading's frame flew a yaw turn the wrong way.
                 yaw = yaw_sp
@@ -152,11 +153,11 @@ class PosControlModule(Module):
             thr_z = self._vertical(self._land_t.last, pos, vel, pos_sp, vel_sp, dt,
                                    thr_sat or ctl.vertical_saturation or self._vsat)
             roll_sp, pitch_sp, _ = ctl.update(pos, vel, pos_sp, vel_sp, yaw, dt, thr_z, None, acc_sp)
-            if not (math.isfinite(roll_sp) and math.isfinite(pitch_sp)):
+            if not (_isfinite(roll_sp) and _isfinite(pitch_sp)):
                 roll_sp = pitch_sp = 0.0
             thrust, self._vsat = tilt_compensate(ctl.vertical_thrust, cos_tilt, self._thr_min, self._thr_max)
             self._att_sp_pub.publish(VehicleAttitudeSetpoint(
-                now, t, roll_sp, pitch_sp, yaw_sp, yaw_rate_sp if math.isfinite(yaw_rate_sp) else 0.0))
+                now, t, roll_sp, pitch_sp, yaw_sp, yaw_rate_sp if _isfinite(yaw_rate_sp) else 0.0))
             self._thr_pub.publish(VehicleThrustSetpoint(now, t, thrust))
         elif mode.altitude_enabled:
             thr_z = self._vertical(self._land_t.last, pos, vel, pos_sp, vel_sp, dt, thr_sat or self._vsat)

@@ -145,3 +145,24 @@ def test_preflight_wording() -> None:
     assert preflight_text("gyro", TIMEOUT, "") == "Preflight Fail: no valid data from Gyro 0 (TIMEOUT)"
     assert preflight_text("mag", "INCONSISTENT", "") == "Preflight Fail: Strong magnetic interference"
     assert fail_text("baro", ERR_DENSITY) == "Baro #0 fail: ERR DNST!"
+
+
+def test_sample_judges_each_value_exactly_as_implausible_does_at_the_bounds() -> None:
+    """sample() skips implausible() for the usual in-range sample (one comparison per value); at and
+    beyond the bounds, and for configurations without a finite range or with a norm bound, its
+    verdict (bad samples counted towards ERR DNST) must be implausible()'s."""
+    configs = (GYRO, BARO, CheckConfig(timeout_us=10**9), CheckConfig(timeout_us=10**9, max_abs=2.0, norm_max=3.0),
+               CheckConfig(timeout_us=10**9, max_abs=0.0))
+    for cfg in configs:
+        lim = cfg.max_abs
+        edges = (0.0, -0.0, 1.0, lim, -lim, math.nextafter(lim, math.inf), -math.nextafter(lim, math.inf),
+                 2.9, math.inf, -math.inf, math.nan)
+        for v in edges:
+            for values in ((v,), (0.5, v, -0.5), (v, v, v)):
+                chk = SensorCheck(cfg)
+                why = chk.implausible(values)
+                for k in range(cfg.err_samples):
+                    chk.sample(k * DT, values)
+                assert (chk._raw == ERR_DENSITY) == bool(why), (cfg, values, why)
+                if why:
+                    assert chk._raw_detail == why

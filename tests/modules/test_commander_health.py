@@ -69,3 +69,22 @@ def test_disabled_device_is_not_required_and_stale_report_refuses():
     ap2.clock.advance_us(5_000_000)
     _arm(ap2, OK, age_us=3_000_000)
     assert acks2.drain()[-1].reason == "Preflight Fail: sensor health not reported"
+
+
+def test_the_verdict_follows_every_change_of_the_devices_and_equal_reports_keep_it():
+    """The commander works the device verdict out again only when the report differs from the last
+    one: an equal report republished (new tuple, new records) keeps it, and any change shows at once
+    (here only the reason differs, then only one flag)."""
+    ap, acks, _ = _ap()
+    bad = (OK[0], DeviceHealth("baro", "bmp280", True, True, False, 4, "no data for 0.5 s"))
+    _arm(ap, bad)
+    assert acks.drain()[-1].reason == "Preflight Fail: no valid data from Baro 0 (no data for 0.5 s)"
+    _arm(ap, tuple(DeviceHealth(*d) for d in bad))  # equal, not the same objects
+    assert acks.drain()[-1].reason == "Preflight Fail: no valid data from Baro 0 (no data for 0.5 s)"
+    _arm(ap, (OK[0], bad[1]._replace(reason="stuck")))
+    assert acks.drain()[-1].reason == "Preflight Fail: no valid data from Baro 0 (stuck)"
+    _arm(ap, (OK[0], bad[1]._replace(present=False)))
+    assert acks.drain()[-1].reason == "Preflight Fail: Baro Sensor 0 missing"
+    assert not ap.bus.latest("vehicle_status").prearm_ok
+    _arm(ap, OK)
+    assert acks.drain()[-1].result == CommandResult.ACCEPTED
