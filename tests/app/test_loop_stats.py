@@ -108,3 +108,57 @@ def test_errors_reported_and_chain_continues_on_sampled_ticks() -> None:
     assert by["broken"].errors == 10 and ap.module("after").runs == 10
     assert by["after"].runs == 10 and not math.isnan(by["after"].self_us)
     assert ap.bus.latest("statustext").text.startswith("broken: RuntimeError")
+
+
+class _Gated(Module):
+    """Scheduled at 100 Hz while ``on``, else rate 0 (as truth_estimator with no truth in the loop)."""
+
+    NAME = "gated"
+    RATE_HZ = 100.0
+
+    def __init__(self, ctx) -> None:  # type: ignore[no-untyped-def]
+        super().__init__(ctx)
+        self.on = False
+        self.runs_at: list[int] = []
+
+    def rate_hz(self) -> float:
+        return self.RATE_HZ if self.on else 0.0
+
+    def run(self) -> None:
+        self.runs_at.append(self.clock.now_us())
+
+
+def test_a_module_at_rate_zero_is_never_run_and_starts_when_its_rate_returns() -> None:
+    clock = LockstepClock()
+    ap = Autopilot(Hal(), clock, [_Gated, _Slow])
+    gated = ap.module("gated")
+    for _ in range(50):
+        clock.advance_us(4000)
+        ap.tick()
+    assert gated.runs_at == [] and ap.next_due_us() <= clock.now_us() + 10_000  # only _Slow is due
+    gated.on = True
+    ap._update_periods()  # what a parameter change does
+    t_on = clock.now_us()
+    for _ in range(50):
+        clock.advance_us(4000)
+        ap.tick()
+    # due from the change on: the first tick after it, then every 10 ms up to t_on + 200 ms inclusive
+    assert gated.runs_at[0] == t_on + 4000 and len(gated.runs_at) == 21 and gated.runs_at[-1] == t_on + 200_000
+    gated.on = False
+    ap._update_periods()
+    n = len(gated.runs_at)
+    for _ in range(50):
+        clock.advance_us(4000)
+        ap.tick()
+    assert len(gated.runs_at) == n
+    by = {m.name: m for m in ap.loop_stats().modules}
+    assert by["gated"].target_hz == 0 and by["gated"].skipped == 0
+
+
+def test_truth_estimator_is_not_scheduled_without_truth_in_the_loop() -> None:
+    sil = Sil(SilConfig(rate_hz=250, feedback="estimator"))
+    sil.run_for(0.2)
+    assert {m.name: m for m in sil.ap.loop_stats().modules}["truth_estimator"].runs == 0
+    sil2 = Sil(SilConfig(rate_hz=250, feedback="sensors"))  # truth position: every tick
+    sil2.run_for(0.2)
+    assert {m.name: m for m in sil2.ap.loop_stats().modules}["truth_estimator"].runs == 50
