@@ -39,6 +39,8 @@ STALE = "STALE"
 ERR_DENSITY = "ERR DNST"
 INCONSISTENT = "INCONSISTENT"
 
+_INF = math.inf
+
 EARTH_FIELD_GAUSS = 0.45  # EKF2's average Earth field strength, used without a world magnetic model
 EARTH_FIELD_GATE_GAUSS = 0.40
 
@@ -93,17 +95,40 @@ class SensorCheck:
         self.present = True
         self._last_t = t_sample_us
         cfg = self.cfg
-        bad = self.implausible(values)
-        if not bad and self._last is not None and cfg.jump_max < math.inf and all(map(math.isfinite, self._last)):
-            jump = max(abs(a - b) for a, b in zip(values, self._last))
-            if jump > cfg.jump_max:
-                bad = f"jump {jump:.1f}"
-        if values == self._last:
+        mx = cfg.max_abs
+        if mx < _INF and cfg.norm_max == _INF:
+            # implausible()'s usual answer without the call, in one comparison per value: within a
+            # finite range is finite too, and with no norm bound nothing else is checked
+            for v in values:
+                if not -mx <= v <= mx:
+                    bad = self.implausible(values)
+                    break
+            else:
+                bad = ""
+        else:
+            bad = self.implausible(values)
+        last = self._last
+        if not bad and last is not None and cfg.jump_max < _INF:
+            if len(values) == 1 and len(last) == 1:  # the baro's altitude: the max below, of one value
+                if math.isfinite(last[0]):
+                    jump = abs(values[0] - last[0])
+                    if jump > cfg.jump_max:
+                        bad = f"jump {jump:.1f}"
+            elif all(map(math.isfinite, last)):
+                jump = max(abs(a - b) for a, b in zip(values, last))
+                if jump > cfg.jump_max:
+                    bad = f"jump {jump:.1f}"
+        if values == last:
             self._equal += 1
-        elif self._last is not None:
+        elif last is not None:
             self._equal, self._varied = 0, True
         self._last = values
-        self._density = min(self._density + 1, 2 * cfg.err_samples) if bad else max(self._density - 1, 0)
+        if bad:  # min(density + 1, 2 err_samples) / max(density - 1, 0), spelt out (no builtin calls)
+            d, top = self._density + 1, 2 * cfg.err_samples
+            self._density = d if d <= top else top
+        else:
+            d = self._density - 1
+            self._density = d if d >= 0 else 0
         if self._density >= cfg.err_samples:
             self._raw, self._raw_detail = ERR_DENSITY, bad or self._raw_detail
         elif self._equal >= cfg.stale_samples and self._varied:

@@ -32,6 +32,7 @@ from mavfc.modules.navigator import CRUISE_SPEED_PARAM, TAKEOFF_ALT_PARAM
 from mavfc.msgs import (
     CommandId,
     CommandResult,
+    DeviceHealth,
     HomePosition,
     NavState,
     OffboardLevel,
@@ -50,10 +51,26 @@ FORCE_ARM_QGC = 2989.0  # QGC's force-arm param2
 
 _POSITION_MODES = {NavState.POSCTL, NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER, NavState.AUTO_MISSION,
                    NavState.AUTO_RTL, NavState.AUTO_LAND, NavState.ORBIT}
+# Members read on every 50 Hz step, looked up once (an enum attribute costs about 0.1 us each time).
+_ORBIT, _AUTO_DESCEND, _AUTO_TAKEOFF, _OFFBOARD = NavState.ORBIT, NavState.AUTO_DESCEND, NavState.AUTO_TAKEOFF, \
+    NavState.OFFBOARD
+_OB_VELOCITY = OffboardLevel.VELOCITY
+_FLAGS: dict[tuple[NavState, bool, OffboardLevel], tuple[bool, bool, bool, bool]] = {}  # control_flags' answers
 
 
 def control_flags(nav: NavState, alt_hold_in_acro: bool, offboard: OffboardLevel) -> tuple[bool, bool, bool, bool]:
-    """(rates, attitude, altitude, position) enabled for a mode: the whole mode table in one place."""
+    """(rates, attitude, altitude, position) enabled for a mode: the whole mode table in one place.
+
+    Pure, and asked 50 times a second with the same arguments: the answers are kept in
+    ``_FLAGS`` (an enum member's attribute lookup costs about 0.1 us, the table a microsecond)."""
+    key = (nav, alt_hold_in_acro, offboard)
+    flags = _FLAGS.get(key)
+    if flags is None:
+        flags = _FLAGS[key] = _control_flags(nav, alt_hold_in_acro, offboard)
+    return flags
+
+
+def _control_flags(nav: NavState, alt_hold_in_acro: bool, offboard: OffboardLevel) -> tuple[bool, bool, bool, bool]:
     if nav == NavState.ACRO:
         return True, False, alt_hold_in_acro, False
     if nav in (NavState.MANUAL, NavState.STABILIZED):
@@ -107,6 +124,14 @@ class CommanderModule(Module):
         self._rc_sub = self.sub("manual_control_setpoint")
         self._fence_sub = self.sub("geofence")
         self._sensors_sub = self.sub("sensors_status")
+        # Last values read as attributes (Subscription.live, read-only) on the 50 Hz path, where
+        # latest() was called about 16 times a step: ``self._x_t.last`` is ``self._x_sub.latest()``.
+        self._lpos_t, self._land_t, self._att_t = self._lpos_sub.live, self._land_sub.live, self._att_sub.live
+        self._health_t, self._sensors_t, self._bat_t = self._health_sub.live, self._sensors_sub.live, \
+            self._bat_sub.live
+        self._mission_t, self._tel_t, self._fence_t = self._mission_sub.live, self._tel_sub.live, \
+            self._fence_sub.live
+        self._rc_t, self._ob_t = self._rc_sub.live, self._ob_sub.live  # also their generation (counts)
         self._status_pub = self.pub("vehicle_status")
         self._mode_pub = self.pub("vehicle_control_mode")
         self._ack_pub = self.pub("vehicle_command_ack")
@@ -123,6 +148,8 @@ class CommanderModule(Module):
         self._ob_seen_gen = -1
         self._ob_last_peer_us = -(10**12)
         self._home: HomePosition | None = None
+        self._pf_devices: tuple[DeviceHealth, ...] | None = None  # what _pf_why was worked out for
+        self._pf_why = ""
         self._handler_table = self._handlers()
         self._failsafes = Failsafes(self)
         self.sensor_failsafes = SensorFailsafes(self)
@@ -148,7 +175,7 @@ class CommanderModule(Module):
                 self.nav if cmd.command == CommandId.SET_MODE else None))
 
     def _position_valid(self) -> bool:
-        lpos = self._lpos_sub.latest()
+        lpos = self._lpos_t.last
         if lpos is None or not (lpos.xy_valid and lpos.z_valid):
             return False
         lim = self.cfg["COM_POS_FS_EPH"]  # PX4: a position whose accuracy is worse than this is lost
@@ -165,34 +192,46 @@ class CommanderModule(Module):
         counts as healthy; once published, a report older than ``SENSOR_HEALTH_STALE_US`` refuses
         arming, since a silent monitor proves nothing. The sensor monitor's verdict on the data
         (``sensors_status``: stalled, stale, implausible, inconsistent) refuses too."""
-        health = self._health_sub.latest()
+        now = self.clock.now_us()
+        health = self._health_t.last
         if health is not None:
-            if self.clock.now_us() - health.timestamp_us > SENSOR_HEALTH_STALE_US:
+            if now - health.timestamp_us > SENSOR_HEALTH_STALE_US:
                 return "Preflight Fail: sensor health not reported"
-            why = preflight_failure(health.devices)
+            why = self._device_failure(health.devices)
             if why:
                 return why
-        verdict = self._sensors_sub.latest()  # the data itself (the sensor monitor)
-        if verdict is not None and self.clock.now_us() - verdict.timestamp_us > SENSOR_HEALTH_STALE_US:
+        verdict = self._sensors_t.last  # the data itself (the sensor monitor)
+        if verdict is not None and now - verdict.timestamp_us > SENSOR_HEALTH_STALE_US:
             return "Preflight Fail: sensor monitor not reporting"
         why = sensors_prearm_failure(verdict)
         if why:
             return why
-        if self._att_sub.latest() is None:
+        if self._att_t.last is None:
             return "Preflight Fail: attitude estimate missing"
-        if self.nav == NavState.ORBIT:  # PX4: the orbit is entered in flight, never armed into
+        nav = self.nav
+        if nav == _ORBIT:  # PX4: the orbit is entered in flight, never armed into
             return "Arming denied: not in Orbit"
-        if self.nav in _POSITION_MODES and not self._position_valid():
+        if nav in _POSITION_MODES and not self._position_valid():
             return "Preflight Fail: position estimate missing"
-        if self.nav == NavState.AUTO_DESCEND:
+        if nav == _AUTO_DESCEND:
             return "Preflight Fail: Descend mode (select another mode to arm)"
         why = self._failsafes.geofence.prearm_failure()
         if why:
             return why
-        bat = self._bat_sub.latest()
+        bat = self._bat_t.last
         if bat is not None and bat.remaining_frac < 0.1:
             return "Preflight Fail: battery low"
         return ""
+
+    def _device_failure(self, devices: tuple[DeviceHealth, ...]) -> str:
+        """``preflight_failure(devices)``, worked out again only when the devices' health changed:
+        the health module republishes the same verdicts at 10 Hz and the commander asks at 50 Hz
+        (``vehicle_status``). The list is all strings, booleans and integers, so equal means the
+        same text."""
+        if devices != self._pf_devices:
+            self._pf_why = preflight_failure(devices)
+        self._pf_devices = devices  # the newest (equal) copy: the next comparison is by identity
+        return self._pf_why
 
     # ------------------------------------------------------------------ state changes
     def set_armed(self, armed: bool, reason: str = "") -> None:
@@ -208,7 +247,7 @@ class CommanderModule(Module):
         self._text(6, ("Armed" if armed else "Disarmed") + (f" by {reason}" if reason else ""))
 
     def _set_home(self, lat: float = math.nan, lon: float = math.nan, alt: float = math.nan) -> None:
-        lpos = self._lpos_sub.latest()
+        lpos = self._lpos_t.last
         if lpos is None:
             return
         now = self.clock.now_us()
@@ -223,7 +262,9 @@ class CommanderModule(Module):
         self._home_pub.publish(self._home)
 
     def _update_home(self, arming: bool) -> None:
-        home = update_home(self._home, self._lpos_sub.latest(), self.clock.now_us(), arming=arming,
+        if not arming and self._home is not None and math.isfinite(self._home.lat_deg):
+            return  # complete: update_home keeps it until the next arming (the usual 50 Hz step)
+        home = update_home(self._home, self._lpos_t.last, self.clock.now_us(), arming=arming,
                            landed=not self._in_air())
         if home is not None:
             self._home = home
@@ -236,7 +277,7 @@ class CommanderModule(Module):
         if nav == NavState.OFFBOARD and not self._offboard_fresh():
             return "Offboard: no setpoints streaming"
         if nav == NavState.AUTO_MISSION:
-            m = self._mission_sub.latest()
+            m = self._mission_t.last
             if m is None or not m.items:
                 return "Mission: no mission uploaded"
         if nav != self.nav:
@@ -247,12 +288,12 @@ class CommanderModule(Module):
     # ------------------------------------------------------------------ command handlers
     # Each returns None (accepted: the change is made) or the refusal, having changed nothing.
     def _limits(self) -> Limits:
-        lpos = self._lpos_sub.latest()
+        lpos = self._lpos_t.last
         origin = None
         if lpos is not None and lpos.xy_valid and math.isfinite(lpos.ref_lat_deg):
             origin = (lpos.ref_lat_deg, lpos.ref_lon_deg, lpos.ref_alt_amsl_m)
         home_alt = self._home.alt_amsl_m if self._home is not None else math.nan
-        m = self._mission_sub.latest()
+        m = self._mission_t.last
         return Limits(CRUISE_SPEED_PARAM.min, CRUISE_SPEED_PARAM.max, TAKEOFF_ALT_PARAM.min,
                       TAKEOFF_ALT_PARAM.max, home_alt, origin, len(m.items) if m is not None else 0)
 
@@ -261,7 +302,7 @@ class CommanderModule(Module):
         return Verdict(CommandResult.DENIED, why) if why else None
 
     def _in_air(self) -> bool:
-        land = self._land_sub.latest()
+        land = self._land_t.last
         return land is not None and not land.landed
 
     def _cmd_arm(self, cmd: VehicleCommand) -> Verdict | None:
@@ -375,8 +416,8 @@ class CommanderModule(Module):
         self._publish()
 
     def _note_offboard(self) -> None:
-        ob = self._ob_sub.latest()
-        gen = self.bus.generation("offboard_setpoint")
+        ob = self._ob_t.last
+        gen = self._ob_t.generation  # bus.generation("offboard_setpoint"), without the lookup
         if ob is not None and gen != self._ob_seen_gen:
             self._ob_seen_gen = gen
             self._ob_last_peer_us = self.peer_clock.now_us()
@@ -384,7 +425,7 @@ class CommanderModule(Module):
 
     def _track_offboard(self) -> None:
         self._note_offboard()
-        if self.nav == NavState.OFFBOARD and not self._offboard_fresh():
+        if self.nav == _OFFBOARD and not self._offboard_fresh():
             action = NavState.AUTO_LAND if self.cfg["COM_OBL_RC_ACT"] else NavState.AUTO_LOITER
             what = "landing" if action == NavState.AUTO_LAND else "holding"
             self._text(4, f"Failsafe: offboard setpoints lost, {what}")
@@ -393,7 +434,7 @@ class CommanderModule(Module):
             self.failsafe = True
 
     def _auto_disarm(self) -> None:
-        land = self._land_sub.latest()
+        land = self._land_t.last
         now = self.clock.now_us()
         if not self.armed or land is None:
             self._landed_since_us = -1
@@ -406,18 +447,17 @@ class CommanderModule(Module):
             self._landed_since_us = now
         limit = self.cfg["COM_DISARM_LAND"] if self._took_off else self.cfg["COM_DISARM_PRFLT"]
         if limit >= 0 and now - self._landed_since_us >= limit * 1e6 and (
-                self._took_off or self.nav not in (NavState.AUTO_TAKEOFF,)):
+                self._took_off or self.nav != _AUTO_TAKEOFF):
             self.set_armed(False, "auto-disarm (landed)")
 
     def _publish(self) -> None:
         now = self.clock.now_us()
-        alt_acro = bool(self.cfg["COM_ACRO_ALTH"])
-        rates, att, alt, pos = control_flags(self.nav, alt_acro, self._offboard_level)
+        nav, armed, level = self.nav, self.armed, self._offboard_level
+        rates, att, alt, pos = control_flags(nav, bool(self.cfg["COM_ACRO_ALTH"]), level)
         alt_hold = alt and not pos
-        fs = self._failsafes
-        self._status_pub.publish(VehicleStatus(now, now, self.armed, self.nav, alt_hold, self.failsafe,
+        fence = self._failsafes.geofence
+        self._status_pub.publish(VehicleStatus(now, now, armed, nav, alt_hold, self.failsafe,
                                                self._arm_time_us, not self.prearm_failure(),
-                                               fs.geofence_enabled, fs.geofence_breached))
-        self._mode_pub.publish(VehicleControlMode(now, now, self.armed, rates, att, alt, pos,
-                                                  self.nav == NavState.OFFBOARD
-                                                  and self._offboard_level == OffboardLevel.VELOCITY))
+                                               fence.enabled, fence.breached))
+        self._mode_pub.publish(VehicleControlMode(now, now, armed, rates, att, alt, pos,
+                                                  nav == _OFFBOARD and level == _OB_VELOCITY))
