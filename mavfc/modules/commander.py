@@ -27,6 +27,7 @@ from mavfc.lib.home import update_home
 from mavfc.lib.preflight import preflight_failure
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.commander_failsafes import FAILSAFE_PARAMS, Failsafes
+from mavfc.modules.commander_failure_detector import FAILURE_DETECTOR_PARAMS, FailureDetectorFailsafe
 from mavfc.modules.commander_sensor_failsafes import SENSOR_FAILSAFE_PARAMS, SensorFailsafes, sensors_prearm_failure
 from mavfc.modules.navigator import CRUISE_SPEED_PARAM, TAKEOFF_ALT_PARAM
 from mavfc.msgs import (
@@ -108,6 +109,7 @@ class CommanderModule(Module):
               "for testing failsafes)"),
         *FAILSAFE_PARAMS,
         *SENSOR_FAILSAFE_PARAMS,
+        *FAILURE_DETECTOR_PARAMS,
     )
 
     def __init__(self, ctx: ModuleContext) -> None:
@@ -153,9 +155,11 @@ class CommanderModule(Module):
         self._handler_table = self._handlers()
         self._failsafes = Failsafes(self)
         self.sensor_failsafes = SensorFailsafes(self)
+        self.failure_detector = FailureDetectorFailsafe(self)
 
     def on_params(self) -> None:
         self.cfg = self.copy_params()
+        self.failure_detector.on_params()
 
     # ------------------------------------------------------------------ helpers
     def _text(self, severity: int, text: str) -> None:
@@ -208,6 +212,9 @@ class CommanderModule(Module):
             return why
         if self._att_t.last is None:
             return "Preflight Fail: attitude estimate missing"
+        why = self.failure_detector.prearm_failure()  # on its side or back (FD_FAIL_R / FD_FAIL_P)
+        if why:
+            return why
         nav = self.nav
         if nav == _ORBIT:  # PX4: the orbit is entered in flight, never armed into
             return "Arming denied: not in Orbit"
@@ -412,6 +419,8 @@ class CommanderModule(Module):
         self._update_home(arming=False)  # first valid position; the geodetic part once the origin exists
         self._track_offboard()
         self._failsafes.step()
+        # after the sensor failsafes: a failed gyro is named as the cause before the tumble it causes
+        self.failure_detector.step(control_flags(self.nav, bool(self.cfg["COM_ACRO_ALTH"]), self._offboard_level)[1])
         self._auto_disarm()
         self._publish()
 
