@@ -91,6 +91,9 @@ class EkfModule(Module):
         _SHARED["ATT_MAG_DECL"],
         Param("EKF2_ALGO", 0, 0, len(_ALGOS) - 1, "int", "", "Combined estimator: " +
               ", ".join(f"{i} = {n}" for i, n in enumerate(_ALGOS))),
+        Param("IMU_INTEG_RATE", 250, 100, 1000, "int", "Hz", "Rate of the filter's state prediction and of "
+              "vehicle_attitude (IMU samples are integrated to it, as PX4's vehicle_imu does); the bias-corrected "
+              "rates still go out every IMU sample. PX4's default is 200 Hz"),
         Param("EKF2_PREDICT_US", 10000, 1000, 20000, "int", "us", "Covariance prediction period (the "
               "state itself is propagated every IMU sample)"),
         Param("EKF2_GYR_NOISE", 5e-4, 1e-5, 0.1, unit="rad/s/rtHz", description="Gyro noise density"),
@@ -165,6 +168,13 @@ class EkfModule(Module):
         self._ev_yaw_seen = False
         self.gps_poor = 0
         self._accel_failed = False
+        # IMU integration (IMU_INTEG_RATE): sums of the samples since the last prediction
+        self._integ_us = 4000
+        self._acc_n = 0
+        self._acc_g = [0.0, 0.0, 0.0]
+        self._acc_a = [0.0, 0.0, 0.0]
+        self._last_pred_us = -1
+        self._pending_mag: tuple[float, float, float] | None = None
 
     def on_params(self) -> None:
         p = self.p
@@ -193,8 +203,13 @@ class EkfModule(Module):
             self._algo = algo
             self._first_us = -1
             self._accel_failed = False
+            self._last_pred_us = -1
+            self._acc_n = 0
+            self._acc_g = [0.0, 0.0, 0.0]
+            self._acc_a = [0.0, 0.0, 0.0]
         else:
             self.est.configure(self._cfg_no_accel if self._accel_failed else cfg)
+        self._integ_us = int(round(1e6 / p("IMU_INTEG_RATE")))
         self._use_mag = bool(p("ATT_MAG_EN"))
         self._decl = math.radians(p("ATT_MAG_DECL"))
         ev = int(p("EKF2_EV_CTRL"))
@@ -248,7 +263,43 @@ class EkfModule(Module):
             # failed, or this sample beyond the chip's full scale (garbage before the monitor has seen enough of it)
             r, b = _rot(est.q), est.accel_bias  # hover: R f = (0, 0, -g), plus the bias predict removes
             accel = (b[0] - _G * r[6], b[1] - _G * r[7], b[2] - _G * r[8])
-        est.predict(t, imu.gyro_frd_rad_s, accel)
+        gyro = imu.gyro_frd_rad_s
+        if self._last_pred_us >= 0 and (self._acc_n or t - self._last_pred_us < self._integ_us * 0.9):
+            # IMU faster than IMU_INTEG_RATE: integrate (the mean over the interval is what the prediction
+            # needs), and send the rate loop each sample's bias-corrected rates meanwhile
+            n = self._acc_n
+            sg, sa = self._acc_g, self._acc_a
+            if _isfinite(gyro[0] + gyro[1] + gyro[2] + accel[0] + accel[1] + accel[2]):
+                n += 1
+                sg[0] += gyro[0]
+                sg[1] += gyro[1]
+                sg[2] += gyro[2]
+                sa[0] += accel[0]
+                sa[1] += accel[1]
+                sa[2] += accel[2]
+            else:
+                est.bad_inputs += 1  # skipped, as the filter's own predict skips it
+            if t - self._last_pred_us < self._integ_us * 0.9:
+                self._acc_n = n
+                if new_mag is not None:
+                    self._pending_mag = new_mag  # fused with the next prediction
+                b = est.gyro_bias
+                w = (gyro[0] - b[0], gyro[1] - b[1], gyro[2] - b[2])
+                if _isfinite(w[0] + w[1] + w[2]):
+                    self._rates_pub.publish(VehicleAngularVelocity(imu.timestamp_us, t, w))
+                return
+            if n:
+                inv = 1.0 / n
+                gyro = (sg[0] * inv, sg[1] * inv, sg[2] * inv)
+                accel = (sa[0] * inv, sa[1] * inv, sa[2] * inv)
+            self._acc_n = 0
+            self._acc_g = [0.0, 0.0, 0.0]
+            self._acc_a = [0.0, 0.0, 0.0]
+        self._last_pred_us = t
+        est.predict(t, gyro, accel)
+        if new_mag is None and self._pending_mag is not None:
+            new_mag = self._pending_mag
+        self._pending_mag = None
         if new_mag is not None:
             est.fuse_mag_heading(new_mag, self._decl)
         baro = self._baro_sub.update()
