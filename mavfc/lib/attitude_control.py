@@ -45,6 +45,7 @@ _acos = math.acos
 _sqrt = math.sqrt
 _INF_F = math.inf
 
+_NEAR_ONE = 1.0 - 1e-5  # |component| of the tilt rotation beyond which the tilt is ~180 deg
 _DEFAULT_KP: Vec3 = (6.5, 6.5, 2.8)
 _DEFAULT_RP_MAX = math.radians(220.0)
 _DEFAULT_YAW_MAX = math.radians(200.0)
@@ -230,7 +231,8 @@ class QuaternionAttitudeControl:
     PARAMS: ClassVar[tuple[Param, ...]] = _ANGLE_GAINS + (
         Param("MC_YAW_WEIGHT", 0.4, 0.0, 1.0, unit="", description="Yaw weight in the quaternion law"),
     )
-    __slots__ = ("_kp_roll", "_kp_pitch", "_kp_yaw", "_kp_yaw_eff", "_yaw_w", "_max_rp", "_max_yaw", "_yaw_acc")
+    __slots__ = ("_kp_roll", "_kp_pitch", "_kp_yaw", "_kp_yaw_eff", "_yaw_w", "_max_rp", "_max_yaw", "_yaw_acc",
+                 "_c_roll", "_c_pitch", "_c_tilt")
 
     def __init__(self) -> None:
         self._kp_roll, self._kp_pitch, self._kp_yaw = _DEFAULT_KP
@@ -239,6 +241,11 @@ class QuaternionAttitudeControl:
         self._kp_yaw_eff = self._kp_yaw / self._yaw_w
         self._max_rp = _DEFAULT_RP_MAX
         self._max_yaw = _DEFAULT_YAW_MAX
+        # last tilt setpoint (the float objects: identity implies the same bits, -0.0 included)
+        # and its half-angle products; see update()
+        self._c_roll: float | None = None
+        self._c_pitch: float | None = None
+        self._c_tilt = (1.0, 0.0, 0.0, 0.0)
 
     def configure(self, params: ParamGetter) -> None:
         self.set_gains(params("MC_ROLL_P"), params("MC_PITCH_P"), params("MC_YAW_P"))
@@ -280,22 +287,45 @@ class QuaternionAttitudeControl:
             roll_sp = 0.0
         if pitch_sp != pitch_sp:
             pitch_sp = 0.0
+        # products of the attitude's components used by several terms below, formed once
+        yy = y * y
+        zz = z * z
+        xz = x * z
+        wy = w * y
+        yz = y * z
+        wx = w * x
         heading = yaw_sp == yaw_sp
         if not heading:
-            yaw_sp = _atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        # qd = q_from_euler(roll_sp, pitch_sp, yaw_sp), inlined
-        cr, sr = _cos(roll_sp * 0.5), _sin(roll_sp * 0.5)
-        cp, sp = _cos(pitch_sp * 0.5), _sin(pitch_sp * 0.5)
-        cy, sy = _cos(yaw_sp * 0.5), _sin(yaw_sp * 0.5)
-        dw = cr * cp * cy + sr * sp * sy
-        dx = sr * cp * cy - cr * sp * sy
-        dy = cr * sp * cy + sr * cp * sy
-        dz = cr * cp * sy - sr * sp * cy
+            yaw_sp = _atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (yy + zz))
+        # qd = q_from_euler(roll_sp, pitch_sp, yaw_sp), inlined; the products of two factors that
+        # several components share are formed once (the same float operations, left to right)
+        # The roll/pitch part depends on the setpoint alone, which changes at the position
+        # controller's rate (100 Hz), not the gyro's: it is kept for the same float objects.
+        if roll_sp is self._c_roll and pitch_sp is self._c_pitch:
+            crcp, srsp, srcp, crsp = self._c_tilt
+        else:
+            h = roll_sp * 0.5
+            cr, sr = _cos(h), _sin(h)
+            h = pitch_sp * 0.5
+            cp, sp = _cos(h), _sin(h)
+            crcp = cr * cp
+            srsp = sr * sp
+            srcp = sr * cp
+            crsp = cr * sp
+            self._c_roll = roll_sp
+            self._c_pitch = pitch_sp
+            self._c_tilt = (crcp, srsp, srcp, crsp)
+        h = yaw_sp * 0.5
+        cy, sy = _cos(h), _sin(h)
+        dw = crcp * cy + srsp * sy
+        dx = srcp * cy - crsp * sy
+        dy = crsp * cy + srcp * sy
+        dz = crcp * sy - srsp * cy
 
         # thrust axes in world: e_z = R(q) (0,0,1), e_zd = R(qd) (0,0,1)
-        ex = 2.0 * (x * z + w * y)
-        ey = 2.0 * (y * z - w * x)
-        ez = w * w - x * x - y * y + z * z
+        ex = 2.0 * (xz + wy)
+        ey = 2.0 * (yz - wx)
+        ez = w * w - x * x - yy + zz
         fx = 2.0 * (dx * dz + dw * dy)
         fy = 2.0 * (dy * dz - dw * dx)
         fz = dw * dw - dx * dx - dy * dy + dz * dz
@@ -330,7 +360,7 @@ class QuaternionAttitudeControl:
             rz *= inv
         else:
             rw, rx, ry, rz = 1.0, 0.0, 0.0, 0.0
-        if abs(rx) > 1.0 - 1e-5 or abs(ry) > 1.0 - 1e-5:
+        if rx > _NEAR_ONE or rx < -_NEAR_ONE or ry > _NEAR_ONE or ry < -_NEAR_ONE:  # abs() > _NEAR_ONE
             # 180 deg tilt correction: full attitude control (PX4 does the same)
             tw, tx, ty, tz = dw, dx, dy, dz
         else:
@@ -374,9 +404,9 @@ class QuaternionAttitudeControl:
 
         if yaw_rate_sp == yaw_rate_sp:
             # world z in body axes = R^T (0, 0, 1) = third row of R(q)
-            p_sp += 2.0 * (x * z - w * y) * yaw_rate_sp
-            q_sp += 2.0 * (y * z + w * x) * yaw_rate_sp
-            r_sp += (w * w - x * x - y * y + z * z) * yaw_rate_sp
+            p_sp += 2.0 * (xz - wy) * yaw_rate_sp
+            q_sp += 2.0 * (yz + wx) * yaw_rate_sp
+            r_sp += ez * yaw_rate_sp
 
         lim = self._max_rp
         ylim = self._max_yaw

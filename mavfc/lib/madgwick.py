@@ -80,16 +80,15 @@ _GRAD_EPS2 = 1e-24
 class Ahrs(Protocol):
     """What the AHRS module needs from an attitude filter."""
 
-    def update_imu(self, gyro: Vec3, accel: Vec3, dt: float, accel_comp_ned: Vec3 = _ZERO3) -> None: ...
+    def update_imu(self, gyro: Vec3, accel: Vec3, dt: float, accel_comp_ned: Vec3 = _ZERO3) -> Quat: ...
 
     def update_marg(self, gyro: Vec3, accel: Vec3, mag: Vec3, dt: float,
-                    accel_comp_ned: Vec3 = _ZERO3) -> None: ...
+                    accel_comp_ned: Vec3 = _ZERO3) -> Quat: ...
 
     @property
     def q(self) -> Quat: ...
 
-    @property
-    def rates(self) -> Vec3: ...
+    rates: Vec3  # bias-corrected body rates of the last update (read-only)
 
     @property
     def gyro_bias(self) -> Vec3: ...
@@ -100,8 +99,8 @@ class Madgwick:
     gyro-bias gain (1/s, 0 = no bias estimation); ``q0``: initial attitude (normalised);
     ``accel_reject_frac``: accelerometer norm gate (fraction of g; 0 or inf = off)."""
 
-    __slots__ = ("_beta", "_zeta", "_q", "_bias", "_rates", "_lo2", "_hi2", "_reject_frac",
-                 "_accel_used")
+    __slots__ = ("_beta", "_zeta", "_q", "_bias", "rates", "_lo2", "_hi2", "_reject_frac",
+                 "_accel_used", "_mag_in", "_mag_n2", "_mag_unit")
 
     def __init__(self, beta: float = 0.1, zeta: float = 0.0, q0: Quat = (1.0, 0.0, 0.0, 0.0),
                  accel_reject_frac: float = 0.25) -> None:
@@ -110,12 +109,20 @@ class Madgwick:
         self.set_gains(beta, zeta)
         self._q: Quat = q_normalize(tuple(float(v) for v in q0))  # type: ignore[arg-type]
         self._bias: Vec3 = _ZERO3
-        self._rates: Vec3 = _ZERO3
+        #: Bias-corrected body rates of the last update (rad/s, FRD). Read-only by contract: a
+        #: plain attribute rather than a property because the AHRS reads it every IMU sample.
+        self.rates: Vec3 = _ZERO3
         self._lo2 = 0.0
         self._hi2 = _INF
         self._reject_frac = 0.0
         self._accel_used = False
         self.set_accel_reject(accel_reject_frac)
+        # The last magnetometer vector seen by update_marg, its squared norm and its unit vector:
+        # the magnetometer samples at a fifth of the gyro rate, so four updates in five reuse
+        # them (same tuple object, hence the same values) instead of normalising again.
+        self._mag_in: Vec3 | None = None
+        self._mag_n2 = 0.0
+        self._mag_unit: Vec3 = _ZERO3
 
     # ------------------------------------------------------------------ configuration
 
@@ -151,7 +158,7 @@ class Madgwick:
         """Restart at ``q0`` with zero bias estimate."""
         self._q = q_normalize(q0)
         self._bias = _ZERO3
-        self._rates = _ZERO3
+        self.rates = _ZERO3
 
     def init_from_accel(self, accel: Vec3, mag: Vec3 | None = None) -> None:
         """Align at once from one accelerometer (and magnetometer) sample, vehicle at rest.
@@ -191,11 +198,6 @@ class Madgwick:
         self._q = q_normalize(tuple(float(v) for v in q))  # type: ignore[arg-type]
 
     @property
-    def rates(self) -> Vec3:
-        """Bias-corrected body rates of the last update (rad/s, FRD)."""
-        return self._rates
-
-    @property
     def gyro_bias(self) -> Vec3:
         return self._bias
 
@@ -214,13 +216,14 @@ class Madgwick:
 
     # ------------------------------------------------------------------ updates
 
-    def update_imu(self, gyro: Vec3, accel: Vec3, dt: float, accel_comp_ned: Vec3 = _ZERO3) -> None:
-        """Gyro + accelerometer step. ``accel``: specific force, FRD, m/s^2 (level: (0, 0, -g))."""
+    def update_imu(self, gyro: Vec3, accel: Vec3, dt: float, accel_comp_ned: Vec3 = _ZERO3) -> Quat:
+        """Gyro + accelerometer step. ``accel``: specific force, FRD, m/s^2 (level: (0, 0, -g)).
+        Returns the attitude (:attr:`q`): the AHRS module publishes it without a second lookup."""
         if not 0.0 < dt < _INF:
-            return
+            return self._q
         gx, gy, gz = gyro
         if not _isfinite(gx + gy + gz):
-            return
+            return self._q
         q0, q1, q2, q3 = self._q
         bx, by, bz = self._bias
         ax, ay, az = accel
@@ -294,24 +297,33 @@ class Madgwick:
         q2 += d2 * dt
         q3 += d3 * dt
         inv = 1.0 / _sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        self._q = (q0 * inv, q1 * inv, q2 * inv, q3 * inv)
-        self._rates = (gx, gy, gz)
+        q = self._q = (q0 * inv, q1 * inv, q2 * inv, q3 * inv)
+        self.rates = (gx, gy, gz)
         self._accel_used = used
+        return q
 
     def update_marg(self, gyro: Vec3, accel: Vec3, mag: Vec3, dt: float,
-                    accel_comp_ned: Vec3 = _ZERO3) -> None:
+                    accel_comp_ned: Vec3 = _ZERO3) -> Quat:
         """Gyro + accelerometer + magnetometer step. Falls back to :meth:`update_imu` when the
-        magnetometer is zero or non-finite, and is gyro-only when the accelerometer is gated."""
-        mx, my, mz = mag
-        mn2 = mx * mx + my * my + mz * mz
+        magnetometer is zero or non-finite, and is gyro-only when the accelerometer is gated.
+        Returns the attitude, as :meth:`update_imu`."""
+        if mag is self._mag_in:  # the same sample as last time (mag is slower than the gyro)
+            mn2 = self._mag_n2
+        else:
+            mx, my, mz = mag
+            mn2 = mx * mx + my * my + mz * mz
+            if 0.0 < mn2 < _INF:
+                inv = 1.0 / _sqrt(mn2)
+                self._mag_unit = (mx * inv, my * inv, mz * inv)
+            self._mag_in = mag
+            self._mag_n2 = mn2
         if not 0.0 < mn2 < _INF:
-            self.update_imu(gyro, accel, dt, accel_comp_ned)
-            return
+            return self.update_imu(gyro, accel, dt, accel_comp_ned)
         if not 0.0 < dt < _INF:
-            return
+            return self._q
         gx, gy, gz = gyro
         if not _isfinite(gx + gy + gz):
-            return
+            return self._q
         q0, q1, q2, q3 = self._q
         bx_, by_, bz_ = self._bias
         ax, ay, az = accel
@@ -330,20 +342,21 @@ class Madgwick:
             ax *= inv
             ay *= inv
             az *= inv
-            inv = 1.0 / _sqrt(mn2)
-            mx *= inv
-            my *= inv
-            mz *= inv
-            _2q0mx = 2.0 * q0 * mx
-            _2q0my = 2.0 * q0 * my
-            _2q0mz = 2.0 * q0 * mz
-            _2q1mx = 2.0 * q1 * mx
+            mx, my, mz = self._mag_unit
+            # Products shared by several terms are formed once. Each is the very same float
+            # operation the expanded formula performs (``2.0 * q0 * mx`` is ``(2.0 * q0) * mx``;
+            # ``-a * b + c`` is ``c - a * b`` exactly in IEEE arithmetic), so the result is
+            # bit-identical to the reference expression, with ~20 operations less per update.
             _2q0 = 2.0 * q0
             _2q1 = 2.0 * q1
             _2q2 = 2.0 * q2
             _2q3 = 2.0 * q3
-            _2q0q2 = 2.0 * q0 * q2
-            _2q2q3 = 2.0 * q2 * q3
+            _2q0mx = _2q0 * mx
+            _2q0my = _2q0 * my
+            _2q0mz = _2q0 * mz
+            _2q1mx = _2q1 * mx
+            _2q0q2 = _2q0 * q2
+            _2q2q3 = _2q2 * q3
             q0q0 = q0 * q0
             q0q1 = q0 * q1
             q0q2 = q0 * q2
@@ -371,14 +384,22 @@ class Madgwick:
             fb0 = _2bx * (0.5 - q2q2 - q3q3) + _2bz * (q1q3 - q0q2) - mx
             fb1 = _2bx * (q1q2 - q0q3) + _2bz * (q0q1 + q2q3) - my
             fb2 = _2bx * (q0q2 + q1q3) + _2bz * (0.5 - q1q1 - q2q2) - mz
-            s0 = (-_2q2 * fg0 + _2q1 * fg1 - _2bz * q2 * fb0 + (-_2bx * q3 + _2bz * q1) * fb1
-                  + _2bx * q2 * fb2)
-            s1 = (_2q3 * fg0 + _2q0 * fg1 - 4.0 * q1 * fg2 + _2bz * q3 * fb0
-                  + (_2bx * q2 + _2bz * q0) * fb1 + (_2bx * q3 - _4bz * q1) * fb2)
-            s2 = (-_2q0 * fg0 + _2q3 * fg1 - 4.0 * q2 * fg2 + (-_4bx * q2 - _2bz * q0) * fb0
-                  + (_2bx * q1 + _2bz * q3) * fb1 + (_2bx * q0 - _4bz * q2) * fb2)
-            s3 = (_2q1 * fg0 + _2q2 * fg1 + (-_4bx * q3 + _2bz * q1) * fb0
-                  + (-_2bx * q0 + _2bz * q2) * fb1 + _2bx * q1 * fb2)
+            bxq0 = _2bx * q0
+            bxq1 = _2bx * q1
+            bxq2 = _2bx * q2
+            bxq3 = _2bx * q3
+            bzq0 = _2bz * q0
+            bzq1 = _2bz * q1
+            bzq2 = _2bz * q2
+            bzq3 = _2bz * q3
+            s0 = (_2q1 * fg1 - _2q2 * fg0 - bzq2 * fb0 + (bzq1 - bxq3) * fb1
+                  + bxq2 * fb2)
+            s1 = (_2q3 * fg0 + _2q0 * fg1 - 4.0 * q1 * fg2 + bzq3 * fb0
+                  + (bxq2 + bzq0) * fb1 + (bxq3 - _4bz * q1) * fb2)
+            s2 = (_2q3 * fg1 - _2q0 * fg0 - 4.0 * q2 * fg2 + (-_4bx * q2 - bzq0) * fb0
+                  + (bxq1 + bzq3) * fb1 + (bxq0 - _4bz * q2) * fb2)
+            s3 = (_2q1 * fg0 + _2q2 * fg1 + (bzq1 - _4bx * q3) * fb0
+                  + (bzq2 - bxq0) * fb1 + bxq1 * fb2)
             sn = s0 * s0 + s1 * s1 + s2 * s2 + s3 * s3
             if sn > _GRAD_EPS2:
                 used = True
@@ -412,9 +433,10 @@ class Madgwick:
         q2 += d2 * dt
         q3 += d3 * dt
         inv = 1.0 / _sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        self._q = (q0 * inv, q1 * inv, q2 * inv, q3 * inv)
-        self._rates = (gx, gy, gz)
+        q = self._q = (q0 * inv, q1 * inv, q2 * inv, q3 * inv)
+        self.rates = (gx, gy, gz)
         self._accel_used = used
+        return q
 
 
 #: AHRS strategies by parameter value.

@@ -140,7 +140,9 @@ class Mixer:
         span = 1.0 - idle
         fr = fp = fy = 0
         # 1. roll/pitch: the differential is +-(|r| + |p|) around the collective
-        half = abs(r) + abs(p)
+        # |r| + |p| without two builtin calls; only the sign of a zero can differ from abs(), and a
+        # zero ``half`` reaches the motors only through ``idle + half`` / ``1 - half`` (the same)
+        half = (r if r >= 0.0 else -r) + (p if p >= 0.0 else -p)
         if 2.0 * half > span:
             k = span / (2.0 * half)
             r *= k

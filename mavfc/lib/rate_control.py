@@ -95,7 +95,7 @@ class RateControl:
     __slots__ = ("_kpx", "_kpy", "_kpz", "_kix", "_kiy", "_kiz", "_kdx", "_kdy", "_kdz",
                  "_ilx", "_ily", "_ilz", "_out_lim", "_d_cutoff_hz", "_d_w",
                  "_ix", "_iy", "_iz", "_px", "_py", "_pz", "_has_prev",
-                 "_dfx", "_dfy", "_dfz", "_last")
+                 "_dfx", "_dfy", "_dfz", "_last", "_c_dt", "_c_inv_dt", "_c_alpha")
 
     def __init__(self) -> None:
         self._kpx = self._kpy = self._kpz = 0.0
@@ -110,6 +110,11 @@ class RateControl:
         self._has_prev = False
         self._dfx = self._dfy = self._dfz = 0.0
         self._last: Vec3 = _ZERO3
+        # 1/dt and the D low-pass factor for the last dt seen: dt is the same every tick at a fixed
+        # IMU rate, so the division and the exp() are done once, not per call (same values).
+        self._c_dt = math.nan
+        self._c_inv_dt = 0.0
+        self._c_alpha = 0.0
 
     # ------------------------------------------------------------------ setters
 
@@ -141,6 +146,7 @@ class RateControl:
         hz = float(hz)
         self._d_cutoff_hz = hz if 0.0 < hz < _INF else 0.0
         self._d_w = _TWO_PI * self._d_cutoff_hz
+        self._c_dt = math.nan  # the cached low-pass factor belongs to the old cutoff
 
     # ------------------------------------------------------------------ state
 
@@ -188,12 +194,16 @@ class RateControl:
         if angular_accel is not None:
             ax, ay, az = angular_accel
         elif self._has_prev:
-            inv_dt = 1.0 / dt
+            if dt != self._c_dt:
+                self._c_dt = dt
+                self._c_inv_dt = 1.0 / dt
+                self._c_alpha = 1.0 - _exp(-self._d_w * dt)
+            inv_dt = self._c_inv_dt
             ax = (rx - self._px) * inv_dt
             ay = (ry - self._py) * inv_dt
             az = (rz - self._pz) * inv_dt
             if self._d_w > 0.0:
-                a = 1.0 - _exp(-self._d_w * dt)
+                a = self._c_alpha
                 ax = self._dfx + a * (ax - self._dfx)
                 ay = self._dfy + a * (ay - self._dfy)
                 az = self._dfz + a * (az - self._dfz)
@@ -224,8 +234,9 @@ class RateControl:
 
         if not landed:
             satx, saty, satz = saturation
+            # (sat or clip) first: the usual case, nothing saturated, then costs one test per axis
             # x
-            if (ex > 0.0 and (satx > 0 or cx > 0)) or (ex < 0.0 and (satx < 0 or cx < 0)):
+            if (satx or cx) and ((ex > 0.0 and (satx > 0 or cx > 0)) or (ex < 0.0 and (satx < 0 or cx < 0))):
                 pass
             else:
                 f = ex * _INV_I_FADE
@@ -234,7 +245,7 @@ class RateControl:
                     ix += f * self._kix * ex * dt
                     ix = self._ilx if ix > self._ilx else (-self._ilx if ix < -self._ilx else ix)
             # y
-            if (ey > 0.0 and (saty > 0 or cy > 0)) or (ey < 0.0 and (saty < 0 or cy < 0)):
+            if (saty or cy) and ((ey > 0.0 and (saty > 0 or cy > 0)) or (ey < 0.0 and (saty < 0 or cy < 0))):
                 pass
             else:
                 f = ey * _INV_I_FADE
@@ -243,7 +254,7 @@ class RateControl:
                     iy += f * self._kiy * ey * dt
                     iy = self._ily if iy > self._ily else (-self._ily if iy < -self._ily else iy)
             # z
-            if (ez > 0.0 and (satz > 0 or cz > 0)) or (ez < 0.0 and (satz < 0 or cz < 0)):
+            if (satz or cz) and ((ez > 0.0 and (satz > 0 or cz > 0)) or (ez < 0.0 and (satz < 0 or cz < 0))):
                 pass
             else:
                 f = ez * _INV_I_FADE

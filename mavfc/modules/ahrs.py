@@ -26,6 +26,8 @@ from mavfc.msgs import VehicleAngularVelocity, VehicleAttitude, new_record
 from mavfc.params import Param
 
 _ALGOS = tuple(AHRS_FILTERS)
+_ZERO3 = (0.0, 0.0, 0.0)
+_isfinite = math.isfinite
 
 
 class AhrsModule(Module):
@@ -50,13 +52,18 @@ class AhrsModule(Module):
         self._mag_sub = self.sub("sensor_mag")
         self._sensors_sub = self.sub("sensors_status")
         self._lpos_sub = self.sub("vehicle_local_position")
-        self._lpos_t = self._lpos_sub.live  # gyro-rate path: an attribute read, not a call
+        self._lpos_t = self._lpos_sub.live  # gyro-rate path: attribute reads, not calls
+        self._sensors_t = self._sensors_sub.live
         self._att_pub = self.pub("vehicle_attitude")
         self._rates_pub = self.pub("vehicle_angular_velocity")
         self._filter = None
         self._algo = -1
         self._last_sample_us = -1
         self._mag = None
+        self._decl_w, self._decl_z = 1.0, 0.0
+        # the last acceleration estimate (tuple object) and its rotation into magnetic NED
+        self._comp_in: tuple[float, float, float] | None = None
+        self._comp_mag = _ZERO3
 
     def on_params(self) -> None:
         algo = int(self.p("ATT_ALGO"))
@@ -70,51 +77,64 @@ class AhrsModule(Module):
         self._use_mag = bool(self.p("ATT_MAG_EN"))
         decl = math.radians(self.p("ATT_MAG_DECL"))
         self._decl_q = (math.cos(0.5 * decl), 0.0, 0.0, math.sin(0.5 * decl))  # rotation about world down
+        self._decl_w, self._decl_z = self._decl_q[0], self._decl_q[3]  # its non-zero parts, for run()
         self._decl_cs = (math.cos(decl), math.sin(decl))
+        self._comp_in = None  # the cached rotation below belongs to the old declination
         self._acc_comp = bool(self.p("ATT_ACC_COMP"))
 
     def run(self) -> None:
+        # Gyro-rate path (every IMU sample): last values are read as topic attributes
+        # (Subscription.live), constants are module globals, and the filter returns the attitude,
+        # so the pass makes no call that is not work (measured with the replay bench).
         imu = self._imu_sub.update()
         if imu is None:
             return
         f = self._filter
-        mag_msg = self._mag_sub.update() if self._use_mag else None
-        if mag_msg is not None:
-            self._mag = mag_msg.field_frd_gauss
+        if self._use_mag:
+            mag_msg = self._mag_sub.update()
+            if mag_msg is not None:
+                self._mag = mag_msg.field_frd_gauss
         t = imu.timestamp_sample_us
-        if self._last_sample_us < 0:
+        last = self._last_sample_us
+        if last < 0:
             f.init_from_accel(imu.accel_frd_m_s2, self._mag)
             self._last_sample_us = t
             return
-        dt = (t - self._last_sample_us) * 1e-6
+        dt = (t - last) * 1e-6
         self._last_sample_us = t
         if not (0.0 < dt <= 0.05):
             dt = 0.004 if dt <= 0.0 else 0.05
-        comp = (0.0, 0.0, 0.0)
+        comp = _ZERO3
         if self._acc_comp:
             lpos = self._lpos_t.last
             if lpos is not None:
                 comp = lpos.acceleration_ned_m_s2
         accel = imu.accel_frd_m_s2
-        failed = self._sensors_sub.latest()
+        failed = self._sensors_t.last
         if failed is not None and failed.accel_present and not failed.accel_healthy:
-            accel = (0.0, 0.0, 0.0)  # declared failed: the norm gate then skips the correction (gyro only)
+            accel = _ZERO3  # declared failed: the norm gate then skips the correction (gyro only)
         mag = self._mag
         if mag is not None:
-            if comp[0] or comp[1]:  # true NED -> the filter's magnetic NED (rotate by -declination)
-                c, sn = self._decl_cs
-                comp = (c * comp[0] + sn * comp[1], c * comp[1] - sn * comp[0], comp[2])
-            f.update_marg(imu.gyro_frd_rad_s, accel, mag, dt, comp)
+            if comp is self._comp_in:  # same estimate as last sample (it comes at 100 Hz, not 250)
+                comp = self._comp_mag
+            else:
+                self._comp_in = comp
+                cx, cy, cz = comp
+                if cx or cy:  # true NED -> the filter's magnetic NED (rotate by -declination)
+                    c, sn = self._decl_cs
+                    comp = (c * cx + sn * cy, c * cy - sn * cx, cz)
+                self._comp_mag = comp
+            q = f.update_marg(imu.gyro_frd_rad_s, accel, mag, dt, comp)
             yaw_valid = True
+            az = self._decl_z
+            if az:  # the filter's world is magnetic NED; publish true NED
+                aw = self._decl_w  # frames.q_mul(decl_q, q) with decl_q = (aw, 0, 0, az), inlined
+                bw, bx, by, bz = q
+                q = (aw * bw - az * bz, aw * bx - az * by, aw * by + az * bx, aw * bz + az * bw)
         else:
-            f.update_imu(imu.gyro_frd_rad_s, accel, dt, comp)
+            q = f.update_imu(imu.gyro_frd_rad_s, accel, dt, comp)
             yaw_valid = False
-        q = f.q
-        if yaw_valid and self._decl_q[3]:  # the filter's world is magnetic NED; publish true NED
-            aw, _, _, az = self._decl_q  # frames.q_mul(decl_q, q) with decl_q = (c, 0, 0, s), inlined
-            bw, bx, by, bz = q
-            q = (aw * bw - az * bz, aw * bx - az * by, aw * by + az * bx, aw * bz + az * bw)
-        if not math.isfinite(q[0] + q[1] + q[2] + q[3]):  # never publish NaN: restart from the accelerometer
+        if not _isfinite(q[0] + q[1] + q[2] + q[3]):  # never publish NaN: restart from the accelerometer
             f.init_from_accel(imu.accel_frd_m_s2, self._mag)
             return
         now = imu.timestamp_us  # same synchronous pass as the sample's publication

@@ -16,6 +16,9 @@ from mavfc.modules.base import Module, ModuleContext
 from mavfc.msgs import VehicleRatesSetpoint, new_record
 from mavfc.params import Param
 
+_NAN = math.nan
+_ZERO3 = (0.0, 0.0, 0.0)
+
 
 class AttControlModule(Module):
     NAME = "att_control"
@@ -41,6 +44,7 @@ class AttControlModule(Module):
         self._rates_pub = self.pub("vehicle_rates_setpoint")
         self._strategy = -1
         self._ctrl = None
+        self._law = None
 
     def on_params(self) -> None:
         s = int(self.p("MC_ATT_CTRL"))
@@ -51,6 +55,7 @@ class AttControlModule(Module):
         c.configure(own_params(self.p, type(c)))
         c.set_rate_limits(math.radians(self.p("MC_RP_RATE_MAX")), math.radians(self.p("MC_YAWRATE_MAX")))
         c.set_yaw_brake(math.radians(self.p("MC_YAW_ACC_MAX")))
+        self._law = c.update  # bound once: the gyro-rate path makes one call into the law
 
     def run(self) -> None:
         att = self._att_sub.update()
@@ -60,13 +65,13 @@ class AttControlModule(Module):
         if mode is None or not mode.attitude_enabled:
             return
         sp = self._sp_t.last
-        now = att.timestamp_us
         if sp is None:
-            rates = (0.0, 0.0, 0.0)
-            thrust = math.nan
+            rates = _ZERO3
+            thrust = _NAN
         else:
-            yaw_sp = sp.yaw_rad if att.yaw_valid else math.nan
-            yaw_rate = sp.yaw_rate_rad_s if sp.yaw_rate_rad_s == sp.yaw_rate_rad_s else 0.0
-            rates = self._ctrl.update(att.q_wxyz, sp.roll_rad, sp.pitch_rad, yaw_sp, yaw_rate)
+            yaw_rate = sp.yaw_rate_rad_s
+            rates = self._law(att.q_wxyz, sp.roll_rad, sp.pitch_rad, sp.yaw_rad if att.yaw_valid else _NAN,
+                              yaw_rate if yaw_rate == yaw_rate else 0.0)
             thrust = sp.thrust_norm
-        self._rates_pub.publish(new_record(VehicleRatesSetpoint, (now, att.timestamp_sample_us, rates, thrust)))
+        self._rates_pub.publish(new_record(VehicleRatesSetpoint,
+                                           (att.timestamp_us, att.timestamp_sample_us, rates, thrust)))

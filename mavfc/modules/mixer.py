@@ -32,10 +32,13 @@ class MixerModule(Module):
         self._motors_pub = self.pub("actuator_motors")
         self._status_pub = self.pub("control_allocator_status")
         self._mixer = Mixer()
-        self._last_sat: tuple[object, object] | None = None
+        self._mix = self._mixer.mix  # bound once: the gyro-rate path makes one call into the mixer
+        self._last_sat: tuple[int, int, int] | None = None  # None: nothing published yet
+        self._last_thr_sat = 0
 
     def on_params(self) -> None:
         self._mixer = Mixer(idle_norm=self.p("MOT_IDLE"))
+        self._mix = self._mixer.mix
 
     def run(self) -> None:
         c = self._ctl_sub.update()
@@ -43,10 +46,11 @@ class MixerModule(Module):
             return
         mode = self._mode_t.last
         armed = mode is not None and mode.armed
-        motors, sat, thr_sat = self._mixer.mix(c.torque_frd_norm, c.thrust_norm, armed)
+        motors, sat, thr_sat = self._mix(c.torque_frd_norm, c.thrust_norm, armed)
         now = c.timestamp_us
         t = c.timestamp_sample_us
         self._motors_pub.publish(new_record(ActuatorMotors, (now, t, motors, armed)))
-        if (sat, thr_sat) != self._last_sat:  # last-value topic: consumers read latest(), so
-            self._last_sat = (sat, thr_sat)  # publishing only changes saves a message per tick
+        if sat != self._last_sat or thr_sat != self._last_thr_sat:  # last-value topic: consumers
+            self._last_sat = sat  # read latest(), so publishing only changes saves a message per tick
+            self._last_thr_sat = thr_sat
             self._status_pub.publish(ControlAllocatorStatus(now, t, sat, thr_sat))

@@ -15,6 +15,9 @@ from mavfc.modules.base import Module, ModuleContext
 from mavfc.msgs import ActuatorControls, RateCtrlStatus, new_record
 
 _DT_MIN, _DT_MAX = 0.000125, 0.02  # clamp as PX4 does: a late sample must not kick the D term
+_NAN = math.nan
+_ZERO3 = (0.0, 0.0, 0.0)
+_NO_SAT = (0, 0, 0)
 
 
 class RateControlModule(Module):
@@ -39,11 +42,13 @@ class RateControlModule(Module):
         self._ctl_pub = self.pub("actuator_controls")
         self._status_pub = self.pub("rate_ctrl_status")
         self._ctrl = RATE_CONTROLLERS[0]()  # the one law (no selector until there is a second)
+        self._law = self._ctrl.update
         self._last_us = -1
         self._n = 0
 
     def on_params(self) -> None:
         self._ctrl.configure(own_params(self.p, type(self._ctrl)))
+        self._law = self._ctrl.update  # bound once: the gyro-rate path makes one call into the law
 
     def run(self) -> None:
         rates_msg = self._rates_sub.update()
@@ -55,15 +60,16 @@ class RateControlModule(Module):
         if mode is None or not mode.armed or not mode.rates_enabled:
             self._ctrl.reset_integral()
             self._last_us = t
-            self._ctl_pub.publish(ActuatorControls(now, t, (0.0, 0.0, 0.0), 0.0))
+            self._ctl_pub.publish(ActuatorControls(now, t, _ZERO3, 0.0))
             return
-        dt = (t - self._last_us) * 1e-6 if self._last_us >= 0 else 0.004
+        last = self._last_us
+        dt = (t - last) * 1e-6 if last >= 0 else 0.004
         self._last_us = t
         dt = _DT_MIN if dt < _DT_MIN else (_DT_MAX if dt > _DT_MAX else dt)
         sp = self._sp_t.last
         if sp is None:
-            rates_sp = (0.0, 0.0, 0.0)
-            thrust = math.nan
+            rates_sp = _ZERO3
+            thrust = _NAN
         else:
             rates_sp = sp.rates_frd_rad_s
             thrust = sp.thrust_norm
@@ -75,10 +81,11 @@ class RateControlModule(Module):
             thrust = 0.0
         sat = self._sat_t.last
         land = self._land_t.last
-        torque = self._ctrl.update(rates_msg.rates_frd_rad_s, rates_sp, dt,
-                                   sat.saturation_frd if sat is not None else (0, 0, 0),
-                                   land.landed if land is not None else False)
+        torque = self._law(rates_msg.rates_frd_rad_s, rates_sp, dt,
+                           sat.saturation_frd if sat is not None else _NO_SAT,
+                           land.landed if land is not None else False)
         self._ctl_pub.publish(new_record(ActuatorControls, (now, t, torque, thrust)))
-        self._n += 1
-        if self._n % 25 == 0:  # integrator status for logging, decimated: not needed every tick
+        n = self._n + 1
+        self._n = n
+        if n % 25 == 0:  # integrator status for logging, decimated: not needed every tick
             self._status_pub.publish(RateCtrlStatus(now, t, self._ctrl.integrator))
