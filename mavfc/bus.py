@@ -90,7 +90,9 @@ class Subscription(Generic[T]):
         """The topic itself, for the gyro-rate modules: ``live.last`` is what :meth:`latest`
         returns, read as an attribute instead of a method call (about 80 ns less per read, and the
         inner loop reads last values nine times per IMU sample). Read-only by contract: only a
-        :class:`Publication` writes it."""
+        :class:`Publication` writes it. ``live.generation`` counts the topic's publications: a
+        triggered module on that path keeps the generation it last handled and compares, which is
+        :meth:`update` without the call (one Python call less per stage, five per IMU sample)."""
         return self._topic
 
     def drain(self) -> list[T]:

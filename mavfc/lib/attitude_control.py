@@ -337,7 +337,7 @@ class QuaternionAttitudeControl:
         dot = ex * fx + ey * fy + ez * fz
         n2_src = ex * ex + ey * ey + ez * ez
         n2_dst = fx * fx + fy * fy + fz * fz
-        if cx_ * cx_ + cy_ * cy_ + cz_ * cz_ < 1e-10 and dot < 0.0:
+        if dot < 0.0 and cx_ * cx_ + cy_ * cy_ + cz_ * cz_ < 1e-10:  # cheap test first: rarely true
             # thrust axes exactly opposite: any perpendicular axis will do (PX4's corner case)
             ax_, ay_, az_ = abs(ex), abs(ey), abs(ez)
             if ax_ < ay_:

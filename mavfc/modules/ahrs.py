@@ -54,6 +54,9 @@ class AhrsModule(Module):
         self._lpos_sub = self.sub("vehicle_local_position")
         self._lpos_t = self._lpos_sub.live  # gyro-rate path: attribute reads, not calls
         self._sensors_t = self._sensors_sub.live
+        # the trigger and the magnetometer: their topics and the generation last handled
+        self._imu_t, self._imu_seen = self._imu_sub.live, 0
+        self._mag_t, self._mag_seen = self._mag_sub.live, 0
         self._att_pub = self.pub("vehicle_attitude")
         self._rates_pub = self.pub("vehicle_angular_velocity")
         self._filter = None
@@ -86,14 +89,19 @@ class AhrsModule(Module):
         # Gyro-rate path (every IMU sample): last values are read as topic attributes
         # (Subscription.live), constants are module globals, and the filter returns the attitude,
         # so the pass makes no call that is not work (measured with the replay bench).
-        imu = self._imu_sub.update()
-        if imu is None:
+        top = self._imu_t  # Subscription.update() inlined: new since the last run?
+        g = top.generation
+        if g == self._imu_seen:
             return
+        self._imu_seen = g
+        imu = top.last
         f = self._filter
         if self._use_mag:
-            mag_msg = self._mag_sub.update()
-            if mag_msg is not None:
-                self._mag = mag_msg.field_frd_gauss
+            top = self._mag_t
+            g = top.generation
+            if g != self._mag_seen:
+                self._mag_seen = g
+                self._mag = top.last.field_frd_gauss
         t = imu.timestamp_sample_us
         last = self._last_sample_us
         if last < 0:

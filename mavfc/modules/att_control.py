@@ -41,6 +41,7 @@ class AttControlModule(Module):
         self._sp_sub = self.sub("vehicle_attitude_setpoint")
         self._mode_sub = self.sub("vehicle_control_mode")
         self._sp_t, self._mode_t = self._sp_sub.live, self._mode_sub.live  # gyro-rate path: attribute reads
+        self._att_t, self._att_seen = self._att_sub.live, 0  # the trigger, and the generation last handled
         self._rates_pub = self.pub("vehicle_rates_setpoint")
         self._strategy = -1
         self._ctrl = None
@@ -58,9 +59,12 @@ class AttControlModule(Module):
         self._law = c.update  # bound once: the gyro-rate path makes one call into the law
 
     def run(self) -> None:
-        att = self._att_sub.update()
-        if att is None:
+        top = self._att_t  # Subscription.update() inlined: new since the last run?
+        g = top.generation
+        if g == self._att_seen:
             return
+        self._att_seen = g
+        att = top.last
         mode = self._mode_t.last
         if mode is None or not mode.attitude_enabled:
             return

@@ -29,6 +29,7 @@ class MixerModule(Module):
         self._ctl_sub = self.sub("actuator_controls")
         self._mode_sub = self.sub("vehicle_control_mode")
         self._mode_t = self._mode_sub.live  # gyro-rate path: an attribute read, not a call
+        self._ctl_t, self._ctl_seen = self._ctl_sub.live, 0  # the trigger, and the generation last handled
         self._motors_pub = self.pub("actuator_motors")
         self._status_pub = self.pub("control_allocator_status")
         self._mixer = Mixer()
@@ -41,9 +42,12 @@ class MixerModule(Module):
         self._mix = self._mixer.mix
 
     def run(self) -> None:
-        c = self._ctl_sub.update()
-        if c is None:
+        top = self._ctl_t  # Subscription.update() inlined: new since the last run?
+        g = top.generation
+        if g == self._ctl_seen:
             return
+        self._ctl_seen = g
+        c = top.last
         mode = self._mode_t.last
         armed = mode is not None and mode.armed
         motors, sat, thr_sat = self._mix(c.torque_frd_norm, c.thrust_norm, armed)

@@ -39,6 +39,7 @@ class RateControlModule(Module):
         # last-value reads on the gyro-rate path: attributes, not calls (Subscription.live)
         self._sp_t, self._thr_t = self._sp_sub.live, self._thr_sub.live
         self._mode_t, self._sat_t, self._land_t = self._mode_sub.live, self._sat_sub.live, self._land_sub.live
+        self._rates_t, self._rates_seen = self._rates_sub.live, 0  # the trigger, and the generation last handled
         self._ctl_pub = self.pub("actuator_controls")
         self._status_pub = self.pub("rate_ctrl_status")
         self._ctrl = RATE_CONTROLLERS[0]()  # the one law (no selector until there is a second)
@@ -51,9 +52,12 @@ class RateControlModule(Module):
         self._law = self._ctrl.update  # bound once: the gyro-rate path makes one call into the law
 
     def run(self) -> None:
-        rates_msg = self._rates_sub.update()
-        if rates_msg is None:
+        top = self._rates_t  # Subscription.update() inlined: new since the last run?
+        g = top.generation
+        if g == self._rates_seen:
             return
+        self._rates_seen = g
+        rates_msg = top.last
         mode = self._mode_t.last
         now = rates_msg.timestamp_us  # same synchronous pass: no second clock read
         t = rates_msg.timestamp_sample_us

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import struct
 
 import pytest
 
@@ -293,3 +294,27 @@ def test_yaw_brake_caps_the_heading_rate_to_what_can_be_stopped(law: str) -> Non
     small = c.update((1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.05, 0.0)[2]
     c.set_yaw_brake(0.0)
     assert small == pytest.approx(c.update((1.0, 0.0, 0.0, 0.0), 0.0, 0.0, 0.05, 0.0)[2])
+
+
+def _fresh(x: float) -> float:
+    """An equal float, a new object with the same bits (-0.0 stays -0.0)."""
+    return struct.unpack("d", struct.pack("d", x))[0]
+
+
+def test_quaternion_reused_tilt_setpoint_is_exactly_a_fresh_one():
+    # GIVEN two quaternion laws and a moving attitude; one gets the very same setpoint floats for
+    # several steps (the setpoint comes at 100 Hz, the attitude at the gyro rate), the other equal
+    # new floats each step with its kept tilt forgotten (white box: it always computes afresh); the
+    # setpoint changes, also between 0.0 and -0.0 (same value, other bits)
+    a, b = QuaternionAttitudeControl(), QuaternionAttitudeControl()
+    setpoints = [(0.1, -0.05), (0.0, -0.0), (-0.0, 0.0), (0.3, 0.2), (NAN, 0.1)]
+    q = q_from_euler(0.05, 0.02, 0.4)
+    for k in range(100):
+        roll_sp, pitch_sp = setpoints[(k // 4) % len(setpoints)]
+        yaw_sp = NAN if k % 3 else 0.5
+        ra = a.update(q, roll_sp, pitch_sp, yaw_sp, 0.1)
+        b._c_roll = None
+        rb = b.update(q, _fresh(roll_sp), _fresh(pitch_sp), yaw_sp, 0.1)
+        # THEN the outputs are bit-identical at every step
+        assert [struct.pack("d", v) for v in ra] == [struct.pack("d", v) for v in rb]
+        q = _integrate(q, ra, DT)

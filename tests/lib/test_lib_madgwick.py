@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import random
+import struct
 
 import pytest
 
@@ -408,3 +409,37 @@ def test_invalid_gains_rejected():
         Madgwick(beta=-0.1)
     with pytest.raises(ValueError):
         Madgwick(zeta=math.nan)
+
+
+def _fresh(v: tuple[float, ...]) -> tuple[float, ...]:
+    """An equal tuple of new float objects, same bits (-0.0 stays -0.0)."""
+    return tuple(struct.unpack("d", struct.pack("d", x))[0] for x in v)
+
+
+def test_updates_return_the_attitude():
+    f = Madgwick(beta=0.1, zeta=0.01)
+    assert f.update_imu((0.01, 0.0, 0.0), (0.0, 0.0, -G), DT) is f.q
+    assert f.update_marg((0.0, 0.02, 0.0), (0.0, 0.0, -G), MAG_NED, DT) is f.q
+    assert f.update_marg((0.0, 0.0, 0.0), (0.0, 0.0, -G), (0.0, 0.0, 0.0), DT) is f.q  # IMU fallback
+    assert f.update_imu((0.0, 0.0, 0.0), (0.0, 0.0, -G), -1.0) is f.q  # ignored step
+
+
+def test_marg_reusing_a_magnetometer_sample_is_exactly_a_fresh_copy():
+    # GIVEN two filters fed the same noisy samples, one the very same magnetometer tuple for five
+    # steps (the magnetometer is slower than the gyro), the other an equal new tuple every step
+    # and its kept magnetometer forgotten before each step (white box: it always normalises
+    # afresh), with the field changing between samples (and once to zero: the IMU fallback)
+    rng = random.Random(4)
+    a, b = Madgwick(beta=0.1, zeta=0.02), Madgwick(beta=0.1, zeta=0.02)
+    q_true = q_from_euler(0.2, -0.1, 1.0)
+    for k in range(200):
+        if k % 5 == 0:
+            mag = (0.0, 0.0, 0.0) if k == 100 else tuple(m + rng.gauss(0.0, 0.01)
+                                                        for m in q_rotate_inv(q_true, MAG_NED))
+        gyro = (rng.gauss(0.0, 0.01), rng.gauss(0.0, 0.01), rng.gauss(0.0, 0.01))
+        acc = tuple(x + rng.gauss(0.0, ACCEL_NOISE) for x in _specific_force(q_true))
+        a.update_marg(gyro, acc, mag, DT)
+        b._mag_in = None
+        b.update_marg(gyro, acc, _fresh(mag), DT)
+        # THEN the estimates are bit-identical at every step
+        assert a.q == b.q and a.gyro_bias == b.gyro_bias and a.rates == b.rates

@@ -193,3 +193,24 @@ def test_invalid_dt_returns_previous_torque(dt):
     rc = _controller()
     last = rc.update((0.0, 0.0, 0.0), (0.2, 0.2, 0.2), DT)
     assert rc.update((0.0, 0.0, 0.0), (1.0, 1.0, 1.0), dt) == last
+
+
+def test_new_d_cutoff_applies_on_the_next_step():
+    # GIVEN kd only, running at a fixed dt with a 40 Hz D low-pass (its factor is kept between calls)
+    rc = _controller(kp=(0.0, 0.0, 0.0), ki=(0.0, 0.0, 0.0), kd=(1.0, 0.0, 0.0))
+    rc.set_d_cutoff(40.0)
+    for k in range(5):
+        rc.update((0.001 * k, 0.0, 0.0), (0.0, 0.0, 0.0), DT)
+    # WHEN the cutoff changes and the history is cleared, then the roll rate steps by 0.002
+    rc.set_d_cutoff(5.0)
+    rc.reset_integral()
+    rc.update((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), DT)
+    t = rc.update((0.002, 0.0, 0.0), (0.0, 0.0, 0.0), DT)
+    # THEN D uses the 5 Hz factor: -kd * (1 - exp(-2 pi 5 dt)) * step / dt
+    assert t[0] == -((1.0 - math.exp(-2.0 * math.pi * 5.0 * DT)) * (0.002 * (1.0 / DT)))
+    # AND a different dt gets its own factor
+    t = rc.update((0.004, 0.0, 0.0), (0.0, 0.0, 0.0), 2 * DT)
+    a = 1.0 - math.exp(-2.0 * math.pi * 5.0 * 2 * DT)
+    d_prev = -t[0]  # recomputed below from the previous filtered value
+    prev = (1.0 - math.exp(-2.0 * math.pi * 5.0 * DT)) * (0.002 * (1.0 / DT))
+    assert d_prev == prev + a * ((0.004 - 0.002) * (1.0 / (2 * DT)) - prev)
