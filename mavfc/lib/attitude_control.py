@@ -411,12 +411,12 @@ class QuaternionAttitudeControl:
         lim = self._max_rp
         ylim = self._max_yaw
         # _clamp inlined (three calls less per update on the gyro-rate path)
-        out = (lim if p_sp > lim else (-lim if p_sp < -lim else p_sp),
-               lim if q_sp > lim else (-lim if q_sp < -lim else q_sp),
-               ylim if r_sp > ylim else (-ylim if r_sp < -ylim else r_sp))
-        s = out[0] + out[1] + out[2]
+        p_sp = lim if p_sp > lim else (-lim if p_sp < -lim else p_sp)
+        q_sp = lim if q_sp > lim else (-lim if q_sp < -lim else q_sp)
+        r_sp = ylim if r_sp > ylim else (-ylim if r_sp < -ylim else r_sp)
+        s = p_sp + q_sp + r_sp
         if s == s:
-            return out
+            return (p_sp, q_sp, r_sp)
         return (0.0, 0.0, 0.0)  # non-finite attitude: command no rotation
 
 

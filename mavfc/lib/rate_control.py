@@ -204,9 +204,12 @@ class RateControl:
             az = (rz - self._pz) * inv_dt
             if self._d_w > 0.0:
                 a = self._c_alpha
-                ax = self._dfx + a * (ax - self._dfx)
-                ay = self._dfy + a * (ay - self._dfy)
-                az = self._dfz + a * (az - self._dfz)
+                f = self._dfx
+                ax = f + a * (ax - f)
+                f = self._dfy
+                ay = f + a * (ay - f)
+                f = self._dfz
+                az = f + a * (az - f)
         else:
             ax = ay = az = 0.0
 
@@ -217,20 +220,21 @@ class RateControl:
         ty = self._kpy * ey + iy - self._kdy * ay
         tz = self._kpz * ez + iz - self._kdz * az
         lim = self._out_lim
+        nlim = -lim
         # clip flags: +1 / -1 when the torque hits the output limit (conditional integration)
         cx = cy = cz = 0
         if tx > lim:
             tx, cx = lim, 1
-        elif tx < -lim:
-            tx, cx = -lim, -1
+        elif tx < nlim:
+            tx, cx = nlim, -1
         if ty > lim:
             ty, cy = lim, 1
-        elif ty < -lim:
-            ty, cy = -lim, -1
+        elif ty < nlim:
+            ty, cy = nlim, -1
         if tz > lim:
             tz, cz = lim, 1
-        elif tz < -lim:
-            tz, cz = -lim, -1
+        elif tz < nlim:
+            tz, cz = nlim, -1
 
         if not landed:
             satx, saty, satz = saturation
