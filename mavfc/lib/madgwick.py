@@ -119,7 +119,8 @@ class Madgwick:
         self.set_accel_reject(accel_reject_frac)
         # The last magnetometer vector seen by update_marg, its squared norm and its unit vector:
         # the magnetometer samples at a fifth of the gyro rate, so four updates in five reuse
-        # them (same tuple object, hence the same values) instead of normalising again.
+        # them (same tuple object, hence the same values) instead of normalising again. Only a
+        # tuple is kept: it cannot change in place.
         self._mag_in: Vec3 | None = None
         self._mag_n2 = 0.0
         self._mag_unit: Vec3 = _ZERO3
@@ -315,7 +316,7 @@ class Madgwick:
             if 0.0 < mn2 < _INF:
                 inv = 1.0 / _sqrt(mn2)
                 self._mag_unit = (mx * inv, my * inv, mz * inv)
-            self._mag_in = mag
+            self._mag_in = mag if type(mag) is tuple else None  # a list could change in place
             self._mag_n2 = mn2
         if not 0.0 < mn2 < _INF:
             return self.update_imu(gyro, accel, dt, accel_comp_ned)

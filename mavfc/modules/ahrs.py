@@ -126,7 +126,7 @@ class AhrsModule(Module):
             if comp is self._comp_in:  # same estimate as last sample (it comes at 100 Hz, not 250)
                 comp = self._comp_mag
             else:
-                self._comp_in = comp
+                self._comp_in = comp if type(comp) is tuple else None  # a list could change in place
                 cx, cy, cz = comp
                 if cx or cy:  # true NED -> the filter's magnetic NED (rotate by -declination)
                     c, sn = self._decl_cs

@@ -443,3 +443,15 @@ def test_marg_reusing_a_magnetometer_sample_is_exactly_a_fresh_copy():
         b.update_marg(gyro, acc, _fresh(mag), DT)
         # THEN the estimates are bit-identical at every step
         assert a.q == b.q and a.gyro_bias == b.gyro_bias and a.rates == b.rates
+
+
+def test_marg_magnetometer_list_changed_in_place_is_read_again():
+    # GIVEN a caller that passes one list and changes it in place between updates
+    a, b = Madgwick(beta=0.1), Madgwick(beta=0.1)
+    mag = [0.21, 0.0, 0.42]
+    for k in range(10):
+        mag[1] = 0.01 * k
+        a.update_marg((0.0, 0.0, 0.0), (0.0, 0.0, -G), mag, DT)  # type: ignore[arg-type]
+        b.update_marg((0.0, 0.0, 0.0), (0.0, 0.0, -G), tuple(mag), DT)
+    # THEN each update used the list's current values
+    assert a.q == b.q
