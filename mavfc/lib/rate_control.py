@@ -95,7 +95,7 @@ class RateControl:
     __slots__ = ("_kpx", "_kpy", "_kpz", "_kix", "_kiy", "_kiz", "_kdx", "_kdy", "_kdz",
                  "_ilx", "_ily", "_ilz", "_out_lim", "_d_cutoff_hz", "_d_w",
                  "_ix", "_iy", "_iz", "_px", "_py", "_pz", "_has_prev",
-                 "_dfx", "_dfy", "_dfz", "_last")
+                 "_dfx", "_dfy", "_dfz", "_last", "_c_dt", "_c_inv_dt", "_c_alpha")
 
     def __init__(self) -> None:
         self._kpx = self._kpy = self._kpz = 0.0
@@ -110,6 +110,11 @@ class RateControl:
         self._has_prev = False
         self._dfx = self._dfy = self._dfz = 0.0
         self._last: Vec3 = _ZERO3
+        # 1/dt and the D low-pass factor for the last dt seen: dt is the same every tick at a fixed
+        # IMU rate, so the division and the exp() are done once, not per call (same values).
+        self._c_dt = math.nan
+        self._c_inv_dt = 0.0
+        self._c_alpha = 0.0
 
     # ------------------------------------------------------------------ setters
 
@@ -141,6 +146,7 @@ class RateControl:
         hz = float(hz)
         self._d_cutoff_hz = hz if 0.0 < hz < _INF else 0.0
         self._d_w = _TWO_PI * self._d_cutoff_hz
+        self._c_dt = math.nan  # the cached low-pass factor belongs to the old cutoff
 
     # ------------------------------------------------------------------ state
 
@@ -188,15 +194,22 @@ class RateControl:
         if angular_accel is not None:
             ax, ay, az = angular_accel
         elif self._has_prev:
-            inv_dt = 1.0 / dt
+            if dt != self._c_dt:
+                self._c_dt = dt
+                self._c_inv_dt = 1.0 / dt
+                self._c_alpha = 1.0 - _exp(-self._d_w * dt)
+            inv_dt = self._c_inv_dt
             ax = (rx - self._px) * inv_dt
             ay = (ry - self._py) * inv_dt
             az = (rz - self._pz) * inv_dt
             if self._d_w > 0.0:
-                a = 1.0 - _exp(-self._d_w * dt)
-                ax = self._dfx + a * (ax - self._dfx)
-                ay = self._dfy + a * (ay - self._dfy)
-                az = self._dfz + a * (az - self._dfz)
+                a = self._c_alpha
+                f = self._dfx
+                ax = f + a * (ax - f)
+                f = self._dfy
+                ay = f + a * (ay - f)
+                f = self._dfz
+                az = f + a * (az - f)
         else:
             ax = ay = az = 0.0
 
@@ -207,25 +220,27 @@ class RateControl:
         ty = self._kpy * ey + iy - self._kdy * ay
         tz = self._kpz * ez + iz - self._kdz * az
         lim = self._out_lim
+        nlim = -lim
         # clip flags: +1 / -1 when the torque hits the output limit (conditional integration)
         cx = cy = cz = 0
         if tx > lim:
             tx, cx = lim, 1
-        elif tx < -lim:
-            tx, cx = -lim, -1
+        elif tx < nlim:
+            tx, cx = nlim, -1
         if ty > lim:
             ty, cy = lim, 1
-        elif ty < -lim:
-            ty, cy = -lim, -1
+        elif ty < nlim:
+            ty, cy = nlim, -1
         if tz > lim:
             tz, cz = lim, 1
-        elif tz < -lim:
-            tz, cz = -lim, -1
+        elif tz < nlim:
+            tz, cz = nlim, -1
 
         if not landed:
             satx, saty, satz = saturation
+            # (sat or clip) first: the usual case, nothing saturated, then costs one test per axis
             # x
-            if (ex > 0.0 and (satx > 0 or cx > 0)) or (ex < 0.0 and (satx < 0 or cx < 0)):
+            if (satx or cx) and ((ex > 0.0 and (satx > 0 or cx > 0)) or (ex < 0.0 and (satx < 0 or cx < 0))):
                 pass
             else:
                 f = ex * _INV_I_FADE
@@ -234,7 +249,7 @@ class RateControl:
                     ix += f * self._kix * ex * dt
                     ix = self._ilx if ix > self._ilx else (-self._ilx if ix < -self._ilx else ix)
             # y
-            if (ey > 0.0 and (saty > 0 or cy > 0)) or (ey < 0.0 and (saty < 0 or cy < 0)):
+            if (saty or cy) and ((ey > 0.0 and (saty > 0 or cy > 0)) or (ey < 0.0 and (saty < 0 or cy < 0))):
                 pass
             else:
                 f = ey * _INV_I_FADE
@@ -243,7 +258,7 @@ class RateControl:
                     iy += f * self._kiy * ey * dt
                     iy = self._ily if iy > self._ily else (-self._ily if iy < -self._ily else iy)
             # z
-            if (ez > 0.0 and (satz > 0 or cz > 0)) or (ez < 0.0 and (satz < 0 or cz < 0)):
+            if (satz or cz) and ((ez > 0.0 and (satz > 0 or cz > 0)) or (ez < 0.0 and (satz < 0 or cz < 0))):
                 pass
             else:
                 f = ez * _INV_I_FADE
