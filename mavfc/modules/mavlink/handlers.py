@@ -18,6 +18,7 @@ from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink import offboard
 from mavfc.modules.mavlink.command_map import translate
 from mavfc.modules.mavlink.commands import CommandTracker
+from mavfc.modules.mavlink.data_streams import DataStreamRequests
 from mavfc.modules.mavlink.distance_in import DistanceInput
 from mavfc.modules.mavlink.links import Link
 from mavfc.modules.mavlink.log_proto import IDS as LOG_IDS
@@ -75,6 +76,7 @@ class Host(Protocol):
                  target_component: int, progress: int = 0, result_param2: int = 0) -> None: ...
     def stream_set_interval(self, link: Link, msg_id: int, interval_us: int) -> bool: ...
     def stream_interval(self, link: Link, msg_id: int) -> int: ...
+    def stream_set_group(self, link: Link, msg_ids: tuple[int, ...], interval_us: int) -> list[int]: ...
     def build_message(self, msg_id: int) -> Any | None: ...
     def can_supply(self, msg_id: int) -> bool: ...
     def mission_handle(self, link: Link, msg: Any) -> bool: ...
@@ -127,6 +129,8 @@ class Incoming:
         self.table[M.MAVLINK_MSG_ID_ODOMETRY] = self.vision.on_odometry
         self.distance = DistanceInput(host)  # a companion's rangefinder (distance_in.py)
         self.table[M.MAVLINK_MSG_ID_DISTANCE_SENSOR] = self.distance.on_distance_sensor
+        self.data_streams = DataStreamRequests(host, self._for_us)  # MAVProxy's stream groups (data_streams.py)
+        self.table[M.MAVLINK_MSG_ID_REQUEST_DATA_STREAM] = self.data_streams.on_request_data_stream
         self.local_commands: dict[int, Callable[[Link, _LocalCommand], int | None]] = {
             CMD_SET_MESSAGE_INTERVAL: self.cmd_set_message_interval,
             CMD_GET_MESSAGE_INTERVAL: self.cmd_get_message_interval,

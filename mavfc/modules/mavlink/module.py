@@ -457,6 +457,9 @@ class MavlinkModule(Module):
     def stream_interval(self, link: Link, msg_id: int) -> int:
         return self.schedulers[link.link_id].interval_us(msg_id)
 
+    def stream_set_group(self, link: Link, msg_ids: tuple[int, ...], interval_us: int) -> list[int]:
+        return self.schedulers[link.link_id].set_group_interval(msg_ids, interval_us, self.wall.now_us())
+
     def can_supply(self, msg_id: int) -> bool:
         return msg_id in self.encoders
 

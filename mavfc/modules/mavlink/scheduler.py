@@ -4,7 +4,7 @@ because they are for the peer. The encoders themselves are in :mod:`streams`."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 
 from mavfc.modules.mavlink.streams import ENCODERS, TRUTH_ENCODERS
 
@@ -44,13 +44,24 @@ PRIORITY: dict[int, int] = {e.MSG_ID: i for i, e in enumerate(ENCODERS + TRUTH_E
 
 
 class StreamEntry:
-    __slots__ = ("msg_id", "interval_us", "default_us", "next_us")
+    """One message on one link. The interval in force is, most specific first: the client's own
+    SET_MESSAGE_INTERVAL (``explicit``), else a REQUEST_DATA_STREAM group rate (``group_us``), else
+    the profile default. So MAVProxy re-sending its data-stream request every 15 s never undoes a
+    per-message interval that a client (MAVSDK, a script) set on the same link."""
+
+    __slots__ = ("msg_id", "interval_us", "default_us", "next_us", "group_us", "explicit")
 
     def __init__(self, msg_id: int, interval_us: int, default_us: int, next_us: int) -> None:
         self.msg_id = msg_id
         self.interval_us = interval_us  # <= 0: stopped
         self.default_us = default_us  # 0: not in the profile (off by default)
         self.next_us = next_us
+        self.group_us: int | None = None  # REQUEST_DATA_STREAM rate; 0 = stopped; None = never asked
+        self.explicit = False  # interval_us came from SET_MESSAGE_INTERVAL
+
+    def fallback_us(self) -> int:
+        """The interval when no explicit SET_MESSAGE_INTERVAL applies."""
+        return self.default_us if self.group_us is None else self.group_us
 
 
 class StreamScheduler:
@@ -74,22 +85,49 @@ class StreamScheduler:
         e = self._entries.get(msg_id)
         return e.interval_us if e is not None and e.interval_us > 0 else -1
 
-    def set_interval(self, msg_id: int, interval_us: int, now_us: int) -> bool:
-        """SET_MESSAGE_INTERVAL: -1 stops, 0 restores the default, > 0 sets. False if unknown id."""
-        if msg_id not in self.streamable:
-            return False
+    def _entry(self, msg_id: int, now_us: int) -> StreamEntry:
         e = self._entries.get(msg_id)
         if e is None:
             e = self._entries[msg_id] = StreamEntry(msg_id, 0, 0, now_us)
             self._sort()
+        return e
+
+    def set_interval(self, msg_id: int, interval_us: int, now_us: int) -> bool:
+        """SET_MESSAGE_INTERVAL: -1 stops, 0 restores the default (the data-stream group rate if
+        one was requested on this link, else the profile's), > 0 sets. False if unknown id."""
+        if msg_id not in self.streamable:
+            return False
+        e = self._entry(msg_id, now_us)
         if interval_us == 0:
-            e.interval_us = e.default_us
+            e.explicit = False
+            e.interval_us = e.fallback_us()
         elif interval_us < 0:
+            e.explicit = True
             e.interval_us = 0
         else:
+            e.explicit = True
             e.interval_us = int(interval_us)
         e.next_us = now_us
         return True
+
+    def set_group_interval(self, msg_ids: Iterable[int], interval_us: int, now_us: int) -> list[int]:
+        """REQUEST_DATA_STREAM for a group of messages: ``interval_us`` > 0 sets, 0 stops. Messages
+        a client set one by one (SET_MESSAGE_INTERVAL) keep their interval; ids this link cannot
+        stream are skipped. Re-asking for the rate already in force changes nothing (MAVProxy
+        repeats its request every 15 s: the streams keep their phase). Returns the ids applied."""
+        iv = max(0, int(interval_us))
+        applied = []
+        for mid in msg_ids:
+            if mid not in self.streamable:
+                continue
+            e = self._entry(mid, now_us)
+            e.group_us = iv
+            applied.append(mid)
+            if e.explicit or e.interval_us == iv:
+                continue
+            e.interval_us = iv
+            e.next_us = now_us
+        return applied
 
     def force(self, msg_id: int, now_us: int) -> None:
         """Send this message on the next run (state changed), whatever its interval."""
