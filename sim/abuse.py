@@ -20,7 +20,8 @@ themselves:
 * COMMAND_LONG / COMMAND_INT to us: only the cases of :data:`REFUSED_COMMANDS` (wrong by their
   arguments alone; ``tests/safety/test_refused_changes_nothing.py`` shows each is refused in every
   mode), command ids we do not implement, and the link's own commands (message intervals and
-  requests: they change what is streamed, not the vehicle);
+  requests: they change what is streamed, not the vehicle); REQUEST_DATA_STREAM to us freely, for
+  the same reason;
 * SET_MODE to us: without the custom-mode flag, or with a custom mode that is not a PX4 mode;
 * MANUAL_CONTROL and RC_CHANNELS_OVERRIDE: never to us (sticks are an RC source: the RC-loss
   failsafe would rightly act once they stop);

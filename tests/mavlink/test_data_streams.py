@@ -176,3 +176,31 @@ def test_absurd_rate_is_capped_and_rate_0_stops(flying: Vehicle, gcs: Gcs) -> No
 def test_heartbeat_is_in_no_group() -> None:
     assert all(M.MAVLINK_MSG_ID_HEARTBEAT not in ids for ids in GROUPS.values())
     assert set(GROUPS[ALL]) == {mid for k, ids in GROUPS.items() if k != ALL for mid in ids}
+
+
+def test_mavutil_client_as_mavproxy_sends_it(flying: Vehicle) -> None:
+    """The same through pymavlink's mavutil and its own dialect, the call MAVProxy's
+    ``set_stream_rates`` makes (``request_data_stream_send(target, ALL, streamrate, 1)``)."""
+    from pymavlink import mavutil
+
+    master = mavutil.mavlink_connection(f"udpout:127.0.0.1:{flying.port}", source_system=255, source_component=190)
+
+    def attitudes(steps: int) -> int:
+        n = 0
+        for _ in range(steps):
+            flying.step()
+            while (m := master.recv_match(blocking=False)) is not None:
+                n += m.get_type() == "ATTITUDE"
+        return n
+
+    try:
+        master.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+        attitudes(5)
+        master.mav.request_data_stream_send(1, 0, mavutil.mavlink.MAV_DATA_STREAM_ALL, 10, 1)
+        attitudes(2)
+        assert attitudes(200) == 20  # 10 Hz over 2 s
+        master.mav.request_data_stream_send(1, 0, mavutil.mavlink.MAV_DATA_STREAM_EXTRA1, 10, 0)
+        attitudes(2)
+        assert attitudes(200) == 0
+    finally:
+        master.close()
