@@ -6,7 +6,8 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
-from mavlink_harness import Gcs, Vehicle, of_type, publish_flight_state
+from flight_state import publish_flight_state
+from mavlink_harness import Gcs, Vehicle, of_type
 
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink import UdpLinkSpec

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 
 import pytest
-from mavlink_harness import GCS_COMPID, GCS_SYSID, REF, Gcs, Vehicle, of_type
-from mavlink_harness import publish_flight_state as _all
+from flight_state import REF
+from flight_state import publish_flight_state as _all
+from mavlink_harness import GCS_COMPID, GCS_SYSID, Gcs, Vehicle, of_type
 
 from mavfc import frames
 from mavfc.hal.base import Hal, TruthState
