@@ -28,7 +28,6 @@ from mavfc.msgs import (
 REF = (47.397742, 8.545594, 488.0)
 
 
-
 def publish_flight_state(v: Vehicle, yaw: float = 0.5, armed: bool = True) -> None:
     """One value of every topic the encoders read (flying in POSCTL near REF), so every stream has
     something to send."""

@@ -205,3 +205,41 @@ def test_mavutil_client_as_mavproxy_sends_it(flying: Vehicle) -> None:
         assert attitudes(200) == 0
     finally:
         master.close()
+
+
+def test_on_a_radio_budget_the_request_cannot_overrun_the_link() -> None:
+    """MAVProxy's ALL on a 57600-baud radio's budget (4608 B/s): at 4 Hz every group message gets
+    its rate; at 10 Hz the link stays within its budget, HEARTBEAT keeps its 1 Hz, and what does
+    not fit is the low-priority end."""
+    budget = 0.8 * 57600 / 10
+    v = Vehicle(links=[UdpLinkSpec(0, None, "127.0.0.1", profile="serial", budget_bytes_s=budget)])
+    g = Gcs(v.port)
+    try:
+        g.heartbeat()
+        publish_flight_state(v)
+        v.step()
+        request(g, ALL, 4)
+        g.collect(v, 100)
+        g.rx_bytes, v.mod.links[0].stats.tx_skipped = 0, 0
+        msgs = []
+        for _ in range(10):  # 10 s, the GCS heartbeat each second keeps us talking to it
+            g.heartbeat()
+            msgs += g.collect(v, 100)
+        assert 1500 <= g.rx_bytes / 10 <= budget  # 4 Hz of every group fits (the profile: ~500 B/s)
+        n = {t: len(of_type(msgs, t)) for t in COUNTED}
+        assert all(n[t] == 40 for t in COUNTED if t not in ("HEARTBEAT", "HOME_POSITION")), n
+        assert v.mod.links[0].stats.tx_skipped < 20  # spread over the period, not one burst per period
+        request(g, ALL, 10)
+        g.collect(v, 100)
+        g.rx_bytes = 0
+        msgs = []
+        for _ in range(10):
+            g.heartbeat()
+            msgs += g.collect(v, 100)
+        assert g.rx_bytes <= budget * 10 + v.mod.links[0].burst_bytes + 280  # 10 Hz does not fit ...
+        n = {t: len(of_type(msgs, t)) for t in COUNTED}
+        assert n["HEARTBEAT"] == 10 and n["SYS_STATUS"] == 100 and n["ATTITUDE"] == 100  # ... high priority first
+        assert n["HIGHRES_IMU"] == 0 and v.mod.links[0].stats.tx_skipped > 0  # the lowest not at all
+    finally:
+        g.close()
+        v.close()

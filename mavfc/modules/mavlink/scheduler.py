@@ -116,17 +116,21 @@ class StreamScheduler:
         stream are skipped. Re-asking for the rate already in force changes nothing (MAVProxy
         repeats its request every 15 s: the streams keep their phase). Returns the ids applied."""
         iv = max(0, int(interval_us))
-        applied = []
+        applied: list[int] = []
+        changed: list[StreamEntry] = []
         for mid in msg_ids:
             if mid not in self.streamable:
                 continue
             e = self._entry(mid, now_us)
             e.group_us = iv
             applied.append(mid)
-            if e.explicit or e.interval_us == iv:
-                continue
-            e.interval_us = iv
-            e.next_us = now_us
+            if not e.explicit and e.interval_us != iv:
+                e.interval_us = iv
+                changed.append(e)
+        # Spread the group's first sends over one interval: all due at once, they would come out
+        # as one burst per period, which a radio's byte budget cannot take in one run.
+        for k, e in enumerate(changed):
+            e.next_us = now_us + (iv * k) // len(changed)
         return applied
 
     def force(self, msg_id: int, now_us: int) -> None:
