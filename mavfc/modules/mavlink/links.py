@@ -37,14 +37,6 @@ from mavfc.mavlink_dialect import mavlink
 MAX_DATAGRAM = 65535
 MAX_FRAME = 280  # MAVLink 2 header + 255 payload + CRC + signature
 
-# The MAVLink module parses at most ``rx_budget_s`` of wall time per run, so a burst (three GCSs'
-# transfers, a flood, 200 garbage datagrams with a command behind them) waits in the kernel. Linux's
-# default receive buffer (212992 bytes) holds only ~220 small datagrams, each costing its payload
-# plus ~800 bytes of bookkeeping; past that the kernel drops what follows, a command among them.
-# Asked for 512 KiB the kernel grants 1 MiB (it doubles the request, capped at net.core.rmem_max):
-# ~1000 datagrams, about 0.25 s of parsing behind a flood, well inside a GCS's command retry.
-UDP_RCVBUF_BYTES = 1 << 19
-
 
 class Priority(IntEnum):
     NORMAL = 0  # skipped when the link budget is exhausted
@@ -288,8 +280,6 @@ class UdpLink(Link):
             self._sock.close()
             raise
         self._sock.setblocking(False)
-        with contextlib.suppress(OSError):  # the kernel caps it at net.core.rmem_max
-            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RCVBUF_BYTES)
         self.local_address: tuple[str, int] = self._sock.getsockname()
 
     @property
