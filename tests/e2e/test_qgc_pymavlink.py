@@ -38,14 +38,25 @@ def _recv(conn, type_, timeout=5.0, cond=lambda m: True):  # type: ignore[no-unt
     raise AssertionError(f"no {type_}")
 
 
+def _drain(conn) -> int:  # type: ignore[no-untyped-def]
+    """Read whatever waits on the GCS socket, as QGroundControl's link thread always does. A test
+    that stops reading for seconds (waiting on the simulator) lets the kernel's buffer fill with
+    telemetry, and then it drops what comes next: the COMMAND_ACK (seen: 30-57 datagrams dropped
+    there while the vehicle's own socket dropped none)."""
+    n = 0
+    while conn.recv_match(blocking=False) is not None:
+        n += 1
+    return n
+
+
 def _command(conn, command: int, *params: float):  # type: ignore[no-untyped-def]
     """COMMAND_LONG as QGroundControl sends it: resent with confirmation + 1 while no COMMAND_ACK
-    has come (UDP may drop a datagram, here behind a burst of garbage); the ack of any try."""
+    has come; (the ack of any try, the number of tries)."""
     p = list(params) + [0.0] * (7 - len(params))
     for confirmation in range(5):
         conn.mav.command_long_send(1, 1, command, confirmation, *p)
         try:
-            return _recv(conn, "COMMAND_ACK", timeout=1.5, cond=lambda m: m.command == command)
+            return _recv(conn, "COMMAND_ACK", timeout=1.5, cond=lambda m: m.command == command), confirmation + 1
         except AssertionError:
             continue
     raise AssertionError(f"no COMMAND_ACK for {command} after 5 tries")
@@ -113,7 +124,7 @@ def test_garbage_nan_and_out_of_range_while_flying(vehicle: Vehicle) -> None:
     _recv(conn, "COMMAND_ACK", cond=lambda m: m.command == 400)
     conn.mav.command_long_send(1, 1, 22, 0, *[math.nan] * 7)
     alt = vehicle.server.sil.ap.params.get("MIS_TAKEOFF_ALT")
-    wait_for(lambda: abs(-vehicle.sim_state.position_ned[2] - alt) < 0.05
+    wait_for(lambda: _drain(conn) >= 0 and abs(-vehicle.sim_state.position_ned[2] - alt) < 0.05
              and max(map(abs, vehicle.sim_state.velocity_ned)) < 0.05, 30, "settled hover after takeoff")
     before = vehicle.sim_state.position_ned
     raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -125,9 +136,11 @@ def test_garbage_nan_and_out_of_range_while_flying(vehicle: Vehicle) -> None:
     frame[-1] ^= 0xFF  # bad CRC: a disarm that must be ignored
     raw.sendto(bytes(frame), dest)
     raw.sendto(os.urandom(3), dest)
-    # NaN and out-of-range commands and parameters: precise refusals
-    assert _command(conn, 400, math.nan).result == M.MAV_RESULT_DENIED
-    assert _command(conn, 31999).result == M.MAV_RESULT_UNSUPPORTED
+    # NaN and out-of-range commands and parameters: precise refusals, the first try answered (the
+    # command right behind 200 garbage datagrams is not lost: the vehicle's socket holds them all)
+    ack, tries = _command(conn, 400, math.nan)
+    assert ack.result == M.MAV_RESULT_DENIED and tries == 1
+    assert _command(conn, 31999)[0].result == M.MAV_RESULT_UNSUPPORTED
     conn.mav.param_set_send(1, 1, b"MPC_TILTMAX_AIR", math.nan, M.MAV_PARAM_TYPE_REAL32)
     pv = _recv(conn, "PARAM_VALUE", cond=lambda m: m.param_id == "MPC_TILTMAX_AIR")
     assert pv.param_value == 45.0  # NaN refused: the default (PX4's 45 deg) echoed
