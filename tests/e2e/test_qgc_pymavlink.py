@@ -41,7 +41,7 @@ def _recv(conn, type_, timeout=5.0, cond=lambda m: True):  # type: ignore[no-unt
 def _drain(conn) -> int:  # type: ignore[no-untyped-def]
     """Read whatever waits on the GCS socket, as QGroundControl's link thread always does. A test
     that stops reading for seconds (waiting on the simulator) lets the kernel's buffer fill with
-    telemetry, and then it drops what comes next: the COMMAND_ACK (seen: 30-57 datagrams dropped
+    telemetry, and then it drops what comes next: the COMMAND_ACK (seen: 28-57 datagrams dropped
     there while the vehicle's own socket dropped none)."""
     n = 0
     while conn.recv_match(blocking=False) is not None:
