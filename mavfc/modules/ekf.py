@@ -58,6 +58,7 @@ from mavfc.msgs import (
     VehicleAngularVelocity,
     VehicleAttitude,
     VehicleLocalPosition,
+    new_record,
 )
 from mavfc.params import Param
 
@@ -154,6 +155,7 @@ class EkfModule(Module):
         self._ev_sub = self.sub("vehicle_visual_odometry")
         self._status_sub = self.sub("vehicle_status")
         self._sensors_sub = self.sub("sensors_status")
+        self._sensors_t = self._sensors_sub.live  # read every IMU sample: an attribute, not a call
         self._rng_sub = self.sub("distance_sensor")
         self._next_zupt_us = 0
         self._att_pub = self.pub("vehicle_attitude")
@@ -235,7 +237,7 @@ class EkfModule(Module):
             return
         est = self.est
         t = imu.timestamp_sample_us
-        failed = self._sensors_sub.latest()
+        failed = self._sensors_t.last
         mag_msg = self._mag_sub.update() if self._use_mag else None
         if failed is not None and failed.mag_present and not failed.mag_healthy:
             mag_msg = None
@@ -286,7 +288,7 @@ class EkfModule(Module):
                 b = est.gyro_bias
                 w = (gyro[0] - b[0], gyro[1] - b[1], gyro[2] - b[2])
                 if _isfinite(w[0] + w[1] + w[2]):
-                    self._rates_pub.publish(VehicleAngularVelocity(imu.timestamp_us, t, w))
+                    self._rates_pub.publish(new_record(VehicleAngularVelocity, (imu.timestamp_us, t, w)))
                 return
             if n:
                 inv = 1.0 / n
@@ -334,8 +336,8 @@ class EkfModule(Module):
         if not _isfinite(q[0] + q[1] + q[2] + q[3] + w[0] + w[1] + w[2]):
             return
         now = imu.timestamp_us
-        self._att_pub.publish(VehicleAttitude(now, t, q, self._mag is not None or self._ev_yaw_seen))
-        self._rates_pub.publish(VehicleAngularVelocity(now, t, w))
+        self._att_pub.publish(new_record(VehicleAttitude, (now, t, q, self._mag is not None or self._ev_yaw_seen)))
+        self._rates_pub.publish(new_record(VehicleAngularVelocity, (now, t, w)))
         if t < self._next_pub_us:
             return
         self._next_pub_us = max(self._next_pub_us + self._pub_period_us, t)
