@@ -240,6 +240,9 @@ class VehicleLocalPosition(NamedTuple):
     dist_bottom_valid: bool = False
 
 
+VISION_VELOCITY_LOCAL_NED, VISION_VELOCITY_BODY_FRD = 0, 1
+
+
 class VehicleVisualOdometry(NamedTuple):
     """External vision / motion-capture pose in the local NED frame (MAVLink
     VISION_POSITION_ESTIMATE or ODOMETRY, converted to NED/FRD), an aid for indoor flight without
@@ -250,6 +253,10 @@ class VehicleVisualOdometry(NamedTuple):
     position_ned_m: Vec3
     q_wxyz: Quat = (NAN, NAN, NAN, NAN)  # body FRD -> local NED
     position_variance_m2: float = NAN
+    velocity_m_s: Vec3 = VEC3_NAN  # ODOMETRY's velocity, in ``velocity_frame``
+    velocity_frame: int = 0  # VISION_VELOCITY_LOCAL_NED or VISION_VELOCITY_BODY_FRD
+    velocity_variance_m2_s2: float = NAN  # NaN = use EKF2_EVV_NOISE
+    reset_counter: int = 0  # ODOMETRY's: a change means the vision frame was re-initialised (carried, not acted on)
 
 
 class VehicleLandDetected(NamedTuple):

@@ -118,6 +118,7 @@ class EskfConfig:
     ev_delay_s: float = 0.0
     ev_pos_noise_m: float = 0.1
     ev_yaw_noise_rad: float = 0.05
+    ev_vel_noise_m_s: float = 0.1  # vision velocity noise (EKF2_EVV_NOISE, PX4's default)
     fake_pos_noise_m: float = 0.5
     rng_noise_m: float = 0.1  # rangefinder noise (EKF2_RNG_NOISE) ...
     rng_sfe: float = 0.05  # ... plus this fraction of the distance (EKF2_RNG_SFE)

@@ -254,6 +254,34 @@ class EskfAids:
             elif not self._yaw_obs(_wrap(yaw_rad - _euler(self._q)[2]), cfg.ev_yaw_noise_rad ** 2):
                 self.ev_rejects += 1
 
+    def fuse_vision_velocity(self, t_us: int, vel_ned_m_s: Vec3, var_m2_s2: float = math.nan) -> bool:
+        """External vision / VIO velocity in local NED (sampled at ``t_us`` minus ``ev_delay_s``):
+        three delayed scalar updates, as the GPS velocity's. An accepted horizontal velocity is
+        horizontal aiding (PX4's "EV velocity" aid): the position dead-reckons on it, stays valid, and
+        no fake position is fused. ``var_m2_s2`` (if finite and larger) overrides
+        ``ev_vel_noise_m_s``. Returns whether the horizontal pair was accepted."""
+        if self._t_us < 0:
+            return False
+        vx, vy, vz = vel_ned_m_s
+        r = self.cfg.ev_vel_noise_m_s ** 2
+        if _isfinite(var_m2_s2) and var_m2_s2 > r:
+            r = var_m2_s2
+        t_m = t_us - self._ev_delay_us
+        T = self._delay(t_m)
+        _, vm = self._state_at(t_m)
+        ok = False
+        if _isfinite(vx + vy):
+            ok = self._scalar(self._vel_row(0, T), r, vx - vm[0])
+            ok = self._scalar(self._vel_row(1, T), r, vy - vm[1]) and ok
+            if ok:
+                self._h_aid_us = self._t_us
+                self._h_init = True  # dead reckoning from where the estimate is (no absolute position)
+            else:
+                self.ev_rejects += 1
+        if _isfinite(vz) and not self._scalar(self._vel_row(2, T), r, vz - vm[2]):
+            self.ev_rejects += 1
+        return ok
+
     def fuse_zero_velocity(self, noise_m_s: float = 0.05) -> bool:
         """The vehicle is known to be at rest (disarmed on the ground): velocity 0 (PX4's zero
         velocity update). It pins the height and the tilt while the baro offset and the biases

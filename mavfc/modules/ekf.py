@@ -18,8 +18,14 @@ Rules around the filter (the same as the position estimator's, for the same reas
 * **never NaN, never crash**: non-finite samples are skipped (the lib counts them), a non-finite
   output is not published;
 * **vision** (``vehicle_visual_odometry``, local NED): fused per ``EKF2_EV_CTRL`` bits (0
-  horizontal position, 1 vertical position, 3 yaw; bit 2, velocity, is not carried by the record)
-  with ``EKF2_EV_DELAY`` and ``EKF2_EVP_NOISE`` / ``EKF2_EVA_NOISE`` (PX4's names).
+  horizontal position, 1 vertical position, 2 velocity, 3 yaw; PX4's default 15, all four) with
+  ``EKF2_EV_DELAY`` and ``EKF2_EVP_NOISE`` / ``EKF2_EVV_NOISE`` / ``EKF2_EVA_NOISE`` (PX4's names). A
+  body-frame velocity is rotated into NED with the filter's own attitude (the attitude error's
+  effect on that rotation is not modelled: a small-angle approximation). A velocity alone (a VIO
+  without position) is horizontal aiding: the position dead-reckons on it and stays valid.
+  ``reset_counter`` is not acted on: EKF2 resets to the new vision frame *and* its flight tasks
+  shift their setpoints by the reset's delta; without the second half a reset would fly the
+  vehicle by the jump, so neither is done (a jumped vision frame is gated out instead).
 
 * **rangefinder** (``distance_sensor``, downward): per ``EKF2_RNG_CTRL`` (PX4's: 0 off, 1
   conditional: only below ``EKF2_RNG_A_HMAX`` and slower than ``EKF2_RNG_A_VMAX`` horizontally, 2
@@ -44,7 +50,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from mavfc.frames import global_to_local_ned
+from mavfc.frames import global_to_local_ned, q_rotate
 from mavfc.lib.eskf import _G, ESTIMATORS, Eskf, EskfConfig
 from mavfc.lib.eskf_math import _rot
 from mavfc.lib.sensor_checks import ACCEL
@@ -53,6 +59,7 @@ from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.truth_estimator import EST_POS_RATE
 from mavfc.msgs import (
     ROTATION_DOWNWARD_FACING,
+    VISION_VELOCITY_BODY_FRD,
     DistanceSensor,
     SensorGps,
     VehicleAngularVelocity,
@@ -118,11 +125,12 @@ class EkfModule(Module):
               "steers the baro offset)"),
         Param("EKF2_BARO_NOISE", 0.15, 0.01, 10.0, unit="m", description="Barometric altitude noise"),
         Param("EKF2_HEAD_NOISE", 0.05, 0.001, 1.0, unit="rad", description="Magnetometer heading noise"),
-        Param("EKF2_EV_CTRL", 11, 0, 15, "int", "", "Vision aiding bits: 1 horizontal position, 2 vertical "
-              "position, 4 velocity (not in the record), 8 yaw"),
+        Param("EKF2_EV_CTRL", 15, 0, 15, "int", "", "Vision aiding bits: 1 horizontal position, 2 vertical "
+              "position, 4 velocity, 8 yaw"),
         Param("EKF2_EV_DELAY", 0.0, 0.0, 300.0, unit="ms", description="Vision measurement delay"),
         Param("EKF2_EVP_NOISE", 0.1, 0.001, 10.0, unit="m", description="Vision position noise (minimum)"),
         Param("EKF2_EVA_NOISE", 0.05, 0.001, 1.0, unit="rad", description="Vision yaw noise"),
+        Param("EKF2_EVV_NOISE", 0.1, 0.01, 10.0, unit="m/s", description="Vision velocity noise (minimum)"),
         Param("EKF2_RNG_CTRL", 1, 0, 2, "int", "", "Rangefinder height fusion: 0 disabled, 1 conditional "
               "(below EKF2_RNG_A_HMAX, slower than EKF2_RNG_A_VMAX), 2 enabled (flat ground assumed)"),
         Param("EKF2_RNG_NOISE", 0.1, 0.01, 1.0, unit="m", description="Rangefinder noise at zero distance"),
@@ -191,6 +199,7 @@ class EkfModule(Module):
             rng_gate_sigma=p("EKF2_RNG_GATE"), rng_delay_s=p("EKF2_RNG_DELAY") * 1e-3,
             ev_delay_s=p("EKF2_EV_DELAY") * 1e-3,
             ev_pos_noise_m=p("EKF2_EVP_NOISE"), ev_yaw_noise_rad=p("EKF2_EVA_NOISE"), gate_sigma=p("EKF2_GATE"),
+            ev_vel_noise_m_s=p("EKF2_EVV_NOISE"),
             reset_timeout_s=p("EKF2_RESET_T"), noaid_timeout_s=p("EKF2_NOAID_T"),
             pred_rate_hz=1e6 / p("EKF2_PREDICT_US"), gyro_bias_init=p("EKF2_GBIAS_INIT"),
             accel_bias_init=p("EKF2_ABIAS_INIT"))
@@ -215,7 +224,7 @@ class EkfModule(Module):
         self._use_mag = bool(p("ATT_MAG_EN"))
         self._decl = math.radians(p("ATT_MAG_DECL"))
         ev = int(p("EKF2_EV_CTRL"))
-        self._ev_h, self._ev_v, self._ev_yaw = bool(ev & 1), bool(ev & 2), bool(ev & 8)
+        self._ev_h, self._ev_v, self._ev_vel, self._ev_yaw = bool(ev & 1), bool(ev & 2), bool(ev & 4), bool(ev & 8)
         self._pub_period_us = int(1e6 / p("EST_POS_RATE_HZ"))
         self._zupt_noise = p("EKF2_ZUPT_NOISE")
         self._req_eph = p("EKF2_REQ_EPH")
@@ -326,6 +335,11 @@ class EkfModule(Module):
             self._fuse_range(rng)
         ev = self._ev_sub.update()
         if ev is not None:
+            v = ev.velocity_m_s
+            if self._ev_vel and _isfinite(v[0] + v[1] + v[2]):
+                if ev.velocity_frame == VISION_VELOCITY_BODY_FRD:
+                    v = q_rotate(est.q, v)  # body FRD -> NED with the filter's attitude
+                est.fuse_vision_velocity(ev.timestamp_sample_us, v, ev.velocity_variance_m2_s2)
             qv = ev.q_wxyz
             yaw = _euler_yaw(qv) if self._ev_yaw and _isfinite(qv[0] + qv[1] + qv[2] + qv[3]) else math.nan
             self._ev_yaw_seen = self._ev_yaw_seen or _isfinite(yaw)

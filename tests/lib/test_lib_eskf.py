@@ -31,8 +31,9 @@ class World:
 
     def __init__(self, ekf: Eskf, *, gyro_bias=(0.0, 0.0, 0.0), accel_bias=(0.0, 0.0, 0.0), noise: bool = True,
                  gps: bool = True, delay: float = 0.12, q0=(1.0, 0.0, 0.0, 0.0), vel0=(0.0, 0.0, 0.0),
-                 seed: int = 1, vision: bool = False) -> None:
+                 seed: int = 1, vision: bool = False, vision_vel: bool = False) -> None:
         self.f = ekf
+        self.vision_vel = vision_vel
         self.bg, self.ba = gyro_bias, accel_bias
         self.noise, self.gps, self.vision = noise, gps, vision
         self.delay_us = int(delay * 1e6)
@@ -91,6 +92,8 @@ class World:
                 f.fuse_mag_heading(tuple(c + self._n(0.002) for c in m))
                 if self.vision:
                     f.fuse_vision(self.t_us, tuple(c + self._n(0.01) for c in self.p))
+                if self.vision_vel:
+                    f.fuse_vision_velocity(self.t_us, tuple(c + self._n(0.05) for c in self.v))
             if self.gps and k % 100 == 0:
                 meas = (self.p[0] + self._n(0.01), self.p[1] + self._n(0.01), 488.0 - self.p[2] + self._n(0.02),
                         tuple(c + self._n(0.02) for c in self.v))
@@ -202,6 +205,32 @@ def test_vision_position_only_indoor():
     assert w.f.xy_valid and w.f.z_valid
     assert w.pos_err() < 0.05
     assert abs(w.f.gyro_bias[0] - 0.001) < 5e-4
+
+
+def test_vision_velocity_only_dead_reckons_and_stays_valid():
+    """A VIO that gives velocity only (EKF2_EV_CTRL bit 2): horizontal aiding, so the local
+    position stays valid and drifts only with the integrated velocity error; no fake position."""
+    w = World(Eskf(EskfConfig(ev_delay_s=0.0)), gps=False, vision_vel=True, gyro_bias=(0.001, 0.0, 0.0))
+    w.start()
+    w.run(5.0)
+    w.acc = lambda t: (0.5 * math.sin(t), 0.3 * math.cos(0.7 * t), 0.0)
+    w.run(30.0)
+    f = w.f
+    assert f.xy_valid and f.z_valid and f._fake_pos is None
+    assert math.dist(f.velocity, w.v) < 0.05
+    assert w.pos_err() < 0.5  # dead reckoning on 0.05 m/s noise for 35 s (a fake position would pin it at 0)
+    assert math.hypot(w.p[0], w.p[1]) > 0.5  # it did move: a held position would have failed the check above
+
+
+def test_vision_velocity_bad_values_are_refused_by_the_gate():
+    w = World(Eskf(EskfConfig(ev_delay_s=0.0)), gps=False, vision_vel=True)
+    w.start()
+    w.run(5.0)
+    before = w.f.velocity
+    assert not w.f.fuse_vision_velocity(w.t_us, (30.0, -30.0, 0.0))  # 30 m/s off: gated out
+    assert w.f.ev_rejects >= 1 and math.dist(w.f.velocity, before) < 1e-3
+    assert not w.f.fuse_vision_velocity(w.t_us, (math.nan, 0.0, math.nan))  # nothing usable: no change
+    assert math.dist(w.f.velocity, before) < 1e-3
 
 
 def test_no_aid_holds_position_and_flags_invalid():

@@ -11,11 +11,16 @@ What is accepted, as PX4's receiver takes it:
   as the local frame as it is: fuse the vision yaw (``EKF2_EV_CTRL`` bit 3, the default) so the
   estimate's heading follows that frame, and switch the magnetometer off (``ATT_MAG_EN`` = 0)
   unless the rig's x axis points north. The quaternion (body FRD in that frame) may be all NaN
-  (no attitude); ``quality`` -1 ("odometry failed") is dropped. The velocity is not used (the
-  estimator takes no vision velocity, ``EKF2_EV_CTRL`` bit 2).
+  (no attitude); ``quality`` -1 ("odometry failed") is dropped. The **velocity** (vx, vy, vz) is
+  in ``child_frame_id``: BODY_FRD (the estimator rotates it with its own attitude), or LOCAL_NED /
+  LOCAL_FRD (the pose's frame), as PX4's receiver takes it; ``velocity_covariance[0]`` NaN is
+  "unknown" (``EKF2_EVV_NOISE``); it is fused per ``EKF2_EV_CTRL`` bit 2. A velocity that is
+  partly given, not finite, beyond 100 m/s, with a bad covariance or in another frame is left out
+  (the pose is still used) and said in the STATUSTEXT. ``reset_counter`` is carried in the record
+  (and the log) but not acted on (see :mod:`mavfc.modules.ekf`).
 
 The sample time is the arrival time on our clock; the pipeline's latency is ``EKF2_EV_DELAY``
-(no timesync offset is applied to the sender's ``usec``). ``reset_counter`` is not acted on.
+(no timesync offset is applied to the sender's ``usec``).
 
 **Validation** (bad input never reaches the estimator, and the vehicle keeps flying): a position
 that is not finite or beyond 100 km, a finite but non-unit quaternion, an attitude that is only
@@ -32,11 +37,16 @@ from typing import Any, Protocol
 
 from mavfc import frames
 from mavfc.mavlink_dialect import mavlink as M
-from mavfc.msgs import VehicleVisualOdometry
+from mavfc.msgs import VISION_VELOCITY_BODY_FRD, VISION_VELOCITY_LOCAL_NED, VehicleVisualOdometry
 
 MAX_POSITION_M = 100_000.0
 MAX_POSITION_VAR_M2 = 100.0 ** 2
 MAX_ANGLE_VAR_RAD2 = 10.0 ** 2
+MAX_SPEED_M_S = 100.0
+MAX_SPEED_VAR = 10.0 ** 2
+_VEL_FRAMES = {M.MAV_FRAME_BODY_FRD: VISION_VELOCITY_BODY_FRD, M.MAV_FRAME_LOCAL_NED: VISION_VELOCITY_LOCAL_NED,
+               M.MAV_FRAME_LOCAL_FRD: VISION_VELOCITY_LOCAL_NED}
+_VEL_DIAG = (0, 6, 11)  # vx, vy, vz in the 21-element upper triangle of the 6x6 twist covariance
 _POSE_FRAMES = {M.MAV_FRAME_LOCAL_NED: "NED", M.MAV_FRAME_LOCAL_FRD: "FRD"}
 _NAN4 = (math.nan, math.nan, math.nan, math.nan)
 _DIAG = (0, 6, 11, 15, 18, 20)  # x, y, z, roll, pitch, yaw in the 21-element upper triangle
@@ -90,12 +100,40 @@ def decode_vision_position_estimate(msg: Any, now_us: int) -> VehicleVisualOdome
     return VehicleVisualOdometry(now_us, now_us, pos, q, var)
 
 
+def odometry_velocity(msg: Any) -> tuple[tuple[float, float, float], int, float] | None | str:
+    """ODOMETRY's velocity as (vector, VISION_VELOCITY_* frame, variance or NaN); None when it
+    carries none (all NaN); or why it is left out."""
+    v = (float(msg.vx), float(msg.vy), float(msg.vz))
+    if all(math.isnan(c) for c in v):
+        return None
+    if not all(math.isfinite(c) for c in v):
+        return "velocity partly given or not finite"
+    if max(abs(c) for c in v) > MAX_SPEED_M_S:
+        return "velocity absurd"
+    frame = _VEL_FRAMES.get(int(msg.child_frame_id))
+    if frame is None:
+        return f"velocity frame {int(msg.child_frame_id)} not supported (BODY_FRD, LOCAL_NED or LOCAL_FRD)"
+    cov = msg.velocity_covariance
+    var = math.nan
+    if cov is not None and len(cov) >= 21 and not math.isnan(cov[0]):
+        diag = [float(cov[i]) for i in _VEL_DIAG]
+        if not all(math.isfinite(d) and d >= 0.0 for d in diag):
+            return "velocity covariance not finite or negative"
+        if max(diag) > MAX_SPEED_VAR:
+            return "velocity covariance absurd"
+        var = max(diag)
+    return v, frame, var
+
+
 def decode_odometry(msg: Any, now_us: int) -> VehicleVisualOdometry | str:
     if int(msg.frame_id) not in _POSE_FRAMES:
         return f"frame {int(msg.frame_id)} not supported (LOCAL_NED or LOCAL_FRD)"
     if int(msg.quality) == -1:
         return "odometry failed (quality -1)"
-    pos = _position(msg.x, msg.y, msg.z)
+    if all(math.isnan(float(c)) for c in (msg.x, msg.y, msg.z)):
+        pos: tuple[float, float, float] | str = (math.nan, math.nan, math.nan)  # no position (a VIO's velocity)
+    else:
+        pos = _position(msg.x, msg.y, msg.z)
     if isinstance(pos, str):
         return pos
     var = position_variance(msg.pose_covariance)
@@ -111,7 +149,8 @@ def decode_odometry(msg: Any, now_us: int) -> VehicleVisualOdometry | str:
         if abs(n - 1.0) > 0.1:
             return "quaternion not unit"
         q = tuple(c / n for c in q)
-    return VehicleVisualOdometry(now_us, now_us, pos, q, var)  # type: ignore[arg-type]
+    reset = int(getattr(msg, "reset_counter", 0))
+    return VehicleVisualOdometry(now_us, now_us, pos, q, var, reset_counter=reset)  # type: ignore[arg-type]
 
 
 class VisionInput:
@@ -138,5 +177,14 @@ class VisionInput:
             self._take("VISION_POSITION_ESTIMATE", decode_vision_position_estimate(msg, self.h.now_us()))
 
     def on_odometry(self, link: Any, msg: Any) -> None:
-        if not self._own(msg):
-            self._take("ODOMETRY", decode_odometry(msg, self.h.now_us()))
+        if self._own(msg):
+            return
+        rec = decode_odometry(msg, self.h.now_us())
+        if not isinstance(rec, str):
+            vel = odometry_velocity(msg)
+            if isinstance(vel, str):  # the pose is still good: the velocity alone is left out, and said
+                self.dropped[vel] = self.dropped.get(vel, 0) + 1
+                self.h.reject("vision", f"ODOMETRY velocity ignored: {vel}")
+            elif vel is not None:
+                rec = rec._replace(velocity_m_s=vel[0], velocity_frame=vel[1], velocity_variance_m2_s2=vel[2])
+        self._take("ODOMETRY", rec)
