@@ -39,7 +39,7 @@ with ``-s`` prints both), and the test checks it against that.
 **Measurements** (scalar, sequential; sparse rows ``H`` as ``((index, value), ...)``):
 GPS position and velocity, GPS altitude (weighted low: it only steers the baro offset), baro
 height, magnetometer heading (tilt-compensated, declination applied by the caller), vision
-position and yaw, downward range over flat ground (:mod:`mavfc.lib.eskf_range`).
+position, velocity and yaw, downward range over flat ground (:mod:`mavfc.lib.eskf_range`).
 
 **Delay compensation.** A measurement taken at ``t_m = t - T`` is compared with the state at
 ``t_m`` from a short history of the filter's own (corrected) states, and the correction is made
