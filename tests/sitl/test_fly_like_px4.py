@@ -34,23 +34,33 @@ def _since(v: LinkedSil, i0: int) -> list[dict[str, float]]:
     return v.rows[i0:]
 
 
-def test_100m_mission_leg_at_cruise_speed(v: LinkedSil) -> None:
-    v.run(1.0)
-    lat0, lon0, alt0 = v.global_of(0.0, 0.0, 5.0)
-    lat1, lon1, _ = v.global_of(100.0, 0.0, 5.0)
-    upload_mission(v, [(6, M.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 0.0, math.nan, lat0, lon0, 5.0),
-                       (6, M.MAV_CMD_NAV_WAYPOINT, 0.0, 0.5, 0.0, math.nan, lat1, lon1, 5.0)])
+def _fly_mission(v: LinkedSil, items: list[tuple], last_seq: int, seconds: float = 60.0,
+                 current: dict[int, float] | None = None) -> tuple[dict[int, float], list[dict[str, float]]]:
+    """Upload ``items``, arm, start; fly until MISSION_ITEM_REACHED for ``last_seq`` (or ``seconds``).
+    Returns when each seq was reached and the rows flown; ``current`` collects when each seq became
+    MISSION_CURRENT."""
+    upload_mission(v, items)
     assert v.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1.0).result == M.MAV_RESULT_ACCEPTED
     assert v.command_long(M.MAV_CMD_MISSION_START, 0.0, 0.0).result == M.MAV_RESULT_ACCEPTED
     reached: dict[int, float] = {}
     i0 = len(v.rows)
-    for _ in range(60 * 4):  # up to 60 s
+    for _ in range(int(seconds * 4)):
         for m in v.step(v.sil.cfg.rate_hz // 4):
             if m.get_type() == "MISSION_ITEM_REACHED":
                 reached.setdefault(m.seq, v.sil.t_s)
-        if 1 in reached:
+            elif current is not None and m.get_type() == "MISSION_CURRENT":
+                current.setdefault(m.seq, v.sil.t_s)
+        if last_seq in reached:
             break
-    rows = _since(v, i0)
+    return reached, _since(v, i0)
+
+
+def test_100m_mission_leg_at_cruise_speed(v: LinkedSil) -> None:
+    v.run(1.0)
+    lat0, lon0, alt0 = v.global_of(0.0, 0.0, 5.0)
+    lat1, lon1, _ = v.global_of(100.0, 0.0, 5.0)
+    reached, rows = _fly_mission(v, [(6, M.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 0.0, math.nan, lat0, lon0, 5.0),
+                                     (6, M.MAV_CMD_NAV_WAYPOINT, 0.0, 0.5, 0.0, math.nan, lat1, lon1, 5.0)], 1)
     leg_s = reached[1] - reached[0]  # from the takeoff point (reached) to the waypoint (0.5 m radius)
     t_leave = reached[0]
     speed = max(math.hypot(r["vn"], r["ve"]) for r in rows)
@@ -80,18 +90,7 @@ def test_mission_faces_each_leg_round_a_90_deg_corner(yaw_mode: int) -> None:
             lat, lon, _ = v.global_of(n, e, 5.0)
             cmd = M.MAV_CMD_NAV_TAKEOFF if k == 0 else M.MAV_CMD_NAV_WAYPOINT
             items.append((6, cmd, 0.0, 0.0, 0.0, math.nan, lat, lon, 5.0))
-        upload_mission(v, items)
-        assert v.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1.0).result == M.MAV_RESULT_ACCEPTED
-        assert v.command_long(M.MAV_CMD_MISSION_START, 0.0, 0.0).result == M.MAV_RESULT_ACCEPTED
-        reached: dict[int, float] = {}
-        i0 = len(v.rows)
-        for _ in range(60 * 4):  # up to 60 s
-            for m in v.step(v.sil.cfg.rate_hz // 4):
-                if m.get_type() == "MISSION_ITEM_REACHED":
-                    reached.setdefault(m.seq, v.sil.t_s)
-            if 2 in reached:
-                break
-        rows = _since(v, i0)
+        reached, rows = _fly_mission(v, items, 2)
     finally:
         v.close()
     for k, (a, b) in enumerate(zip(CORNER, CORNER[1:], strict=False), start=1):
@@ -129,21 +128,9 @@ def test_mission_item_yaw_param4_wins_and_is_awaited_at_the_waypoint(v: LinkedSi
             # a short leg north, flown facing south-west: the turn (3.75 s) outlasts the leg (2.7 s)
             (M.MAV_CMD_NAV_WAYPOINT, 4.0, 0.0, -135.0),
             (M.MAV_CMD_NAV_WAYPOINT, 4.0, 10.0, math.nan)]
-    upload_mission(v, [(6, c, 0.0, 0.0, 0.0, yaw_deg, *v.global_of(n, e, 5.0)[:2], 5.0) for c, n, e, yaw_deg in cmds])
-    assert v.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1.0).result == M.MAV_RESULT_ACCEPTED
-    assert v.command_long(M.MAV_CMD_MISSION_START, 0.0, 0.0).result == M.MAV_RESULT_ACCEPTED
-    reached: dict[int, float] = {}
     current: dict[int, float] = {}  # MISSION_CURRENT seq -> when it became current
-    i0 = len(v.rows)
-    for _ in range(40 * 4):
-        for m in v.step(v.sil.cfg.rate_hz // 4):
-            if m.get_type() == "MISSION_ITEM_REACHED":
-                reached.setdefault(m.seq, v.sil.t_s)
-            elif m.get_type() == "MISSION_CURRENT":
-                current.setdefault(m.seq, v.sil.t_s)
-        if 2 in reached:
-            break
-    rows = _since(v, i0)
+    items = [(6, c, 0.0, 0.0, 0.0, yaw_deg, *v.global_of(n, e, 5.0)[:2], 5.0) for c, n, e, yaw_deg in cmds]
+    reached, rows = _fly_mission(v, items, 2, 40.0, current)
     goal = math.radians(-135.0)
     at_wp = next(r["t"] for r in rows if r["t"] > reached[0] and math.hypot(r["n"] - 4.0, r["e"]) < 0.3)
     go_on = next(r for r in rows if r["t"] >= current[2])  # the mission moved on to the last waypoint
