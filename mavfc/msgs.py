@@ -238,6 +238,12 @@ class VehicleLocalPosition(NamedTuple):
     epv_m: float = NAN
     dist_bottom_m: float = NAN  # estimated height above the ground below (rangefinder), PX4's dist_bottom
     dist_bottom_valid: bool = False
+    # PX4's reset reporting: the estimator jumped its position (a GPS reset, a new vision frame); a
+    # held setpoint is shifted by the delta so the vehicle stays where it is
+    xy_reset_counter: int = 0
+    delta_xy_m: tuple[float, float] = (0.0, 0.0)
+    z_reset_counter: int = 0
+    delta_z_m: float = 0.0
 
 
 VISION_VELOCITY_LOCAL_NED, VISION_VELOCITY_BODY_FRD = 0, 1
@@ -256,7 +262,7 @@ class VehicleVisualOdometry(NamedTuple):
     velocity_m_s: Vec3 = VEC3_NAN  # ODOMETRY's velocity, in ``velocity_frame``
     velocity_frame: int = 0  # VISION_VELOCITY_LOCAL_NED or VISION_VELOCITY_BODY_FRD
     velocity_variance_m2_s2: float = NAN  # NaN = use EKF2_EVV_NOISE
-    reset_counter: int = 0  # ODOMETRY's: a change means the vision frame was re-initialised (carried, not acted on)
+    reset_counter: int = 0  # ODOMETRY's: a change means the vision frame was re-initialised
 
 
 class VehicleLandDetected(NamedTuple):

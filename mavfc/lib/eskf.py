@@ -164,6 +164,10 @@ class Eskf(EskfAids, EskfRange):
         self.gps_pos_rejects = self.gps_vel_rejects = self.gps_alt_rejects = 0
         self.baro_rejects = self.heading_rejects = self.ev_rejects = 0
         self.xy_resets = self.baro_rerefs = 0
+        # every jump of the position state, with its size (PX4's xy/z_reset_counter and delta)
+        self.xy_reset_counter = self.z_reset_counter = 0
+        self.xy_reset_delta: tuple[float, float] = (0.0, 0.0)
+        self.z_reset_delta = 0.0
         self.rng_rejects = self.rng_redatums = self.rng_tilt_skips = 0
         self.bad_inputs = self.divergences = 0
 

@@ -101,6 +101,8 @@ class EskfAids:
     def _reset_horizontal(self, n: float, e: float, vn: float, ve: float) -> None:
         dx = [0.0] * _N
         dx[0], dx[1] = n - self._p[0], e - self._p[1]
+        self.xy_reset_counter += 1
+        self.xy_reset_delta = (dx[0], dx[1])
         dx[3], dx[4] = vn - self._v[0], ve - self._v[1]
         self._inject(dx)
         cfg = self.cfg
@@ -281,6 +283,25 @@ class EskfAids:
         if _isfinite(vz) and not self._scalar(self._vel_row(2, T), r, vz - vm[2]):
             self.ev_rejects += 1
         return ok
+
+    def vision_reset(self, position_ned_m: Vec3, use_hpos: bool, use_vpos: bool) -> None:
+        """The vision system restarted its frame (ODOMETRY ``reset_counter`` changed): jump the
+        position to the new frame's, as EKF2 resets to vision, instead of gating the step out. The
+        jump is reported (``xy/z_reset_counter`` and delta) so held setpoints move with it."""
+        x, y, z = position_ned_m
+        if self._t_us < 0:
+            return
+        if use_hpos and _isfinite(x + y):
+            self._reset_horizontal(x, y, self._v[0], self._v[1])
+            self._h_aid_us = self._t_us
+            self._h_init = True
+        if use_vpos and _isfinite(z):
+            self.z_reset_delta = z - self._p[2]
+            self.z_reset_counter += 1
+            self._p[2] = z
+            self._reset_state_cov(2, self.cfg.ev_pos_noise_m ** 2)
+            self._v_aid_us = self._t_us
+            self._v_init = True
 
     def fuse_zero_velocity(self, noise_m_s: float = 0.05) -> bool:
         """The vehicle is known to be at rest (disarmed on the ground): velocity 0 (PX4's zero

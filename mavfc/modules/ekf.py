@@ -23,9 +23,10 @@ Rules around the filter (the same as the position estimator's, for the same reas
   body-frame velocity is rotated into NED with the filter's own attitude (the attitude error's
   effect on that rotation is not modelled: a small-angle approximation). A velocity alone (a VIO
   without position) is horizontal aiding: the position dead-reckons on it and stays valid.
-  ``reset_counter`` is not acted on: EKF2 resets to the new vision frame *and* its flight tasks
-  shift their setpoints by the reset's delta; without the second half a reset would fly the
-  vehicle by the jump, so neither is done (a jumped vision frame is gated out instead).
+  A change of ``reset_counter`` (the vision system restarted its frame) jumps the position to the
+  new frame's, as EKF2 resets to vision; the jump goes out in ``vehicle_local_position``
+  (``xy/z_reset_counter``, ``delta_xy_m``/``delta_z_m``, as PX4's), and the flight-mode manager
+  moves its held position by it, so in POSCTL / ALTCTL the vehicle stays where it is.
 
 * **rangefinder** (``distance_sensor``, downward): per ``EKF2_RNG_CTRL`` (PX4's: 0 off, 1
   conditional: only below ``EKF2_RNG_A_HMAX`` and slower than ``EKF2_RNG_A_VMAX`` horizontally, 2
@@ -176,6 +177,7 @@ class EkfModule(Module):
         self._ref_lat = self._ref_lon = math.nan
         self._next_pub_us = 0
         self._ev_yaw_seen = False
+        self._ev_reset = -1  # the vision reset_counter last seen (-1: none yet)
         self.gps_poor = 0
         self._accel_failed = False
         # IMU integration (IMU_INTEG_RATE): sums of the samples since the last prediction
@@ -335,6 +337,10 @@ class EkfModule(Module):
             self._fuse_range(rng)
         ev = self._ev_sub.update()
         if ev is not None:
+            if ev.reset_counter != self._ev_reset:
+                if self._ev_reset >= 0 and (self._ev_h or self._ev_v):  # a new vision frame: jump to it
+                    est.vision_reset(ev.position_ned_m, self._ev_h, self._ev_v)
+                self._ev_reset = ev.reset_counter
             v = ev.velocity_m_s
             if self._ev_vel and _isfinite(v[0] + v[1] + v[2]):
                 if ev.velocity_frame == VISION_VELOCITY_BODY_FRD:
@@ -362,7 +368,8 @@ class EkfModule(Module):
         self._lpos_pub.publish(VehicleLocalPosition(
             now, t, (px, py, pz), (vx, vy, vz), (ax, ay, az), _euler_yaw(q), est.xy_valid, est.z_valid,
             self._ref_lat, self._ref_lon, est.ref_alt_amsl_m if has_ref else math.nan, est.eph_m, est.epv_m,
-            est.dist_bottom_m, est.dist_bottom_valid))
+            est.dist_bottom_m, est.dist_bottom_valid, est.xy_reset_counter, est.xy_reset_delta, est.z_reset_counter,
+            est.z_reset_delta))
 
     def _fuse_range(self, r: DistanceSensor) -> None:
         """One distance_sensor record: validity, the on-ground rule and the conditional mode."""

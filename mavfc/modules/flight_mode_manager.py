@@ -77,6 +77,7 @@ class FlightModeManagerModule(Module):
         self._armed = False
         self._hold_pos = (0.0, 0.0, 0.0)
         self._hold_yaw = math.nan
+        self._xy_reset = self._z_reset = -1  # the estimator's reset counters last seen (-1: none yet)
         self._last_us = -1
 
     def on_params(self) -> None:
@@ -103,6 +104,7 @@ class FlightModeManagerModule(Module):
         t = lpos.timestamp_sample_us
         dt = min(max((t - self._last_us) * 1e-6, 0.0), 0.1) if self._last_us >= 0 else 0.0
         self._last_us = t
+        self._follow_resets(lpos)
         if nav != self._nav or status.armed != self._armed:  # latch hold targets on entry / arming
             self._hold_pos = lpos.position_ned_m
             att = self._att_sub.latest()
@@ -130,6 +132,20 @@ class FlightModeManagerModule(Module):
                 self._altitude(pilot, sticks, now, t, dt)
         else:
             self._position(pilot, sticks, now, t, dt)
+
+    def _follow_resets(self, lpos) -> None:  # type: ignore[no-untyped-def]
+        """PX4's FlightTask reset handling: when the estimator jumps its position (a GPS reset, a new
+        vision frame: ``xy/z_reset_counter`` changed), the held position moves by the same delta, so
+        the vehicle stays where it physically is instead of flying the jump back. Pilot and offboard
+        positions are absolute in the local frame and are not moved."""
+        xy, z = lpos.xy_reset_counter, lpos.z_reset_counter
+        if xy != self._xy_reset or z != self._z_reset:
+            if self._xy_reset >= 0:
+                x, y, zz = self._hold_pos
+                dx, dy = lpos.delta_xy_m if xy != self._xy_reset else (0.0, 0.0)
+                dz = lpos.delta_z_m if z != self._z_reset else 0.0
+                self._hold_pos = (x + dx, y + dy, zz + dz)
+            self._xy_reset, self._z_reset = xy, z
 
     # ------------------------------------------------------------------ per mode
     def _acro(self, pilot, sticks, now: int, t: int) -> None:  # type: ignore[no-untyped-def]

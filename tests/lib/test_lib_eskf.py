@@ -253,6 +253,8 @@ def test_bad_inputs_change_nothing_and_gps_jump_resets():
     f.fuse_baro(w.t_us, math.nan)
     assert f.bad_inputs == 3 and f.position == p0
     # GPS jumps 20 m east and stays there: rejected first, then the horizontal state resets to it
+    resets0 = f.xy_reset_counter  # the first fix placed the position: that is a reset too (as PX4 counts)
+    assert resets0 == 1
     for _ in range(40):
         w.t_us += 100_000
         for k in range(25):
@@ -260,6 +262,22 @@ def test_bad_inputs_change_nothing_and_gps_jump_resets():
         f.fuse_gps(w.t_us, 0.0, 20.0, 488.0, (0.0, 0.0, 0.0))
     assert f.gps_pos_rejects > 0 and f.xy_resets == 1
     assert abs(f.position[1] - 20.0) < 0.5
+    assert f.xy_reset_counter == resets0 + 1  # reported with its size, for the held setpoints
+    dn, de = f.xy_reset_delta
+    assert abs(dn) < 0.5 and abs(de - 20.0) < 0.5
+
+
+def test_vision_reset_jumps_to_the_new_frame_and_reports_it():
+    w = World(Eskf(EskfConfig(ev_delay_s=0.0)), gps=False, vision=True)
+    w.start()
+    w.run(5.0)
+    f = w.f
+    p0, xy0, z0 = f.position, f.xy_reset_counter, f.z_reset_counter
+    f.vision_reset((p0[0] + 3.0, p0[1] - 2.0, p0[2] - 1.0), True, True)  # the VIO restarted its frame
+    assert math.dist(f.position, (p0[0] + 3.0, p0[1] - 2.0, p0[2] - 1.0)) < 1e-9
+    assert f.xy_reset_counter == xy0 + 1 and f.z_reset_counter == z0 + 1
+    assert f.xy_reset_delta == pytest.approx((3.0, -2.0)) and f.z_reset_delta == pytest.approx(-1.0)
+    assert f.xy_valid and f.z_valid
 
 
 def _random_spd(rng: np.random.Generator) -> np.ndarray:

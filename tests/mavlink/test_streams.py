@@ -311,6 +311,7 @@ def test_odometry_and_estimator_status(vehicle: Vehicle, gcs: Gcs) -> None:
     assert list(od.q) == pytest.approx(q, abs=1e-6)
     assert (od.vx, od.vy, od.vz) == pytest.approx(frames.q_rotate_inv(q, (1.0, 2.0, -0.5)), abs=1e-5)
     assert math.isnan(od.pose_covariance[0]) and od.estimator_type == M.MAV_ESTIMATOR_TYPE_AUTOPILOT
+    assert od.quality == 0 and od.reset_counter == 0  # valid, quality unknown (-1 would say "failed")
     es = _last(msgs, "ESTIMATOR_STATUS")
     want = (M.ESTIMATOR_ATTITUDE | M.ESTIMATOR_VELOCITY_HORIZ | M.ESTIMATOR_VELOCITY_VERT | M.ESTIMATOR_POS_HORIZ_REL
             | M.ESTIMATOR_POS_HORIZ_ABS | M.ESTIMATOR_POS_VERT_ABS | M.ESTIMATOR_PRED_POS_HORIZ_REL

@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 import random
 
+import pytest
+
 from mavfc import frames
 from mavfc.modules.base import Module
 from mavfc.msgs import VISION_VELOCITY_BODY_FRD, NavState, VehicleVisualOdometry
@@ -111,3 +113,54 @@ def test_vio_velocity_only_flight_dead_reckons_and_holds():
     assert est_err < 0.15, est_err  # 14.5 s of dead reckoning on 2 cm/s velocity noise
     assert math.dist(truth[:2], (1.0, 1.0)) < 0.2, truth  # it flew the step (a held origin would not)
     assert math.dist(lp.velocity_ned_m_s, sil.sim.state.velocity_ned) < 0.1
+
+
+class MocapWithReset(MocapFromTruth):
+    """The mocap above, whose frame is re-initialised (moved by ``offset``) when ``reset`` is set:
+    from then on its positions are in the new frame and ``reset_counter`` is 1."""
+
+    NAME = "mocap_reset"
+    offset = (0.0, 0.0, 0.0)
+    reset = 0
+
+    def run(self) -> None:
+        s = MocapFromTruth.sim.truth()
+        n = self._rng.gauss
+        now = self.clock.now_us()
+        o = MocapWithReset.offset
+        p = tuple(c + o[i] + 0.005 * n(0.0, 1.0) for i, c in enumerate(s.position_ned_m))
+        self._pub.publish(VehicleVisualOdometry(now, s.timestamp_sample_us, p, s.q_wxyz,
+                                                reset_counter=MocapWithReset.reset))
+
+
+def test_a_vision_frame_reset_moves_the_estimate_not_the_vehicle():
+    """The mocap's frame jumps by (2, -1, -0.5) m with a new reset_counter while the vehicle holds in
+    POSCTL (no pilot input): the ESKF resets to the new frame, the flight-mode manager moves its hold
+    by the same delta (PX4's reset handling), and the vehicle stays where it is. Without the reset
+    the jumped positions would be gated out; without the hold's move it would fly 2.3 m."""
+    MocapWithReset.offset, MocapWithReset.reset = (0.0, 0.0, 0.0), 0
+    sil = Sil(SilConfig(feedback="eskf", seed=3, params={"EKF2_REQ_NSATS": 50, "EKF2_EVP_NOISE": 0.01,
+                                                         "FMM_PILOT_TOUT": 0.5}),
+              extra_modules=[MocapWithReset])
+    MocapFromTruth.sim = sil.sim
+    pilot = Pilot(sil)
+    sil.run_for(0.5)
+    pilot.set(position_ned_m=(0.0, 0.0, -1.5), yaw_rad=0.0)
+    pilot.mode(NavState.POSCTL)
+    pilot.arm()
+    sil.run_for(6.0, lambda s: pilot.refresh())
+    sil.run_for(3.0)  # pilot input stale: the manager holds where it was told last
+    before = sil.sim.state.position_ned
+    lp0 = sil.bus.latest("vehicle_local_position")
+    MocapWithReset.offset, MocapWithReset.reset = (2.0, -1.0, -0.5), 1
+    worst = 0.0
+    for _ in range(40):
+        sil.run_for(0.1)
+        worst = max(worst, math.dist(sil.sim.state.position_ned, before))
+    lp = sil.bus.latest("vehicle_local_position")
+    assert lp.xy_reset_counter == lp0.xy_reset_counter + 1 and lp.z_reset_counter == lp0.z_reset_counter + 1
+    assert lp.delta_xy_m == pytest.approx((2.0, -1.0), abs=0.05) and lp.delta_z_m == pytest.approx(-0.5, abs=0.05)
+    in_new_frame = tuple(c + o for c, o in zip(sil.sim.state.position_ned, (2.0, -1.0, -0.5)))
+    assert math.dist(lp.position_ned_m, in_new_frame) < 0.05
+    assert worst < 0.1, worst  # the vehicle did not move
+    assert lp.xy_valid and sil.bus.latest("vehicle_status").nav_state == NavState.POSCTL

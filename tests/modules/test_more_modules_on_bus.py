@@ -105,6 +105,30 @@ def test_flight_mode_manager_holds_when_pilot_input_is_stale():
     assert bus.latest("trajectory_setpoint").position_ned_m == (0.5, 0.0, -2.0)  # holds where it is
 
 
+def test_flight_mode_manager_moves_its_hold_with_an_estimator_reset():
+    """PX4's reset handling: the estimator jumps its position by (3, -1, -0.5) m (a GPS reset, a new
+    vision frame); the held position jumps with it, so the vehicle does not fly the jump back. A
+    pilot's absolute position is not moved, and a counter seen for the first time moves nothing."""
+    ap = _ap([FlightModeManagerModule], params={"FMM_PILOT_TOUT": 0.1})
+    bus = ap.bus
+    lp = bus.publication("vehicle_local_position")
+    _status(bus, NavState.POSCTL)
+
+    def publish(t, pos, xy=(5, (0.0, 0.0)), z=(2, 0.0)):  # type: ignore[no-untyped-def]
+        ap.clock.set_us(t)
+        lp.publish(VehicleLocalPosition(t, t, pos, (0.0, 0.0, 0.0), xy_reset_counter=xy[0], delta_xy_m=xy[1],
+                                        z_reset_counter=z[0], delta_z_m=z[1]))
+        return bus.latest("trajectory_setpoint").position_ned_m
+
+    assert publish(10_000, (1.0, 1.0, -2.0)) == (1.0, 1.0, -2.0)  # hold latched where it is
+    assert publish(20_000, (1.0, 1.0, -2.0)) == (1.0, 1.0, -2.0)
+    sp = publish(30_000, (4.0, 0.0, -2.5), xy=(6, (3.0, -1.0)), z=(3, -0.5))
+    assert sp == pytest.approx((4.0, 0.0, -2.5))  # moved with the estimate: the vehicle stays put
+    assert publish(40_000, (4.0, 0.0, -2.5), xy=(6, (3.0, -1.0)), z=(3, -0.5)) == pytest.approx((4.0, 0.0, -2.5))
+    bus.publication("pilot_setpoint").publish(PilotSetpoint(40_000, 40_000, position_ned_m=(7.0, 7.0, -3.0)))
+    assert publish(50_000, (4.0, 0.0, -2.5), xy=(7, (1.0, 1.0))) == (7.0, 7.0, -3.0)  # absolute: not moved
+
+
 def test_navigator_flies_mission_points_in_order_and_reports_progress():
     ap = _ap([NavigatorModule])
     bus = ap.bus

@@ -266,10 +266,14 @@ class Odometry(Encoder):
         vx, vy, vz = frames.q_rotate_inv(q, (vn, ve, vd))
         av = self.ctx.latest("vehicle_angular_velocity")
         p, qq, r = av.rates_frd_rad_s if av is not None else (NAN, NAN, NAN)
-        quality = -1 if lp.xy_valid and lp.z_valid else 0  # -1: valid, quality not estimated
+        # MAVLink's quality: -1 "odometry failed", 0 "unknown" (the filter does not grade itself). The
+        # reset_counter is the estimator's position resets (PX4 sends its EKF's), so a consumer can
+        # tell a jump from motion.
+        quality = 0 if lp.xy_valid or lp.z_valid else -1
+        reset = (lp.xy_reset_counter + lp.z_reset_counter) & 0xFF
         return M.MAVLink_odometry_message(
             lp.timestamp_sample_us, M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_FRD, x, y, z, list(q), vx, vy, vz,
-            p, qq, r, self._UNKNOWN_COV, self._UNKNOWN_COV, 0, M.MAV_ESTIMATOR_TYPE_AUTOPILOT, quality)
+            p, qq, r, self._UNKNOWN_COV, self._UNKNOWN_COV, reset, M.MAV_ESTIMATOR_TYPE_AUTOPILOT, quality)
 
 
 class EstimatorStatus(Encoder):

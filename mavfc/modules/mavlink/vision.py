@@ -16,8 +16,9 @@ What is accepted, as PX4's receiver takes it:
   LOCAL_FRD (the pose's frame), as PX4's receiver takes it; ``velocity_covariance[0]`` NaN is
   "unknown" (``EKF2_EVV_NOISE``); it is fused per ``EKF2_EV_CTRL`` bit 2. A velocity that is
   partly given, not finite, beyond 100 m/s, with a bad covariance or in another frame is left out
-  (the pose is still used) and said in the STATUSTEXT. ``reset_counter`` is carried in the record
-  (and the log) but not acted on (see :mod:`mavfc.modules.ekf`).
+  (the pose is still used) and said in the STATUSTEXT. ``reset_counter`` is carried: when it
+  changes, the estimator jumps to the new vision frame and held setpoints move with it
+  (:mod:`mavfc.modules.ekf`).
 
 The sample time is the arrival time on our clock; the pipeline's latency is ``EKF2_EV_DELAY``
 (no timesync offset is applied to the sender's ``usec``).
