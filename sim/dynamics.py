@@ -73,6 +73,7 @@ class PlantParams(Protocol):
     motor_yaw_sign: tuple[float, float, float, float]
     gravity_m_s2: float
     ground_friction: float
+    gear_decel_m_s2: float
 
 
 class QuadState:
@@ -266,12 +267,22 @@ class Dynamics:
 
     def _make_ground(self) -> Callable[..., tuple[float, ...]]:
         """Ground constraint, applied after an integrator step that ended at or below z = 0
-        while moving down (or resting). Returns the corrected (p, v, q, w) as 13 floats."""
+        while moving down (or resting). Returns the corrected (p, v, q, w) as 13 floats.
+
+        The landing gear gives: the contact takes at most ``gear_decel_m_s2`` (50 m/s^2, 5 g) of
+        speed a second off a descent, less what the weight adds back (a 0.7 m/s touchdown stops in
+        17 ms, over about 6 mm of gear travel that is not modelled as height), rather than all of
+        it in one physics step. Why: a stop within 1 ms is a 70 g impulse that
+        the 250 Hz IMU, behind its 42 Hz filter, sees only in part (and clips at 16 g), so the
+        estimator kept up to 0.3 m/s of the descent and its height sank 0.1-0.3 m through the
+        ground after landing. At rest nothing changes (the contact then cancels one step of
+        gravity, far below the limit)."""
         g = self._g
         mu = float(self.params.ground_friction)
         inv_m = 1.0 / self.params.mass_kg
+        gear = float(getattr(self.params, "gear_decel_m_s2", math.inf))
 
-        def ground(px: float, py: float, vx: float, vy: float, qw: float, qx: float, qy: float,
+        def ground(px: float, py: float, vx: float, vy: float, vz: float, qw: float, qx: float, qy: float,
                    qz: float, px0: float, py0: float, thrust: float, dt: float) -> tuple[float, ...]:
             # (qw, qx, qy, qz) is the attitude at the *start* of the step: the ground holds heading
             # as well as position, so yaw torque on a resting vehicle cannot creep it around.
@@ -289,7 +300,9 @@ class Dynamics:
             if qx != 0.0 or qy != 0.0:  # level, keep heading
                 yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
                 qw, qx, qy, qz = math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)
-            return (px, py, 0.0, vx, vy, 0.0, qw, qx, qy, qz, 0.0, 0.0, 0.0)
+            dvz = gear * dt
+            vz = vz - dvz if vz > dvz else 0.0  # the gear's give (see the docstring above)
+            return (px, py, 0.0, vx, vy, vz, qw, qx, qy, qz, 0.0, 0.0, 0.0)
 
         return ground
 
@@ -432,7 +445,7 @@ class Dynamics:
                 if pz >= 0.0 and vz >= 0.0:
                     t_end = kf * (o0 * o0 + o1 * o1 + o2 * o2 + o3 * o3)
                     (px, py, pz, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz) = ground(
-                        px, py, vx, vy, qw0, qx0, qy0, qz0, px0, py0, t_end, dt)
+                        px, py, vx, vy, vz, qw0, qx0, qy0, qz0, px0, py0, t_end, dt)
                     on_ground = True
                 else:
                     on_ground = False
@@ -584,7 +597,7 @@ class Dynamics:
             qw, qx, qy, qz = qw * inv, qx * inv, qy * inv, qz * inv
             if pz >= 0.0 and vz >= 0.0:
                 (px, py, pz, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz) = ground(
-                    px, py, vx, vy, qw0, qx0, qy0, qz0, px0, py0, w_end[0], dt)
+                    px, py, vx, vy, vz, qw0, qx0, qy0, qz0, px0, py0, w_end[0], dt)
                 dyn.on_ground = True
             else:
                 dyn.on_ground = False

@@ -144,6 +144,8 @@ class VehicleParams:
     gps: GpsParams
     battery: BatteryParams
     rangefinder: RangefinderParams | None = None  # None: the airframe carries none
+    # the landing gear's give: the most deceleration the ground contact applies to a descent (m/s^2)
+    gear_decel_m_s2: float = 50.0
 
     # ------------------------------------------------------------------ derived quantities
     @property
@@ -294,6 +296,7 @@ def params_from_dict(d: dict[str, Any]) -> VehicleParams:
             current_noise_a=float(bat["current_noise_a"]),
         ),
         rangefinder=_rangefinder(d.get("rangefinder")),
+        gear_decel_m_s2=float(env.get("gear_decel_m_s2", 50.0)),
     )
     _validate(params)
     return params

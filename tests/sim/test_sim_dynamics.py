@@ -161,6 +161,25 @@ def test_drop_from_one_metre_lands_and_stays(integrator: str) -> None:
 
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_a_touchdown_is_stopped_by_the_gear_not_in_one_step(integrator: str) -> None:
+    """The drop above hits at 4.4 m/s: the gear stops it at no more than gear_decel_m_s2, so the
+    deceleration lasts tens of milliseconds and the accelerometer the IMU filters sees all of it."""
+    sim = Simulator(SimulatorConfig(integrator=integrator, sensor_noise=False))
+    sim.reset((0.0, 0.0, -1.0))
+    traj = run_open_loop(sim, (0.0, 0.0, 0.0, 0.0), 1.0, armed=False)
+    vz = [t.velocity_ned_m_s[2] for t in traj]
+    az = [t.acceleration_ned_m_s2[2] for t in traj]
+    hit = next(i for i, t in enumerate(traj) if t.position_ned_m[2] == 0.0)
+    stop = next(i for i in range(hit, len(vz)) if vz[i] == 0.0)
+    v_hit = max(vz)
+    assert 4.0 < v_hit < 4.6  # sqrt(2 g h)
+    # the gear's force less the weight's: 50 - 9.8 m/s^2, about 0.11 s from 4.4 m/s
+    assert (stop - hit) * 1e-3 == pytest.approx(v_hit / (P.gear_decel_m_s2 - P.gravity_m_s2), abs=0.003)
+    assert min(az) >= -P.gear_decel_m_s2 - 1e-9  # never harder than the gear allows
+    assert all(v == 0.0 for v in vz[stop:])  # then at rest, no bounce
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_takes_off_when_thrust_exceeds_weight(integrator: str) -> None:
     sim = Simulator(SimulatorConfig(integrator=integrator, sensor_noise=False))
     traj = run_open_loop(sim, (1.2 * UH,) * 4, 1.5)
