@@ -150,14 +150,6 @@ class Failsafes:
         c.failsafe = True
         c._text(2, "Failsafe: position estimate lost, altitude mode")
 
-    @property
-    def geofence_enabled(self) -> bool:
-        return self.geofence.enabled
-
-    @property
-    def geofence_breached(self) -> bool:
-        return self.geofence.breached
-
     def _note_rc(self) -> None:
         c = self.c
         gen = c._rc_t.generation  # bus.generation("manual_control_setpoint"), without the lookup

@@ -67,9 +67,9 @@ class FailureDetectorFailsafe:
         """One commander step: update the detector, and act on a new failure while armed."""
         c = self.c
         now = c.clock.now_us()
-        att = c._att_sub.latest()
+        att = c._att_t.last
         roll, pitch = self.detector.update(now, att.q_wxyz if att is not None else None, attitude_controlled)
-        land = c._land_sub.latest()
+        land = c._land_t.last
         if not c.armed:
             self._takeoff_us = -1
             self._acted = roll or pitch  # no edge at arming: pre-arm refuses while it lasts

@@ -181,7 +181,7 @@ class EkfModule(Module):
         self.gps_poor = 0
         self._accel_failed = False
         # IMU integration (IMU_INTEG_RATE): sums of the samples since the last prediction
-        self._integ_us = 4000
+        self._integ_min_us = 3600.0
         self._acc_n = 0
         self._acc_g = [0.0, 0.0, 0.0]
         self._acc_a = [0.0, 0.0, 0.0]
@@ -222,7 +222,8 @@ class EkfModule(Module):
             self._acc_a = [0.0, 0.0, 0.0]
         else:
             self.est.configure(self._cfg_no_accel if self._accel_failed else cfg)
-        self._integ_us = int(round(1e6 / p("IMU_INTEG_RATE")))
+        # a prediction once this much has passed since the last (0.9 of the period: jitter margin)
+        self._integ_min_us = 0.9 * int(round(1e6 / p("IMU_INTEG_RATE")))
         self._use_mag = bool(p("ATT_MAG_EN"))
         self._decl = math.radians(p("ATT_MAG_DECL"))
         ev = int(p("EKF2_EV_CTRL"))
@@ -277,7 +278,8 @@ class EkfModule(Module):
             r, b = _rot(est.q), est.accel_bias  # hover: R f = (0, 0, -g), plus the bias predict removes
             accel = (b[0] - _G * r[6], b[1] - _G * r[7], b[2] - _G * r[8])
         gyro = imu.gyro_frd_rad_s
-        if self._last_pred_us >= 0 and (self._acc_n or t - self._last_pred_us < self._integ_us * 0.9):
+        early = self._last_pred_us >= 0 and t - self._last_pred_us < self._integ_min_us
+        if early or self._acc_n:
             # IMU faster than IMU_INTEG_RATE: integrate (the mean over the interval is what the prediction
             # needs), and send the rate loop each sample's bias-corrected rates meanwhile
             n = self._acc_n
@@ -292,7 +294,7 @@ class EkfModule(Module):
                 sa[2] += accel[2]
             else:
                 est.bad_inputs += 1  # skipped, as the filter's own predict skips it
-            if t - self._last_pred_us < self._integ_us * 0.9:
+            if early:
                 self._acc_n = n
                 if new_mag is not None:
                     self._pending_mag = new_mag  # fused with the next prediction

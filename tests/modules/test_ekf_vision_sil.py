@@ -24,10 +24,12 @@ class MocapFromTruth(Module):
     PUBLISHES = ("vehicle_visual_odometry",)
     sim = None  # set by the test (the HAL's truth source is read by the truth estimator every tick)
 
+    SEED = 7
+
     def __init__(self, ctx) -> None:  # type: ignore[no-untyped-def]
         super().__init__(ctx)
         self._pub = self.pub("vehicle_visual_odometry")
-        self._rng = random.Random(7)
+        self._rng = random.Random(self.SEED)
 
     def run(self) -> None:
         s = MocapFromTruth.sim.truth()
@@ -67,22 +69,15 @@ def test_mocap_only_flight_holds_position():
     assert math.dist(lp.position_ned_m, truth) < 0.03
 
 
-class VioVelocityFromTruth(Module):
+class VioVelocityFromTruth(MocapFromTruth):
     """A visual-inertial odometry that gives velocity only, in the body frame (ODOMETRY with
     child_frame_id BODY_FRD and no position): the simulator's velocity rotated into FRD, + 2 cm/s."""
 
     NAME = "vio"
-    RATE_HZ = 30.0
-    PUBLISHES = ("vehicle_visual_odometry",)
-    sim = None
-
-    def __init__(self, ctx) -> None:  # type: ignore[no-untyped-def]
-        super().__init__(ctx)
-        self._pub = self.pub("vehicle_visual_odometry")
-        self._rng = random.Random(11)
+    SEED = 11
 
     def run(self) -> None:
-        s = VioVelocityFromTruth.sim.truth()
+        s = MocapFromTruth.sim.truth()
         vb = frames.q_rotate_inv(s.q_wxyz, s.velocity_ned_m_s)  # NED -> body FRD
         n = self._rng.gauss
         v = tuple(c + 0.02 * n(0.0, 1.0) for c in vb)
@@ -96,7 +91,7 @@ def test_vio_velocity_only_flight_dead_reckons_and_holds():
     """No GPS, no position from vision: the ESKF dead-reckons on the body-frame velocity (EKF2_EV_CTRL
     bit 2), the local position stays valid (no failsafe), and a 1 m step lands within a few cm."""
     sil = Sil(SilConfig(feedback="eskf", seed=4, params={"EKF2_REQ_NSATS": 50}), extra_modules=[VioVelocityFromTruth])
-    VioVelocityFromTruth.sim = sil.sim
+    MocapFromTruth.sim = sil.sim
     pilot = Pilot(sil)
     sil.run_for(0.5)
     pilot.set(position_ned_m=(0.0, 0.0, -1.5), yaw_rad=0.3)
