@@ -10,11 +10,16 @@ the result:
 - editable install (``pip install -e .``): setuptools runs ``build_py`` with ``editable_mode`` set
   and maps the package to the source tree, so the module is written into the checkout, where
   ``mavfc.mavlink_dialect`` also keeps it current when the XML changes.
+
+``build_ext`` compiles the kernels (``mavfc/kernels.py``: the plain-float hot modules) with mypyc
+beside their sources, and records what it compiled in ``mavfc/_kernels.json``. Compiling is
+optional: ``MAVFC_COMPILE=0``, no mypy or no C compiler leaves the pure modules, with a warning.
 """
 
 from __future__ import annotations
 
 import importlib.util
+import sys
 from pathlib import Path
 
 from setuptools import setup
@@ -23,12 +28,19 @@ from setuptools.command.build_py import build_py
 ROOT = Path(__file__).resolve().parent
 
 
-def _dialect_build():
-    spec = importlib.util.spec_from_file_location("_mavfc_dialect_build", ROOT / "mavfc/mavlink_dialect/build.py")
+def _load(name: str, path: Path):
+    spec = importlib.util.spec_from_file_location(name, path)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def _dialect_build():
+    return _load("_mavfc_dialect_build", ROOT / "mavfc/mavlink_dialect/build.py")
+
+
+KERNELS = _load("_mavfc_kernels", ROOT / "mavfc/kernels.py")
 
 
 class BuildPyWithDialect(build_py):
@@ -52,4 +64,11 @@ class BuildPyWithDialect(build_py):
         return outs
 
 
-setup(cmdclass={"build_py": BuildPyWithDialect})
+# mypyc runs only for the commands that build (pip also runs this file for the metadata alone)
+_BUILDS = {"build", "build_ext", "bdist_wheel", "editable_wheel", "develop", "install"}
+_EXTS = KERNELS.extensions(KERNELS.kernel_paths(ROOT, ROOT / "mavfc", KERNELS.KERNELS)) \
+    if _BUILDS & set(sys.argv[1:]) else []
+
+setup(cmdclass={"build_py": BuildPyWithDialect,
+                "build_ext": KERNELS.build_ext_command(ROOT, ROOT / "mavfc", "mavfc", KERNELS.KERNELS)},
+      ext_modules=_EXTS)

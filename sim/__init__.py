@@ -12,9 +12,17 @@ Layers (each imports only the ones above it):
 ``mavfc`` never imports ``sim``, so the autopilot runs on the Pi without it.
 """
 
-from .dynamics import Dynamics, QuadState, Wind
-from .sitl import Simulator, SimulatorConfig, run_open_loop
-from .vehicle import VehicleParams, load_vehicle
+from pathlib import Path as _Path
+
+from mavfc import kernels as _kernels
+
+#: the simulator's compiled kernels (sim/setup.py builds them; mavfc/kernels.py says why and how)
+KERNELS = ("sim.dynamics", "sim.sensors")
+_kernels.guard(_Path(__file__).resolve().parent, KERNELS)
+
+from .dynamics import Dynamics, QuadState, Wind  # noqa: E402  (after the guard)
+from .sitl import Simulator, SimulatorConfig, run_open_loop  # noqa: E402
+from .vehicle import VehicleParams, load_vehicle  # noqa: E402
 
 __all__ = [
     "Dynamics",

@@ -194,10 +194,13 @@ def _cmd_sweep(args: argparse.Namespace, names: list[str], seeds: list[int], opt
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
+    from mavfc import kernels
+
     from .sil_bench import run_bench
 
     parts = set(args.only or ["loop", "kernels", "eskf", "drivers", "logger", "hil", "transfer", "abuse"])
-    res: dict[str, object] = {}
+    # every figure below depends on it: the compiled kernels or their pure sources (mavfc/kernels.py)
+    res: dict[str, object] = {"compiled_kernels": kernels.status()}
     if "loop" in parts:
         res.update(run_bench(seconds=args.seconds, ticks=args.ticks, repeats=args.repeats))
     if "kernels" in parts:
@@ -231,6 +234,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(res, indent=1))
         return 0
+    print(kernels.summary())
     if "inner_loop" in res:
         il = res["inner_loop"]
 

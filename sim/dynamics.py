@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 import random
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Protocol
 
 Vec3 = tuple[float, float, float]
@@ -88,11 +88,11 @@ class QuadState:
 
     def __init__(
         self,
-        position_ned: Vec3 = (0.0, 0.0, 0.0),
-        velocity_ned: Vec3 = (0.0, 0.0, 0.0),
-        q_wxyz: Quat = (1.0, 0.0, 0.0, 0.0),
-        rates_frd: Vec3 = (0.0, 0.0, 0.0),
-        omega: Vec4 = (0.0, 0.0, 0.0, 0.0),
+        position_ned: Iterable[float] = (0.0, 0.0, 0.0),
+        velocity_ned: Iterable[float] = (0.0, 0.0, 0.0),
+        q_wxyz: Iterable[float] = (1.0, 0.0, 0.0, 0.0),
+        rates_frd: Iterable[float] = (0.0, 0.0, 0.0),
+        omega: Iterable[float] = (0.0, 0.0, 0.0, 0.0),
     ) -> None:
         self.position_ned = tuple(float(v) for v in position_ned)
         self.velocity_ned = tuple(float(v) for v in velocity_ned)
@@ -162,7 +162,7 @@ class Wind:
         # Three rng.gauss(0.0, 1.0) written out (every physics step): its Box-Muller pairs, its
         # cached second value in gauss_next, its mu + z * sigma = 0.0 + z (tested against gauss).
         rnd = rng.random
-        z = rng.gauss_next
+        z = rng.gauss_next  # type: ignore[attr-defined]  # random.Random's own cache, as gauss() keeps it
         if z is None:
             x2pi = rnd() * _TWO_PI
             g2rad = _sqrt(-2.0 * _log(1.0 - rnd()))
@@ -171,14 +171,14 @@ class Wind:
             x2pi = rnd() * _TWO_PI
             g2rad = _sqrt(-2.0 * _log(1.0 - rnd()))
             n2 = _cos(x2pi) * g2rad
-            rng.gauss_next = _sin(x2pi) * g2rad
+            rng.gauss_next = _sin(x2pi) * g2rad  # type: ignore[attr-defined]
         else:
             n0 = z
             x2pi = rnd() * _TWO_PI
             g2rad = _sqrt(-2.0 * _log(1.0 - rnd()))
             n1 = _cos(x2pi) * g2rad
             n2 = _sin(x2pi) * g2rad
-            rng.gauss_next = None
+            rng.gauss_next = None  # type: ignore[attr-defined]
         g0, g1, g2 = self._g
         g0 = a * g0 + b0 * (0.0 + n0)
         g1 = a * g1 + b1 * (0.0 + n1)
@@ -189,7 +189,7 @@ class Wind:
         return self.value
 
 
-StepFn = Callable[[QuadState, Vec4, float, Vec3], None]
+StepFn = Callable[..., object]  # (state, cmd, dt, wind): RK4's step, or the semi-implicit run
 SemiImplicitRun = Callable[..., "tuple[Vec3, Vec3] | None"]
 
 

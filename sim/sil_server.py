@@ -24,6 +24,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mavfc import kernels
 from mavfc.app.ground_truth import SIM_COMPID, SIM_STATE_HZ
 from mavfc.app.ground_truth import sim_state_message as truth_message
 from mavfc.app.runner import run_app, run_lockstep
@@ -195,6 +196,7 @@ def cmd_sil(args: argparse.Namespace) -> int:
     api = 14540 + n if n <= 9 else 14549
     print(f"mavfc sil: instance {n}, sysid {n + 1}, speed {args.speed}, home {home}, state in {server.state_dir}, "
           f"logs in {args.log_dir or '(none)'}")
+    print(f"  {kernels.summary()}")
     print(f"  QGroundControl: UDP, listens on 14550 by default (vehicle port {18570 + n})")
     print(f"  MAVSDK: System().connect('udpin://0.0.0.0:{api}')  (vehicle port {14580 + n})")
     for s in serial:

@@ -21,6 +21,7 @@ from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any, Protocol, TextIO
 
+from mavfc import kernels
 from mavfc.clock import Clock, LockstepClock, MonotonicClock, WallClock
 from mavfc.drivers.base import DriverError
 from mavfc.hal.base import Hal
@@ -166,6 +167,7 @@ class VehicleRun:
         print(f"mavfc run: {cfg.source}: sysid {cfg.sysid}, {cfg.rate_hz} Hz"
               + (f", emulated chips, speed {speed:g}" if self.emu is not None else "")
               + (f", HIL on {hil}" if self.hil is not None else ""), file=out)
+        print(f"mavfc run: {kernels.summary()}", file=out)
 
         def open_hal() -> Hal:
             hal = build_hal(cfg, open_i2c=open_i2c, open_serial=open_serial, clock=clock, build=build, out=out)

@@ -98,7 +98,7 @@ class PositionController(Strategy, Protocol):
     def vertical_thrust(self) -> float:
         """The vertical component of the last thrust vector, after the thrust limits and the
         horizontal margin: what the vertical loop's ``thr_z`` became."""
-        return self._thr_z_out
+        ...
 
     @property
     def vertical_saturation(self) -> int: ...

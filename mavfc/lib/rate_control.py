@@ -119,8 +119,10 @@ class RateControl:
     # ------------------------------------------------------------------ setters
 
     def configure(self, params: ParamGetter) -> None:
-        self.set_gains(tuple(params(f"MC_{a}_P") for a in _AXES), tuple(params(f"MC_{a}_I") for a in _AXES),
-                       tuple(params(f"MC_{a}_D") for a in _AXES))
+        r, p, y = _AXES
+        self.set_gains((params(f"MC_{r}_P"), params(f"MC_{p}_P"), params(f"MC_{y}_P")),
+                       (params(f"MC_{r}_I"), params(f"MC_{p}_I"), params(f"MC_{y}_I")),
+                       (params(f"MC_{r}_D"), params(f"MC_{p}_D"), params(f"MC_{y}_D")))
         rr = params("MC_RR_INT_LIM")
         self.set_integrator_limits((rr, rr, params("MC_YR_INT_LIM")))
         self.set_output_limit(params("MC_TORQUE_MAX"))

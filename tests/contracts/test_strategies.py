@@ -16,6 +16,7 @@ import pytest
 
 from mavfc.clock import LockstepClock
 from mavfc.hal.base import Hal
+from mavfc.kernels import load_source
 from mavfc.lib.altitude_control import ALTITUDE_CONTROLLERS, AltitudeController
 from mavfc.lib.attitude_control import ATTITUDE_CONTROLLERS, AttitudeController
 from mavfc.lib.position_control import POSITION_CONTROLLERS, PositionController
@@ -46,6 +47,12 @@ PINNED_IDS = {
 
 STRATEGIES = [(kind, cls) for kind, (reg, *_rest) in KINDS.items() for cls in reg.values()]
 _IDS = [f"{k}-{c.__name__}" for k, c in STRATEGIES]
+
+
+def _source(obj: type) -> type:
+    """``obj`` as its source defines it: a compiled kernel's functions carry no signature, so
+    they are read from the module's ``.py`` (the same text the kernel was compiled from)."""
+    return getattr(load_source(obj.__module__), obj.__qualname__)
 
 
 def _protocol_members(proto: type) -> dict[str, Any]:
@@ -94,10 +101,11 @@ def test_the_registry_refuses_duplicates_and_gaps() -> None:
 @pytest.mark.parametrize(("kind", "cls"), STRATEGIES, ids=_IDS)
 def test_methods_match_the_protocol_signatures(kind: str, cls: type) -> None:
     proto = KINDS[kind][1]
-    members = _protocol_members(proto)
+    members = _protocol_members(_source(proto))
     assert "configure" in members and "update" in members
+    src_cls = _source(cls)
     for name, want in members.items():
-        have = inspect.getattr_static(cls, name, None)
+        have = inspect.getattr_static(src_cls, name, None)
         assert have is not None, f"{cls.__name__} lacks {name}"
         assert isinstance(have, property) == isinstance(want, property), f"{cls.__name__}.{name}: property?"
         sw, sh = _signature(want), _signature(have)

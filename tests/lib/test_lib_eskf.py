@@ -317,7 +317,7 @@ def test_generated_propagation_is_current():
 
     import mavfc.lib.eskf_prop as gen
     from mavfc.lib.eskf_codegen import source
-    assert Path(gen.__file__).read_text() == source()
+    assert Path(gen.__file__).with_name("eskf_prop.py").read_text() == source()  # the source, if compiled
 
 
 def test_packed_storage_round_trip_and_rows():

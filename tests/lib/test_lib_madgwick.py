@@ -8,6 +8,7 @@ import struct
 
 import pytest
 
+import mavfc.lib.madgwick as madgwick_module
 from mavfc.frames import GRAVITY_M_S2 as G
 from mavfc.frames import (
     Quat,
@@ -20,6 +21,7 @@ from mavfc.frames import (
     q_rotate_inv,
     wrap_pi,
 )
+from mavfc.kernels import is_compiled
 from mavfc.lib.madgwick import AHRS_FILTERS, Ahrs, Madgwick
 
 EXACT = 1e-12
@@ -417,11 +419,13 @@ def _fresh(v: tuple[float, ...]) -> tuple[float, ...]:
 
 
 def test_updates_return_the_attitude():
+    # (==, not is: the compiled kernel keeps the attitude unboxed and hands out equal copies)
     f = Madgwick(beta=0.1, zeta=0.01)
-    assert f.update_imu((0.01, 0.0, 0.0), (0.0, 0.0, -G), DT) is f.q
-    assert f.update_marg((0.0, 0.02, 0.0), (0.0, 0.0, -G), MAG_NED, DT) is f.q
-    assert f.update_marg((0.0, 0.0, 0.0), (0.0, 0.0, -G), (0.0, 0.0, 0.0), DT) is f.q  # IMU fallback
-    assert f.update_imu((0.0, 0.0, 0.0), (0.0, 0.0, -G), -1.0) is f.q  # ignored step
+    assert f.update_imu((0.01, 0.0, 0.0), (0.0, 0.0, -G), DT) == f.q
+    assert f.update_marg((0.0, 0.02, 0.0), (0.0, 0.0, -G), MAG_NED, DT) == f.q
+    assert f.update_marg((0.0, 0.0, 0.0), (0.0, 0.0, -G), (0.0, 0.0, 0.0), DT) == f.q  # IMU fallback
+    q = f.q
+    assert f.update_imu((0.0, 0.0, 0.0), (0.0, 0.0, -G), -1.0) == f.q == q  # ignored step
 
 
 def test_marg_reusing_a_magnetometer_sample_is_exactly_a_fresh_copy():
@@ -449,6 +453,10 @@ def test_marg_magnetometer_list_changed_in_place_is_read_again():
     # GIVEN a caller that passes one list and changes it in place between updates
     a, b = Madgwick(beta=0.1), Madgwick(beta=0.1)
     mag = [0.21, 0.0, 0.42]
+    if is_compiled(madgwick_module):  # the compiled kernel refuses what is not a 3-tuple outright
+        with pytest.raises(TypeError):
+            a.update_marg((0.0, 0.0, 0.0), (0.0, 0.0, -G), mag, DT)  # type: ignore[arg-type]
+        return
     for k in range(10):
         mag[1] = 0.01 * k
         a.update_marg((0.0, 0.0, 0.0), (0.0, 0.0, -G), mag, DT)  # type: ignore[arg-type]

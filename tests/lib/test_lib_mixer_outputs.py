@@ -52,7 +52,7 @@ def test_output_stage() -> None:
     from mavfc.lib.mixer import OutputStage
 
     m = (0.1, 0.2, 0.3, 0.4)
-    assert OutputStage().apply(m) is m  # the default costs nothing
+    assert OutputStage().apply(m) == m  # the default passes the commands through
     st = OutputStage.from_geometry(*PX4_QUAD_X, fac=1.0)
     assert st.apply(m) == pytest.approx((0.2 ** 0.5, 0.4 ** 0.5, 0.1 ** 0.5, 0.3 ** 0.5))
     with pytest.raises(ValueError):

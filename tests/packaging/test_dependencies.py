@@ -23,6 +23,10 @@ DISTS = {  # source folder -> (pyproject, its own top-level package)
 # Declared ahead of the code that imports it: excused from "unused" only while that code's folder
 # is absent, so the excuse ends by itself when the code lands (and fails if it still does not use it).
 PENDING_USE: dict[str, dict[str, tuple[str, str]]] = {}
+# Files the build loads (setup.py's helpers): their imports are build requirements
+# ([build-system].requires), not run-time ones. mavfc/kernels.py imports mypyc and setuptools only
+# inside its build-time functions.
+BUILD_FILES = {"mavfc/kernels.py", "sim/setup.py"}
 # Test requirements used as commands, not imports.
 TEST_TOOLS = {"ruff": ".ci/run runs `ruff check`"}
 
@@ -42,9 +46,12 @@ def test_every_import_is_declared(folder: str) -> None:
     meta = pyproject(path)
     core = set(_declared(meta, include_extras=False))
     every = set(_declared(meta, include_extras=True))
+    build = {normalize(requirement_name(r)) for r in meta["build-system"]["requires"]}
     missing = []
     for imp in third_party_imports(REPO / folder, local={own}):
         dist = dist_of(imp.name)
+        if str(imp.file.relative_to(REPO)) in BUILD_FILES and normalize(dist) in build:
+            continue
         if dist not in (every if imp.optional else core):
             where = f"{imp.file.relative_to(REPO)}:{imp.line}"
             kind = "optional import (an extra would do)" if imp.optional else "import"

@@ -17,12 +17,14 @@ from pathlib import Path
 
 import pytest
 
+from mavfc.kernels import KERNELS
 from tests.packaging.imports import REPO
 
 pytestmark = [pytest.mark.packaging, pytest.mark.slow, pytest.mark.e2e]
 
 _IGNORE = shutil.ignore_patterns(".git", "build", "dist", "*.egg-info", "_generated", "__pycache__", ".venv",
-                                 ".mavfc", "experiments_out", ".pytest_cache", ".ruff_cache", "*.pyc")
+                                 ".mavfc", "experiments_out", ".pytest_cache", ".ruff_cache", "*.pyc", "*.so",
+                                 "_kernels.json", ".mypy_cache")
 # Fails the import if the generated dialect had to be compiled from source (bytecode missing or stale).
 _NO_COMPILE = """
 import importlib._bootstrap_external as be
@@ -49,14 +51,17 @@ class Venv:
         env.update(HOME=str(self.home), XDG_CACHE_HOME=str(self.home / ".cache"), PIP_CACHE_DIR=_pip_cache())
         return env
 
-    def run(self, *args: str, cwd: Path | None = None, check: bool = True) -> subprocess.CompletedProcess[str]:
-        p = subprocess.run(args, cwd=cwd or self.home, env=self.env(), capture_output=True, text=True, timeout=600)
+    def run(self, *args: str, cwd: Path | None = None, check: bool = True,
+            env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+        p = subprocess.run(args, cwd=cwd or self.home, env={**self.env(), **(env or {})}, capture_output=True,
+                           text=True, timeout=600)
         if check and p.returncode != 0:
             raise AssertionError(f"{' '.join(args)} -> {p.returncode}\n{p.stdout}\n{p.stderr}")
         return p
 
-    def pip_install(self, *args: str) -> None:
-        self.run(str(self.bin / "python"), "-m", "pip", "install", "-q", "--disable-pip-version-check", *args)
+    def pip_install(self, *args: str, compile_kernels: bool = True) -> None:
+        self.run(str(self.bin / "python"), "-m", "pip", "install", "-q", "--disable-pip-version-check", *args,
+                 env={} if compile_kernels else {"MAVFC_COMPILE": "0"})
 
     def python(self, code: str, check: bool = True) -> subprocess.CompletedProcess[str]:
         return self.run(str(self.bin / "python"), "-c", code, check=check)
@@ -114,6 +119,11 @@ def test_pip_install_dot_is_the_vehicle_only_and_its_import_writes_nothing(venv:
     assert "params" in help_.stdout and "sil" not in help_.stdout.split()
     assert "plugin" not in help_.stderr  # no half-installed simulator plugin complaining
     assert "SYS_AUTOSTART" in params.stdout and "MPC_XY_CRUISE" in params.stdout
+    # the wheel carries the compiled kernels, and the installed mavfc uses them
+    k = venv.python("import mavfc.kernels as k, mavfc.lib.madgwick as m; print(k.summary()); print(m.__file__)")
+    summary, madgwick = k.stdout.splitlines()
+    assert summary == f"compiled kernels: {len(KERNELS)} of {len(KERNELS)}", summary
+    assert madgwick.startswith(str(site)) and not madgwick.endswith(".py"), madgwick
     for pkg in ("sim", "gcs_tools"):
         r = venv.python(f"import {pkg}", check=False)
         assert r.returncode != 0 and "ModuleNotFoundError" in r.stderr, pkg
@@ -131,7 +141,8 @@ def test_pip_install_dot_is_the_vehicle_only_and_its_import_writes_nothing(venv:
 
 def test_editable_dev_install_generates_into_the_checkout(venv: Venv, tmp_path: Path) -> None:
     src = _copy_tree(tmp_path / "src")
-    venv.pip_install("-e", str(src), "-e", str(src / "sim"))
+    # (the kernels are compiled by the wheel test and by the developer install of CI itself)
+    venv.pip_install("-e", str(src), "-e", str(src / "sim"), compile_kernels=False)
     generated = src / "mavfc" / "mavlink_dialect" / "_generated" / "mavfc_v20.py"
     assert generated.is_file(), "pip install -e must generate the dialect into the checkout"
     p = venv.python(_NO_COMPILE + "import mavfc.mavlink_dialect as d, sim\nprint(d.module_path())\n"
