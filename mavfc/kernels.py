@@ -44,8 +44,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-#: mavfc's kernels (module names): the inner loop's laws, the position loop, the ESKF's generated
-#: covariance code.
+#: mavfc's kernels (module names): the inner loop's laws, the position loop, the ESKF.
 KERNELS: tuple[str, ...] = (
     "mavfc.lib.madgwick",
     "mavfc.lib.attitude_control",
@@ -55,6 +54,11 @@ KERNELS: tuple[str, ...] = (
     "mavfc.lib.filters",
     "mavfc.lib.position_control",
     "mavfc.lib.eskf_prop",
+    "mavfc.lib.eskf_math",
+    "mavfc.lib.eskf_state",
+    "mavfc.lib.eskf_range",
+    "mavfc.lib.eskf_aids",
+    "mavfc.lib.eskf",
 )
 #: written by the build next to the package's ``__init__.py``: ``{"modules": {name: sha256}}``
 MANIFEST = "_kernels.json"

@@ -31,6 +31,30 @@ _METHODS = ("align", "predict", "fuse_gps", "fuse_baro", "fuse_mag_heading", "fu
 Trace = list[tuple[str, tuple[Any, ...], dict[str, Any]]]
 
 
+class _Recording:
+    """The module's filter, seen through a recorder: the calls in :data:`_METHODS` are appended
+    to the trace and passed on; every other attribute is the filter's own, read and written."""
+
+    def __init__(self, est: Eskf, trace: Trace) -> None:
+        object.__setattr__(self, "_est", est)
+        object.__setattr__(self, "_trace", trace)
+
+    def __getattr__(self, name: str) -> Any:
+        attr = getattr(self._est, name)
+        if name not in _METHODS:
+            return attr
+        trace = self._trace
+
+        def call(*a: Any, **k: Any) -> Any:
+            trace.append((name, a, k))
+            return attr(*a, **k)
+
+        return call
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        setattr(self._est, name, value)
+
+
 def record(seconds: float = 20.0, rate_hz: int = 250, seed: int = 3) -> tuple[EskfConfig, Trace, tuple]:
     """The filter's calls in a SIL flight: 0.5 s on the ground, then hover at 2 m with a 1.8 m
     position step every 4 s. Returns the configuration, the calls and the final state."""
@@ -39,14 +63,7 @@ def record(seconds: float = 20.0, rate_hz: int = 250, seed: int = 3) -> tuple[Es
     est = ekf.est
     cfg = dataclasses.replace(est.cfg)
     trace: Trace = []
-    for name in _METHODS:
-        orig = getattr(est, name)
-
-        def wrap(*a: Any, _o: Any = orig, _n: str = name, **k: Any) -> Any:
-            trace.append((_n, a, k))
-            return _o(*a, **k)
-
-        setattr(est, name, wrap)
+    ekf.est = _Recording(est, trace)  # (the compiled filter's methods cannot be replaced on it)
     sil.run_for(0.5)
     now = sil.clock.now_us()
     sp = sil.bus.publication("pilot_setpoint")
@@ -60,8 +77,7 @@ def record(seconds: float = 20.0, rate_hz: int = 250, seed: int = 3) -> tuple[Es
             now = sil.clock.now_us()
             pos = (0.0, 0.0, -2.0) if (k // (4 * rate_hz)) % 2 == 0 else (1.5, -1.0, -2.5)
             sp.publish(PilotSetpoint(now, now, position_ned_m=pos))
-    for name in _METHODS:
-        delattr(est, name)
+    ekf.est = est
     return cfg, trace, (est.position, est.velocity, est.q)
 
 

@@ -62,7 +62,6 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_left
-from dataclasses import dataclass
 
 from mavfc.lib.eskf_aids import _P_MIN, EskfAids
 from mavfc.lib.eskf_math import (  # noqa: F401  (re-exported for tests and callers)
@@ -83,7 +82,7 @@ from mavfc.lib.eskf_math import (  # noqa: F401  (re-exported for tests and call
 )
 from mavfc.lib.eskf_math import N_STATES as _N
 from mavfc.lib.eskf_prop import downdate
-from mavfc.lib.eskf_range import EskfRange
+from mavfc.lib.eskf_state import EskfConfig  # noqa: F401  (re-exported: its home for callers)
 
 _G = 9.80665
 _isfinite = math.isfinite
@@ -97,44 +96,7 @@ _INIT_TILT = 0.05  # rad (the first accelerometer sample levels it)
 _INIT_YAW = 0.5  # rad (0.05 with a magnetometer)
 
 
-@dataclass
-class EskfConfig:
-    """Tuning (the module copies the ``EKF2_*`` parameters here). Noise values are 1-sigma;
-    process noises are densities."""
-
-    gyro_noise: float = 5e-4  # rad/s/sqrt(Hz): gyro white noise (+ model error)
-    accel_noise: float = 0.005  # m/s^2/sqrt(Hz): accelerometer white noise (+ DLPF lag, vibration), horizontal
-    accel_noise_z: float = 0.005  # the same, vertical (sets how far the height trusts the IMU over the baro)
-    gyro_bias_noise: float = 1e-5  # rad/s^2/sqrt(Hz): gyro bias random walk
-    accel_bias_noise: float = 3e-4  # m/s^3/sqrt(Hz): accelerometer bias random walk
-    baro_bias_noise: float = 0.002  # m/s/sqrt(Hz): baro offset random walk
-    gps_delay_s: float = 0.12
-    gps_pos_noise_m: float = 1.0  # white-noise stand-in for the receiver's slowly wandering bias: weighted low
-    gps_vel_noise_m_s: float = 0.03  # Doppler velocity is unbiased: it carries the position between fixes
-    gps_vz_noise_m_s: float = 0.06
-    gps_alt_noise_m: float = 1.0
-    baro_noise_m: float = 0.15
-    heading_noise_rad: float = 0.05
-    ev_delay_s: float = 0.0
-    ev_pos_noise_m: float = 0.1
-    ev_yaw_noise_rad: float = 0.05
-    ev_vel_noise_m_s: float = 0.1  # vision velocity noise (EKF2_EVV_NOISE, PX4's default)
-    fake_pos_noise_m: float = 0.5
-    rng_noise_m: float = 0.1  # rangefinder noise (EKF2_RNG_NOISE) ...
-    rng_sfe: float = 0.05  # ... plus this fraction of the distance (EKF2_RNG_SFE)
-    rng_gate_sigma: float = 5.0
-    rng_delay_s: float = 0.005
-    rng_cos_max_tilt: float = 0.7071  # beyond 45 deg of tilt the range is not used (PX4's limit)
-    gate_sigma: float = 5.0
-    reset_timeout_s: float = 2.0
-    noaid_timeout_s: float = 5.0
-    pred_rate_hz: float = 100.0
-    gyro_bias_init: float = 0.004  # rad/s: 1-sigma at start (a calibrated MEMS gyro)
-    accel_bias_init: float = 0.02  # m/s^2: 1-sigma at start (a calibrated accelerometer). Horizontally the
-    # bias is unobservable until the vehicle turns, so this prior is what the filter believes then
-
-
-class Eskf(EskfAids, EskfRange):
+class Eskf(EskfAids):
     """The filter; see the module docstring. Times are integer microseconds (sample times)."""
 
     def __init__(self, cfg: EskfConfig | None = None) -> None:

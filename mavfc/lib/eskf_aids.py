@@ -1,7 +1,8 @@
 """The error-state Kalman filter's aiding sources: GPS (delayed position, velocity, altitude), baro,
-magnetometer heading, external vision, zero-velocity and fake-position updates. A mixin of
-:class:`mavfc.lib.eskf.Eskf` (which owns the state, the covariance and the scalar update); split
-out to keep each file readable. The measurement models are documented in :mod:`mavfc.lib.eskf`."""
+magnetometer heading, external vision, zero-velocity and fake-position updates. A base class of
+:class:`mavfc.lib.eskf.Eskf` (which owns the covariance and the scalar update) in the chain
+``EskfState -> EskfRange -> EskfAids -> Eskf`` (:mod:`mavfc.lib.eskf_state` says why); split out to
+keep each file readable. The measurement models are documented in :mod:`mavfc.lib.eskf`."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ import math
 
 from mavfc.lib.eskf_math import DIAG, ROW_INDEX, Vec3, _euler, _rot, _wrap
 from mavfc.lib.eskf_math import N_STATES as _N
+from mavfc.lib.eskf_range import EskfRange
 
 _isfinite = math.isfinite
 _P_MIN = 1e-14
@@ -19,7 +21,7 @@ _AID_AVG_US = 80_000
 _ORIGIN_VAR = 0.01 ** 2  # m^2: horizontal position variance at the first fix (the origin, up to its noise)
 
 
-class EskfAids:
+class EskfAids(EskfRange):
     """Measurement updates; every method needs the state of :class:`~mavfc.lib.eskf.Eskf`."""
 
     def fuse_gps(self, t_us: int, north_m: float, east_m: float, alt_amsl_m: float, vel_ned: Vec3) -> None:

@@ -1,7 +1,8 @@
 """Downward rangefinder aid of the error-state Kalman filter: height above a flat ground.
 
-A mixin of :class:`mavfc.lib.eskf.Eskf` (state, covariance, scalar update, delayed-state history),
-kept in its own file so the other aids stay readable.
+A base class of :class:`mavfc.lib.eskf.Eskf` (the chain ``EskfState -> EskfRange -> EskfAids ->
+Eskf``; Eskf has the covariance, the scalar update and the delayed-state history), kept in its own
+file so the other aids stay readable.
 
 **Model (flat terrain).** The ground is a horizontal plane at NED height ``z_g`` (the *datum*,
 down-positive, in the filter's local frame). A downward sensor on the body z axis reads the slant
@@ -32,12 +33,14 @@ from __future__ import annotations
 
 import math
 
+from mavfc.lib.eskf_state import EskfState
+
 _isfinite = math.isfinite
 _DATUM_N = 50  # readings in the ground datum's running mean (0.5 s at 100 Hz)
 _RNG_AVG_US = 40_000  # readings averaged per update, as baro and mag are (see eskf_aids)
 
 
-class EskfRange:
+class EskfRange(EskfState):
     """The range update; every method needs the state of :class:`~mavfc.lib.eskf.Eskf`."""
 
     def _range_restart(self) -> None:
