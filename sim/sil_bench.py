@@ -19,6 +19,7 @@ is the median of the rounds, the range is reported beside it, and so is the load
 
 from __future__ import annotations
 
+import gc
 import os
 import statistics
 import time
@@ -142,6 +143,11 @@ def rtf(seconds: float, rate_hz: int, physics_hz: int = 1000) -> dict[str, float
     sil = Sil(SilConfig(rate_hz=rate_hz, physics_hz=physics_hz, feedback="estimator"))
     sil.run_for(0.5)  # first GPS fix before arming
     _hover(sil)
+    # The previous part's garbage is collected first: the first full collection of a process that
+    # has just run the inner-loop part (its recorded samples and replay lists) cost the first round
+    # up to a fifth of its speed (51.7x against 63.9-65.4x the rounds after, seeds and code the same).
+    # The collector stays on while timing, as it is in flight.
+    gc.collect()
     t0, c0 = time.perf_counter(), time.thread_time()
     left = seconds
     while left > 0:
