@@ -44,8 +44,11 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-#: mavfc's kernels (module names): the inner loop's laws, the position loop, the ESKF.
+#: mavfc's kernels (module names): the frames maths and the bus, the inner loop's laws, the position
+#: loop, the ESKF.
 KERNELS: tuple[str, ...] = (
+    "mavfc.frames",
+    "mavfc.bus",
     "mavfc.lib.madgwick",
     "mavfc.lib.attitude_control",
     "mavfc.lib.rate_control",
