@@ -66,7 +66,7 @@ class BuildPyWithDialect(build_py):
 
 # mypyc runs only for the commands that build (pip also runs this file for the metadata alone)
 _BUILDS = {"build", "build_ext", "bdist_wheel", "editable_wheel", "develop", "install"}
-_EXTS = KERNELS.extensions(KERNELS.kernel_paths(ROOT, ROOT / "mavfc", KERNELS.KERNELS)) \
+_EXTS = KERNELS.extensions(KERNELS.kernel_paths(ROOT, ROOT / "mavfc", KERNELS.KERNELS), "mavfc") \
     if _BUILDS & set(sys.argv[1:]) else []
 
 setup(cmdclass={"build_py": BuildPyWithDialect,

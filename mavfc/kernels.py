@@ -69,6 +69,7 @@ PURE_ENV = "MAVFC_PURE_PYTHON"
 COMPILE_ENV = "MAVFC_COMPILE"
 
 COMPILED = "compiled"
+GROUP = "_kernels"  # the shared library of a package's kernels: <package>/_kernels__mypyc.*.so
 
 
 def source_hash(path: Path) -> str:
@@ -143,6 +144,8 @@ def guard(package_dir: Path, kernels: Iterable[str]) -> None:
         built = json.loads((package_dir / MANIFEST).read_text())["modules"]
     except (OSError, ValueError, KeyError, TypeError):
         built = {}
+    if not _has_extension(package_dir / f"{GROUP}__mypyc.py"):  # the kernels' shared library
+        built = {}  # (a build that left the modules' stubs without it: nothing of it is usable)
     pure = os.environ.get(PURE_ENV, "") not in ("", "0")
     for name in kernels:
         src = source_path(package_dir, name)
@@ -170,7 +173,7 @@ def summary() -> str:
 # -------------------------------------------------------------------------------------- build time
 
 
-def extensions(kernel_paths: Sequence[str]) -> list[Any]:
+def extensions(kernel_paths: Sequence[str], package: str) -> list[Any]:
     """mypyc's extensions for ``kernel_paths`` (relative to the current directory, which is the
     setup.py's), or none, with the reason printed: compiling is an optimisation, never a reason
     for an install to fail."""
@@ -183,16 +186,20 @@ def extensions(kernel_paths: Sequence[str]) -> list[Any]:
         print("mavfc: mypyc (mypy) is not installed, the kernels stay pure Python", file=sys.stderr)
         return []
     try:
-        # separate=True: one shared library per module, beside it (not a hash-named one at the top
-        # of site-packages); the kernels barely call each other, so little is lost
-        # mypy's options first: only the kernels' own type errors stop the compile (the modules
-        # they import are read for their types, not judged)
+        # one shared library for the package's kernels, named in the package (``<package>/_kernels__mypyc``,
+        # not a hash-named one at the top of site-packages): calls between kernels (the ESKF's
+        # class chain, the laws' frames maths) are then C calls; multi_file: one C file per module,
+        # compiled side by side. mypy's options first: only the kernels' own type errors stop the
+        # compile (the modules they import are read for their types, not judged)
         exts = mypycify(["--follow-imports=silent", "--ignore-missing-imports", *kernel_paths],
-                        opt_level="3", separate=True)
+                        opt_level="3", group_name=f"{package}.{GROUP}", multi_file=True)
     except BaseException as exc:  # noqa: BLE001 - mypy reports type errors with SystemExit
         print(f"mavfc: compiling the kernels failed ({exc!r}), they stay pure Python", file=sys.stderr)
         return []
     for ext in exts:
+        # mypyc writes the group's header beside its C file, build/<package>/, but points the
+        # compiler at build/ only (a dotted group name); the modules' C includes it by bare name
+        ext.include_dirs = [*ext.include_dirs, os.path.join("build", *package.split("."))]
         ext.optional = True  # a C compiler error is a warning: the module stays pure Python
         ext.extra_compile_args = [*ext.extra_compile_args, "-ffp-contract=off"]
     return exts
@@ -207,6 +214,8 @@ def build_ext_command(root: Path, package_dir: Path, package: str, kernels: Sequ
     """A setuptools ``build_ext`` that always rebuilds the kernels (a stale extension must not
     survive a failed compile) and then writes the manifest of what it built, with the source
     hashes: into the checkout for an editable install, into the wheel otherwise."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from setuptools.command.build_ext import build_ext
 
     class BuildKernels(build_ext):  # type: ignore[misc, valid-type]
@@ -214,14 +223,34 @@ def build_ext_command(root: Path, package_dir: Path, package: str, kernels: Sequ
             inplace = self.inplace or getattr(self, "editable_mode", False)
             return package_dir / MANIFEST if inplace else Path(self.build_lib, package, MANIFEST)
 
+        def build_extension(self, ext: Any) -> None:
+            """The shared library has one C file per kernel: they are compiled side by side (setuptools
+            runs extensions in parallel, but the sources of one extension one after the other)."""
+            compile_serial = self.compiler.compile
+            jobs = int(self.parallel or 1)
+            if len(ext.sources) < 2 or jobs < 2:
+                super().build_extension(ext)
+                return
+
+            def compile_parallel(sources: list[str], *args: Any, **kw: Any) -> list[str]:
+                with ThreadPoolExecutor(jobs) as pool:  # each thread waits on its own gcc
+                    parts = list(pool.map(lambda src: compile_serial([src], *args, **kw), sources))
+                return [obj for part in parts for obj in part]
+
+            self.compiler.compile = compile_parallel
+            try:
+                super().build_extension(ext)
+            finally:
+                self.compiler.compile = compile_serial
+
         def run(self) -> None:
             self.force = True
-            self.parallel = self.parallel or os.cpu_count() or 1  # one C file per kernel: compile them side by side
+            self.parallel = self.parallel or os.cpu_count() or 1
             for ext in self.extensions:
                 Path(self.get_ext_fullpath(ext.name)).unlink(missing_ok=True)
             super().run()
             built = [e.name for e in self.extensions if Path(self.get_ext_fullpath(e.name)).is_file()]
-            mods = write_manifest(self._manifest(), package_dir, kernels, built)
+            mods = write_manifest(self._manifest(), package_dir, kernels, built, package)
             self.announce(f"{package}: compiled {len(mods)} of {len(kernels)} kernels", level=2)
 
         def get_outputs(self) -> list[str]:
@@ -234,12 +263,12 @@ def build_ext_command(root: Path, package_dir: Path, package: str, kernels: Sequ
 
 
 def write_manifest(path: Path, package_dir: Path, kernels: Iterable[str],
-                   built: Iterable[str]) -> dict[str, str]:
+                   built: Iterable[str], package: str | None = None) -> dict[str, str]:
     """Record the source hash of every kernel whose extensions were all built (``built``: the
-    extensions' full module names, each module's own and its ``__mypyc`` library)."""
+    extensions' full module names: each module's own and the package's shared library)."""
     have = set(built)
-    mods = {name: source_hash(source_path(package_dir, name)) for name in kernels
-            if name in have and f"{name}__mypyc" in have}
+    lib = f"{package_dir.name if package is None else package}.{GROUP}__mypyc"
+    mods = {name: source_hash(source_path(package_dir, name)) for name in kernels if name in have and lib in have}
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"modules": mods}, indent=1, sort_keys=True) + "\n")
     return mods

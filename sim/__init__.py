@@ -17,7 +17,7 @@ from pathlib import Path as _Path
 from mavfc import kernels as _kernels
 
 #: the simulator's compiled kernels (sim/setup.py builds them; mavfc/kernels.py says why and how)
-KERNELS = ("sim.dynamics", "sim.sensors")
+KERNELS = ("sim.dynamics", "sim.sensors", "sim.sitl")
 _kernels.guard(_Path(__file__).resolve().parent, KERNELS)
 
 from .dynamics import Dynamics, QuadState, Wind  # noqa: E402  (after the guard)

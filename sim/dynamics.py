@@ -94,11 +94,16 @@ class QuadState:
         rates_frd: Iterable[float] = (0.0, 0.0, 0.0),
         omega: Iterable[float] = (0.0, 0.0, 0.0, 0.0),
     ) -> None:
-        self.position_ned = tuple(float(v) for v in position_ned)
-        self.velocity_ned = tuple(float(v) for v in velocity_ned)
-        self.q_wxyz = tuple(float(v) for v in q_wxyz)
-        self.rates_frd = tuple(float(v) for v in rates_frd)
-        self.omega = tuple(float(v) for v in omega)
+        px, py, pz = position_ned
+        vx, vy, vz = velocity_ned
+        qw, qx, qy, qz = q_wxyz
+        wx, wy, wz = rates_frd
+        o0, o1, o2, o3 = omega
+        self.position_ned: Vec3 = (float(px), float(py), float(pz))
+        self.velocity_ned: Vec3 = (float(vx), float(vy), float(vz))
+        self.q_wxyz: Quat = (float(qw), float(qx), float(qy), float(qz))
+        self.rates_frd: Vec3 = (float(wx), float(wy), float(wz))
+        self.omega: Vec4 = (float(o0), float(o1), float(o2), float(o3))
 
     def copy(self) -> QuadState:
         return QuadState(self.position_ned, self.velocity_ned, self.q_wxyz, self.rates_frd, self.omega)

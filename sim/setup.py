@@ -12,7 +12,7 @@ from pathlib import Path
 from setuptools import setup
 
 ROOT = Path(__file__).resolve().parent
-KERNELS = ("sim.dynamics", "sim.sensors")  # the same list as sim/__init__.py's
+KERNELS = ("sim.dynamics", "sim.sensors", "sim.sitl")  # the same list as sim/__init__.py's
 _HELPER = ROOT.parent / "mavfc" / "kernels.py"
 _BUILDS = {"build", "build_ext", "bdist_wheel", "editable_wheel", "develop", "install"}
 
@@ -21,7 +21,7 @@ if _HELPER.is_file():
     assert spec is not None and spec.loader is not None
     k = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(k)
-    exts = k.extensions(k.kernel_paths(ROOT, ROOT, KERNELS)) if _BUILDS & set(sys.argv[1:]) else []
+    exts = k.extensions(k.kernel_paths(ROOT, ROOT, KERNELS), "sim") if _BUILDS & set(sys.argv[1:]) else []
     setup(cmdclass={"build_ext": k.build_ext_command(ROOT, ROOT, "sim", KERNELS)}, ext_modules=exts)
 else:
     setup()

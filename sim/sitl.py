@@ -168,7 +168,7 @@ class Simulator:
         self._slow_period_us = math.gcd(self.mag_period_us, self.baro_period_us, self.gps_period_us,
                                         self.battery_period_us, self.rangefinder_period_us)
 
-        self.dynamics = Dynamics(p, cfg.integrator)
+        self.dynamics = Dynamics(p, cfg.integrator)  # type: ignore[arg-type]  # frozen fields are read-only; the plant only reads
         self.wind = Wind(cfg.wind_ned_m_s, cfg.wind_gust_sigma_m_s, cfg.wind_gust_tau_s, seed=cfg.seed)
         noise, seed = cfg.sensor_noise, cfg.seed
         self.imu = ImuModel(p.imu, cfg.physics_hz, imu_hz, seed, noise)
@@ -274,7 +274,7 @@ class Simulator:
         cmd = self._cmd  # the autopilot does not run inside this loop: the command is fixed
         t = self._t_us
         if n == 1:  # a lockstep tick at the physics rate: no run to measure out
-            imu._f, imu._w = run(st, cmd, dt, mean, 1, gust, alpha, imu._f, imu._w)
+            imu._f, imu._w = run(st, cmd, dt, mean, 1, gust, alpha, imu._f, imu._w)  # type: ignore[misc]  # alpha >= 0: (f, w)
             self._t_us = t = t + dt_us
             if t % imu_p == 0:
                 imu_src._sample = imu.sample(t)
@@ -299,7 +299,7 @@ class Simulator:
                 kg = (gps_queue[0][0] - t + dt_us - 1) // dt_us
                 if kg < k:
                     k = kg if kg > 0 else 1
-            imu._f, imu._w = run(st, cmd, dt, mean, k, gust, alpha, imu._f, imu._w)
+            imu._f, imu._w = run(st, cmd, dt, mean, k, gust, alpha, imu._f, imu._w)  # type: ignore[misc]
             t += k * dt_us
             n -= k
             if k == ki:
@@ -386,7 +386,7 @@ class Simulator:
             self._rng_src._sample = self.rangefinder.sample(t, st.position_ned[2], st.q_wxyz)
         if t % self.battery_period_us == 0:
             self._bat_src._sample = self.battery.sample(
-                t, rotor_power_w(self.params, st.omega), self.battery_period_us / US_PER_S)
+                t, rotor_power_w(self.params, st.omega), self.battery_period_us / US_PER_S)  # type: ignore[arg-type]
 
 
 def run_open_loop(
