@@ -99,7 +99,8 @@ def load_source(name: str) -> ModuleType:
     mod = sys.modules.get(name) or importlib.import_module(name)
     if not is_compiled(mod):
         return mod
-    src = Path(str(mod.__file__)).parent / (name.rsplit(".", 1)[-1] + ".py")
+    top = importlib.import_module(name.split(".")[0])
+    src = source_path(Path(str(top.__file__)).parent, name)
     spec = importlib.util.spec_from_file_location(f"{name}__source", src)
     assert spec is not None and spec.loader is not None
     copy = importlib.util.module_from_spec(spec)

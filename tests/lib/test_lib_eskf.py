@@ -315,9 +315,10 @@ def test_generated_propagation_is_current():
     """``mavfc/lib/eskf_prop.py`` is what ``mavfc.lib.eskf_codegen`` writes (regenerate after changing F)."""
     from pathlib import Path
 
-    import mavfc.lib.eskf_prop as gen
+    import mavfc
+    from mavfc.kernels import source_path
     from mavfc.lib.eskf_codegen import source
-    assert Path(gen.__file__).with_name("eskf_prop.py").read_text() == source()  # the source, if compiled
+    assert source_path(Path(mavfc.__file__).parent, "mavfc.lib.eskf_prop").read_text() == source()
 
 
 def test_packed_storage_round_trip_and_rows():

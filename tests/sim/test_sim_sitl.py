@@ -76,7 +76,7 @@ def test_motor_output_feeds_the_plant_and_disarm_spins_down() -> None:
     assert sim.motor_command == (0.0, 0.0, 0.0, 0.0)
     sim.step_to(500_000 + round(P.time_constant_down_s * 1e6))
     assert sim.state.omega[0] == pytest.approx(P.hover_omega_rad_s * math.exp(-1), rel=1e-6)
-    with pytest.raises(ValueError):
+    with pytest.raises((ValueError, TypeError)):  # (TypeError: the compiled sink's own argument check)
         hal.motors.write((0.1, 0.2), True)  # type: ignore[arg-type]
 
 
