@@ -30,6 +30,7 @@ _GUARDS = {"ImportError", "ModuleNotFoundError", "Exception", "BaseException"}
 IMPORT_TO_DIST = {
     "serial": "pyserial", "yaml": "pyyaml", "mavsdk_grpc": "mavsdk-grpc", "google": "protobuf",
     "grpc": "grpcio", "_pytest": "pytest", "mavfc": "mavfc", "sim": "mavfc-sim", "gcs_tools": "mavfc-gcs-tools",
+    "mypyc": "mypy",  # a build requirement: in the build's isolated environment, not in the venv
 }
 
 
