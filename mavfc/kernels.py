@@ -8,9 +8,10 @@ inner loop drops to about 9 us and the SIL real-time factor roughly doubles (``m
 matters most on the Pi, whose core is several times slower than a desktop's.
 
 What stays true:
-* the ``.py`` file is the module. A researcher edits it and runs it: an edited kernel is loaded
-  from source until the package is reinstalled (the build records each source's SHA-256 in
-  ``_kernels.json`` and :func:`guard` compares; a stale compiled copy is never used);
+* the ``.py`` file is the module. A researcher edits it and runs it: an edited kernel, and with it
+  the rest of its package's kernels, is loaded from source until the package is reinstalled (the
+  build records each source's SHA-256 in ``_kernels.json`` and :func:`guard` compares; a stale
+  compiled copy is never used);
 * the results are bit for bit the pure-Python ones (IEEE doubles in the same order; the C is
   compiled with ``-ffp-contract=off`` so no fused multiply-add changes a rounding on ARM);
   ``tests/packaging/test_kernels.py`` flies one seeded SIL flight both ways and compares;
@@ -134,8 +135,22 @@ def kernel_state(src: Path, built_hash: str | None, pure: bool) -> str:
     if pure:
         return f"pure: {PURE_ENV} is set"
     if built_hash != source_hash(src):
-        return "pure: the source changed after the build (reinstall to compile it again)"
+        return STALE
     return COMPILED
+
+
+STALE = "pure: the source changed after the build (reinstall to compile it again)"
+
+
+def group_states(states: dict[str, str]) -> dict[str, str]:
+    """One stale kernel makes its whole package run from source: inside the shared library the
+    compiled kernels call each other directly, so a compiled caller would still run the old code
+    of an edited callee (or subclass an old base class)."""
+    stale = sorted(n for n, v in states.items() if v == STALE)
+    if not stale:
+        return states
+    why = f"pure: {stale[0]} changed after the build, so its package runs from source (reinstall)"
+    return {n: (why if v == COMPILED else v) for n, v in states.items()}
 
 
 def guard(package_dir: Path, kernels: Iterable[str]) -> None:
@@ -148,12 +163,12 @@ def guard(package_dir: Path, kernels: Iterable[str]) -> None:
     if not _has_extension(package_dir / f"{GROUP}__mypyc.py"):  # the kernels' shared library
         built = {}  # (a build that left the modules' stubs without it: nothing of it is usable)
     pure = os.environ.get(PURE_ENV, "") not in ("", "0")
-    for name in kernels:
-        src = source_path(package_dir, name)
-        state = kernel_state(src, built.get(name), pure)
+    states = group_states({name: kernel_state(source_path(package_dir, name), built.get(name), pure)
+                           for name in kernels})
+    for name, state in states.items():
         _status[name] = state
         if state != COMPILED:
-            _finder.sources[name] = src
+            _finder.sources[name] = source_path(package_dir, name)
     if _finder.sources and _finder not in sys.meta_path:
         sys.meta_path.insert(0, _finder)
 

@@ -50,6 +50,15 @@ def test_kernel_state_decides_from_the_build_the_source_and_the_switch(tmp_path:
     assert "source changed" in kernels.kernel_state(src, h, False)
 
 
+def test_one_stale_kernel_sends_its_whole_package_to_the_sources() -> None:
+    # compiled callers inside the shared library would still call the old compiled callee
+    st = {"p.a": kernels.COMPILED, "p.b": kernels.STALE, "p.c": "pure: not compiled"}
+    out = kernels.group_states(st)
+    assert out["p.b"] == kernels.STALE and out["p.c"] == "pure: not compiled"
+    assert out["p.a"].startswith("pure: p.b changed")
+    assert kernels.group_states({"p.a": kernels.COMPILED}) == {"p.a": kernels.COMPILED}
+
+
 def test_every_kernel_is_guarded_and_in_the_build_list() -> None:
     assert set(kernels.status()) == set(ALL)
     for name, pkg in ALL.items():
