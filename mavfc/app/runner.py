@@ -34,14 +34,24 @@ StopFn = Callable[[], bool]
 @contextmanager
 def stop_on_signals() -> Iterator[Callable[[], bool]]:
     """SIGINT and SIGTERM set a flag the loop polls (handlers only in the main thread; the previous
-    handlers come back on exit)."""
-    flag = threading.Event()
+    handlers come back on exit).
+
+    The flag is a plain list item, not a ``threading.Event``: a handler runs in the main thread
+    between any two bytecodes, so a second signal can run it again *inside* the first one. An
+    ``Event.set`` there waits for the lock that the interrupted ``Event.set`` holds, in the same
+    thread: the autopilot hung for good (seen with ``timeout`` and a ``kill`` both sending SIGTERM
+    to ``mavfc sil``). Storing ``True`` takes no lock."""
+    stopped = [False]
+
+    def handler(signum: int, frame: Any) -> None:
+        stopped[0] = True
+
     previous: dict[int, Any] = {}
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
-            previous[sig] = signal.signal(sig, lambda signum, frame: flag.set())
+            previous[sig] = signal.signal(sig, handler)
     try:
-        yield flag.is_set
+        yield lambda: stopped[0]
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import os
 import signal
+import sys
 import threading
 from pathlib import Path
 
@@ -181,3 +182,28 @@ def test_inner_loop_rate_changed_from_a_gcs_does_not_break_lockstep(tmp_path: Pa
     run_lockstep(app, clock, rec.sim.step_to, speed=math.inf, duration_s=0.5)
     assert clock.now_us() % 4000 == 0 and app.ap.module("imu").errors == 0
     app.shutdown()
+
+
+def test_a_signal_inside_the_signal_handler_cannot_hang_the_loop() -> None:
+    """A second SIGTERM can run the handler again inside the first one (Python runs handlers
+    between bytecodes). A handler that takes a lock then waits for itself: with threading.Event
+    the autopilot hung for good. The handler must take no lock at all; its every call is traced."""
+    from mavfc.app.runner import stop_on_signals
+
+    calls: list[str] = []
+
+    def prof(frame, event, arg):  # type: ignore[no-untyped-def]
+        if event in ("call", "c_call"):
+            calls.append(f"{frame.f_code.co_filename}:{getattr(arg, '__qualname__', frame.f_code.co_name)}")
+
+    with stop_on_signals() as stopped:
+        handler = signal.getsignal(signal.SIGTERM)
+        assert callable(handler) and not stopped()
+        sys.setprofile(prof)
+        try:
+            handler(signal.SIGTERM, None)
+            handler(signal.SIGINT, None)  # a second one changes nothing
+        finally:
+            sys.setprofile(None)
+        assert stopped()
+    assert not [c for c in calls if "threading" in c or "acquire" in c or "__enter__" in c], calls
