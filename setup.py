@@ -19,7 +19,6 @@ optional: ``MAVFC_COMPILE=0``, no mypy or no C compiler leaves the pure modules,
 from __future__ import annotations
 
 import importlib.util
-import sys
 from pathlib import Path
 
 from setuptools import setup
@@ -64,11 +63,5 @@ class BuildPyWithDialect(build_py):
         return outs
 
 
-# mypyc runs only for the commands that build (pip also runs this file for the metadata alone)
-_BUILDS = {"build", "build_ext", "bdist_wheel", "editable_wheel", "develop", "install"}
-_EXTS = KERNELS.extensions(KERNELS.kernel_paths(ROOT, ROOT / "mavfc", KERNELS.KERNELS), "mavfc") \
-    if _BUILDS & set(sys.argv[1:]) else []
-
-setup(cmdclass={"build_py": BuildPyWithDialect,
-                "build_ext": KERNELS.build_ext_command(ROOT, ROOT / "mavfc", "mavfc", KERNELS.KERNELS)},
-      ext_modules=_EXTS)
+_KERNELS = KERNELS.setup_kwargs(ROOT, ROOT / "mavfc", "mavfc", KERNELS.KERNELS)
+setup(cmdclass={"build_py": BuildPyWithDialect, **_KERNELS["cmdclass"]}, ext_modules=_KERNELS["ext_modules"])

@@ -18,8 +18,8 @@ What stays true:
 * it is optional: ``MAVFC_COMPILE=0`` at install, no C compiler, or a failed build gives the pure
   modules with a warning; ``MAVFC_PURE_PYTHON=1`` at run time loads the sources (a debugger or a
   profiler then sees every line);
-* only modules with no bus, clock or I/O are kernels (``KERNELS``): strategies and maths in
-  ``mavfc/lib`` (``sim`` lists its own plant and sensor models).
+* only code that does no I/O is a kernel (``KERNELS``): the frames maths, the bus, and the
+  strategies and maths in ``mavfc/lib``; ``sim`` lists its own (plant, sensor models, loop).
 
 mypyc's differences from CPython that the kernels respect: a compiled function checks its
 arguments' types at the boundary (a list where ``tuple[float, float, float]`` is declared raises
@@ -70,6 +70,7 @@ PURE_ENV = "MAVFC_PURE_PYTHON"
 COMPILE_ENV = "MAVFC_COMPILE"
 
 COMPILED = "compiled"
+STALE = "pure: the source changed after the build (reinstall to compile it again)"
 GROUP = "_kernels"  # the shared library of a package's kernels: <package>/_kernels__mypyc.*.so
 
 
@@ -139,9 +140,6 @@ def kernel_state(src: Path, built_hash: str | None, pure: bool) -> str:
     return COMPILED
 
 
-STALE = "pure: the source changed after the build (reinstall to compile it again)"
-
-
 def group_states(states: dict[str, str]) -> dict[str, str]:
     """One stale kernel makes its whole package run from source: inside the shared library the
     compiled kernels call each other directly, so a compiled caller would still run the old code
@@ -163,12 +161,12 @@ def guard(package_dir: Path, kernels: Iterable[str]) -> None:
     if not _has_extension(package_dir / f"{GROUP}__mypyc.py"):  # the kernels' shared library
         built = {}  # (a build that left the modules' stubs without it: nothing of it is usable)
     pure = os.environ.get(PURE_ENV, "") not in ("", "0")
-    states = group_states({name: kernel_state(source_path(package_dir, name), built.get(name), pure)
-                           for name in kernels})
+    sources = {name: source_path(package_dir, name) for name in kernels}
+    states = group_states({name: kernel_state(src, built.get(name), pure) for name, src in sources.items()})
     for name, state in states.items():
         _status[name] = state
         if state != COMPILED:
-            _finder.sources[name] = source_path(package_dir, name)
+            _finder.sources[name] = sources[name]
     if _finder.sources and _finder not in sys.meta_path:
         sys.meta_path.insert(0, _finder)
 
@@ -221,6 +219,18 @@ def extensions(kernel_paths: Sequence[str], package: str) -> list[Any]:
     return exts
 
 
+#: the setup.py commands that build (pip also runs setup.py for the metadata alone: no mypyc then)
+BUILD_COMMANDS = frozenset({"build", "build_ext", "bdist_wheel", "editable_wheel", "develop", "install"})
+
+
+def setup_kwargs(root: Path, package_dir: Path, package: str, kernels: Sequence[str]) -> dict[str, Any]:
+    """What a setup.py passes to ``setup()`` for its package's kernels: the ``build_ext`` command
+    and, when the command line builds, the extensions (``root`` is the setup.py's folder)."""
+    build = bool(BUILD_COMMANDS.intersection(sys.argv[1:]))
+    return {"cmdclass": {"build_ext": build_ext_command(root, package_dir, package, kernels)},
+            "ext_modules": extensions(kernel_paths(root, package_dir, kernels), package) if build else []}
+
+
 def kernel_paths(root: Path, package_dir: Path, kernels: Iterable[str]) -> list[str]:
     """The kernels' source files relative to ``root`` (the setup.py's folder), as mypyc takes them."""
     return [str(source_path(package_dir, k).relative_to(root)) for k in kernels]
@@ -266,7 +276,7 @@ def build_ext_command(root: Path, package_dir: Path, package: str, kernels: Sequ
                 Path(self.get_ext_fullpath(ext.name)).unlink(missing_ok=True)
             super().run()
             built = [e.name for e in self.extensions if Path(self.get_ext_fullpath(e.name)).is_file()]
-            mods = write_manifest(self._manifest(), package_dir, kernels, built, package)
+            mods = write_manifest(self._manifest(), package_dir, package, kernels, built)
             self.announce(f"{package}: compiled {len(mods)} of {len(kernels)} kernels", level=2)
 
         def get_outputs(self) -> list[str]:
@@ -278,12 +288,12 @@ def build_ext_command(root: Path, package_dir: Path, package: str, kernels: Sequ
     return BuildKernels
 
 
-def write_manifest(path: Path, package_dir: Path, kernels: Iterable[str],
-                   built: Iterable[str], package: str | None = None) -> dict[str, str]:
+def write_manifest(path: Path, package_dir: Path, package: str, kernels: Iterable[str],
+                   built: Iterable[str]) -> dict[str, str]:
     """Record the source hash of every kernel whose extensions were all built (``built``: the
     extensions' full module names: each module's own and the package's shared library)."""
     have = set(built)
-    lib = f"{package_dir.name if package is None else package}.{GROUP}__mypyc"
+    lib = f"{package}.{GROUP}__mypyc"
     mods = {name: source_hash(source_path(package_dir, name)) for name in kernels if name in have and lib in have}
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"modules": mods}, indent=1, sort_keys=True) + "\n")

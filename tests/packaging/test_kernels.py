@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.machinery
+import json
 import os
 import subprocess
 import sys
@@ -70,6 +71,10 @@ def test_the_kernels_are_compiled_and_imported_compiled() -> None:
     assert _all_compiled(), kernels.summary()
     for name in ALL:
         assert kernels.is_compiled(importlib.import_module(name)), name
+    # and each build compiled exactly the list its package guards (sim/setup.py keeps its own copy)
+    for pkg in {ROOT / "mavfc", ROOT / "sim"}:
+        built = json.loads((pkg / kernels.MANIFEST).read_text())["modules"]
+        assert set(built) == {k for k, p in ALL.items() if p == pkg}, pkg
 
 
 def test_pure_python_switch_loads_the_sources() -> None:
