@@ -39,16 +39,23 @@ class MocapFromTruth(Module):
         self._pub.publish(VehicleVisualOdometry(now, s.timestamp_sample_us, p, s.q_wxyz))
 
 
+def _hover(sil: Sil, yaw_rad: float = 0.0) -> Pilot:
+    """Arm in POSCTL holding 1.5 m above the origin and fly there for 6 s (pilot input kept fresh)."""
+    MocapFromTruth.sim = sil.sim
+    pilot = Pilot(sil)
+    sil.run_for(0.5)
+    pilot.set(position_ned_m=(0.0, 0.0, -1.5), yaw_rad=yaw_rad)
+    pilot.mode(NavState.POSCTL)
+    pilot.arm()
+    sil.run_for(6.0, lambda s: pilot.refresh())
+    return pilot
+
+
 def test_mocap_only_flight_holds_position():
     sil = Sil(SilConfig(feedback="eskf", seed=3, params={"EKF2_REQ_NSATS": 50, "EKF2_EVP_NOISE": 0.01}),
               extra_modules=[MocapFromTruth])
-    MocapFromTruth.sim = sil.sim
     ekf = sil.ap.module("ekf")
-    pilot = Pilot(sil)
-    sil.run_for(0.5)
-    pilot.set(position_ned_m=(0.0, 0.0, -1.5), yaw_rad=0.0)
-    pilot.mode(NavState.POSCTL)
-    pilot.arm()
+    pilot = _hover(sil)
     errs: list[float] = []
 
     def tick(s: Sil) -> None:
@@ -56,7 +63,6 @@ def test_mocap_only_flight_holds_position():
         st = s.sim.state.position_ned
         errs.append(math.dist(st, (1.0, 1.0, -1.5)))
 
-    sil.run_for(6.0, lambda s: pilot.refresh())
     pilot.set(position_ned_m=(1.0, 1.0, -1.5))
     sil.run_for(6.0, lambda s: pilot.refresh())
     errs.clear()
@@ -91,13 +97,7 @@ def test_vio_velocity_only_flight_dead_reckons_and_holds():
     """No GPS, no position from vision: the ESKF dead-reckons on the body-frame velocity (EKF2_EV_CTRL
     bit 2), the local position stays valid (no failsafe), and a 1 m step lands within a few cm."""
     sil = Sil(SilConfig(feedback="eskf", seed=4, params={"EKF2_REQ_NSATS": 50}), extra_modules=[VioVelocityFromTruth])
-    MocapFromTruth.sim = sil.sim
-    pilot = Pilot(sil)
-    sil.run_for(0.5)
-    pilot.set(position_ned_m=(0.0, 0.0, -1.5), yaw_rad=0.3)
-    pilot.mode(NavState.POSCTL)
-    pilot.arm()
-    sil.run_for(6.0, lambda s: pilot.refresh())
+    pilot = _hover(sil, yaw_rad=0.3)
     pilot.set(position_ned_m=(1.0, 1.0, -1.5))
     sil.run_for(8.0, lambda s: pilot.refresh())
     lp = sil.bus.latest("vehicle_local_position")
@@ -137,13 +137,7 @@ def test_a_vision_frame_reset_moves_the_estimate_not_the_vehicle():
     sil = Sil(SilConfig(feedback="eskf", seed=3, params={"EKF2_REQ_NSATS": 50, "EKF2_EVP_NOISE": 0.01,
                                                          "FMM_PILOT_TOUT": 0.5}),
               extra_modules=[MocapWithReset])
-    MocapFromTruth.sim = sil.sim
-    pilot = Pilot(sil)
-    sil.run_for(0.5)
-    pilot.set(position_ned_m=(0.0, 0.0, -1.5), yaw_rad=0.0)
-    pilot.mode(NavState.POSCTL)
-    pilot.arm()
-    sil.run_for(6.0, lambda s: pilot.refresh())
+    _hover(sil)
     sil.run_for(3.0)  # pilot input stale: the manager holds where it was told last
     before = sil.sim.state.position_ned
     lp0 = sil.bus.latest("vehicle_local_position")
