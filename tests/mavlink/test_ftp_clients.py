@@ -150,12 +150,11 @@ def test_pymavlink_mavftp(roots: tuple[Path, Path, FtpConfig], tmp_path: Path) -
         ret = ftp.cmd_list(["/fs/microsd/log/2026-12-15"])
         assert [(e.name, e.size_b) for e in ftp.list_result] == [("19_42_07.ulg", SIZE)]
 
-        # mavftp ends each (non-read) operation by waiting out idle_detection_time (3.7 s) of link
-        # silence; on loopback 1.2 s (above its 1 s read retry) is as sure and saves 20 s. It also
-        # fails a download when it has *sent* nothing for that long, which is why the vehicle ends a
-        # burst every BURST_MAX_FRAMES frames (the client then asks for the next): one burst to EOF
-        # ran past 3.7 s in the loaded full suite and ended in RemoteReplyTimeout.
-        assert ftp.cmd_set(["idle_detection_time", "1.2"]).error_code == mavftp.FtpError.Success
+        # mavftp's own idle_detection_time (3.7 s) is kept: it also fails a download when it has
+        # *sent* nothing for that long, which is why the vehicle ends a burst every BURST_MAX_FRAMES
+        # frames (the client then asks for the next). A shortened 1.2 s (to save the ~20 s mavftp
+        # spends waiting out idle time after each operation) was outlasted by one 200-frame burst in
+        # a loaded clean-clone CI run (RemoteReplyTimeout); users run with the default.
         local = tmp_path / "got.ulg"
         t0 = time.monotonic()
         ftp.cmd_get(["/fs/microsd/log/2026-12-15/19_42_07.ulg", str(local)])
