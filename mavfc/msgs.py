@@ -621,6 +621,10 @@ class BatteryStatus(NamedTuple):
 
 
 class HomePosition(NamedTuple):
+    """Where the vehicle returns to, and the heading it had there (PX4 ``home_position.yaw``: the
+    heading at arming, or DO_SET_HOME's param4); Return lands facing it. NaN yaw = none recorded
+    (the heading was unknown): Return then keeps the return leg's heading."""
+
     timestamp_us: int
     timestamp_sample_us: int
     lat_deg: float
@@ -628,6 +632,7 @@ class HomePosition(NamedTuple):
     alt_amsl_m: float
     position_ned_m: Vec3 = VEC3_ZERO
     valid: bool = True
+    yaw_rad: float = NAN
 
 
 class HoverThrustEstimate(NamedTuple):

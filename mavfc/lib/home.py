@@ -3,7 +3,8 @@
 * Home needs a valid local position (``xy_valid`` and ``z_valid``): without one nothing is set (an
   arming in ALTCTL before any aid keeps the previous home, or none).
 * It is set the first time the local position is valid, and again at every arming, at the vehicle's
-  position then.
+  position and heading then (PX4 records the heading as ``home_position.yaw``; Return lands facing
+  it).
 * Its geodetic part (lat, lon, AMSL) exists only once the estimate has a geodetic origin
   (``ref_*`` finite). A home set before that is kept locally (RTL, geofence work in NED) with NaN
   lat/lon, and completed when the origin appears: on the ground it is simply set again at the
@@ -27,12 +28,13 @@ def has_origin(lpos: VehicleLocalPosition) -> bool:
 
 
 def home_here(lpos: VehicleLocalPosition, now_us: int) -> HomePosition:
-    """Home at the current position (geodetic part NaN without an origin)."""
+    """Home at the current position and heading (geodetic part NaN without an origin; yaw NaN
+    when the estimate has no heading)."""
     ned = lpos.position_ned_m
     lat = lon = alt = math.nan
     if has_origin(lpos):
         lat, lon, alt = local_ned_to_global(ned, lpos.ref_lat_deg, lpos.ref_lon_deg, lpos.ref_alt_amsl_m)
-    return HomePosition(now_us, now_us, lat, lon, alt, ned, True)
+    return HomePosition(now_us, now_us, lat, lon, alt, ned, True, lpos.heading_rad)
 
 
 def update_home(home: HomePosition | None, lpos: VehicleLocalPosition | None, now_us: int, *, arming: bool,

@@ -211,9 +211,9 @@ TABLE: tuple[LoggedTopic, ...] = (
                 "uint64_t timestamp;uint64_t timestamp_sample;float roll;float pitch;float yaw;float throttle;"
                 "float throttle_norm", _const(_mc)),
     LoggedTopic("home_position", "home_position",
-                "uint64_t timestamp;double lat;double lon;float alt;float x;float y;float z;bool valid_hpos",
+                "uint64_t timestamp;double lat;double lon;float alt;float x;float y;float z;float yaw;bool valid_hpos",
                 _const(lambda m: (m.timestamp_us, m.lat_deg, m.lon_deg, m.alt_amsl_m, *m.position_ned_m,
-                                  m.valid))),
+                                  m.yaw_rad, m.valid))),
     LoggedTopic("vehicle_thrust_setpoint", "vehicle_thrust_setpoint", "uint64_t timestamp;float[3] xyz",
                 _const(lambda m: (m.timestamp_us, 0.0, 0.0, -m.thrust_norm)), profile=PROFILE_DEBUG),
     LoggedTopic("rate_ctrl_status", "rate_ctrl_status",

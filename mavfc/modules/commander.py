@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from mavfc.frames import global_to_local_ned, local_ned_to_global
+from mavfc.frames import global_to_local_ned, local_ned_to_global, wrap_pi
 from mavfc.lib.command_checks import Limits, Verdict, check_arguments
 from mavfc.lib.home import update_home
 from mavfc.lib.preflight import preflight_failure
@@ -253,11 +253,15 @@ class CommanderModule(Module):
             self._update_home(arming=True)  # as PX4: home again where the vehicle arms
         self._text(6, ("Armed" if armed else "Disarmed") + (f" by {reason}" if reason else ""))
 
-    def _set_home(self, lat: float = math.nan, lon: float = math.nan, alt: float = math.nan) -> None:
+    def _set_home(self, lat: float = math.nan, lon: float = math.nan, alt: float = math.nan,
+                  yaw_deg: float = math.nan) -> None:
+        """DO_SET_HOME: here, or at lat/lon/alt; the heading is param4 (degrees, MAVLink's unit)
+        or, NaN, the vehicle's own (PX4 records it for Return's landing)."""
         lpos = self._lpos_t.last
         if lpos is None:
             return
         now = self.clock.now_us()
+        yaw = wrap_pi(math.radians(yaw_deg)) if math.isfinite(yaw_deg) else lpos.heading_rad
         if math.isfinite(lat) and math.isfinite(lon):
             a = alt if math.isfinite(alt) else lpos.ref_alt_amsl_m
             ned = global_to_local_ned(lat, lon, a, lpos.ref_lat_deg, lpos.ref_lon_deg, lpos.ref_alt_amsl_m)
@@ -265,7 +269,7 @@ class CommanderModule(Module):
             ned = lpos.position_ned_m
             if math.isfinite(lpos.ref_lat_deg):
                 lat, lon, alt = local_ned_to_global(ned, lpos.ref_lat_deg, lpos.ref_lon_deg, lpos.ref_alt_amsl_m)
-        self._home = HomePosition(now, now, lat, lon, alt, ned, True)
+        self._home = HomePosition(now, now, lat, lon, alt, ned, True, yaw)
         self._home_pub.publish(self._home)
 
     def _update_home(self, arming: bool) -> None:
@@ -342,9 +346,9 @@ class CommanderModule(Module):
 
     def _cmd_set_home(self, cmd: VehicleCommand) -> Verdict | None:
         if cmd.param1 == 1.0:
-            self._set_home()
+            self._set_home(yaw_deg=cmd.param4)
         else:
-            self._set_home(cmd.param5, cmd.param6, cmd.param7)
+            self._set_home(cmd.param5, cmd.param6, cmd.param7, cmd.param4)
         return None
 
     def _cmd_reposition(self, cmd: VehicleCommand) -> Verdict | None:

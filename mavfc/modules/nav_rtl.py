@@ -6,11 +6,17 @@ STATUSTEXT, then flies the phases PX4 flies:
 
 1. *climb* straight up to the return altitude (kept if already higher);
 2. *return* to the destination at that altitude (RTL_TYPE 2: along the mission path instead, at the
-   items' own altitudes and the cruise speed), heading as ``MPC_YAW_MODE`` says (the other phases
-   keep the heading; PX4 turns to the home's heading near it, which we do not record);
+   items' own altitudes and the cruise speed), heading as ``MPC_YAW_MODE`` says;
 3. *descend* to ``RTL_DESCEND_ALT`` above the destination (the return altitude if lower);
 4. *loiter* there for ``RTL_LAND_DELAY`` seconds (-1: for ever, until the pilot takes over);
 5. *land* at ``MPC_LAND_SPEED``; the commander disarms after touchdown.
+
+The heading: the climb keeps the one Return started with. Over home or a rally point (descend,
+loiter, land) the vehicle turns to the heading recorded with home (``home_position.yaw``: the
+heading at arming, or DO_SET_HOME's), as PX4's ``rtl_direct`` does when weather-vaning is off,
+so it lands facing the way it took off; activated within ``RTL_MIN_DIST`` of the destination it
+faces that heading on the short return leg already. A mission landing keeps its own items'
+headings, and a home without a recorded heading (NaN) leaves the return leg's.
 
 Rally points come from the mission store on ``rally_points`` (global; placed here with the local
 origin). Their altitude is the ground there: the return and descend heights are above it.
@@ -68,6 +74,8 @@ class Rtl(Mode):
         self.phase = "climb"
         self.destination = rtl.Destination(rtl.HOME, (0.0, 0.0, 0.0))
         self.target: Vec3 = (0.0, 0.0, 0.0)
+        self.arrival_yaw = math.nan  # the heading to land with (NaN: keep the return leg's)
+        self._face_early = False  # activated within RTL_MIN_DIST: face arrival_yaw on the way too
 
     # ------------------------------------------------------------------ planning
     def _rally_ned(self) -> list[Vec3]:
@@ -101,6 +109,11 @@ class Rtl(Mode):
                               cfg["RTL_CONE_ANG"], cfg["NAV_ACC_RAD"])
         self.return_z = dest[2] - h
         self.loiter_z = dest[2] - rtl.loiter_height(h, cfg["RTL_DESCEND_ALT"])
+        home = self.nav.home
+        self.arrival_yaw = math.nan
+        if self.destination.kind in (rtl.HOME, rtl.RALLY) and home is not None and home.valid:
+            self.arrival_yaw = home.yaw_rad  # PX4: a rally point's destination takes home's yaw too
+        self._face_early = self.path is None and dist < cfg["RTL_MIN_DIST"]
         self.xy = (pos[0], pos[1])
         self.phase = "path" if self.path is not None else "climb"
         self.loiter_since_s = math.nan
@@ -128,9 +141,10 @@ class Rtl(Mode):
             self.nav.wait_for_yaw(self.path, t_s)
             target = self.path.update(pos, t_s)
             k = self.path.current_index
-            if k >= 0:  # the return leg faces as a mission leg does (MPC_YAW_MODE); climb and land keep it
+            if k >= 0:  # the return leg faces as a mission leg does (MPC_YAW_MODE); the climb keeps it
                 wp, radius, _ = self.path.waypoints[k]
-                self.nav.face(pos, wp, self.path.target_velocity, radius)
+                self.nav.face(pos, wp, self.path.target_velocity, radius,
+                              self.arrival_yaw if self._face_early else math.nan)
             if not self.path.finished:
                 self.nav.acc_ff = self.path.target_acceleration
                 return target, self.path.target_velocity
@@ -146,7 +160,10 @@ class Rtl(Mode):
         if self.phase == "return":
             if math.hypot(pos[0] - dn, pos[1] - de) < cfg["NAV_ACC_RAD"]:
                 self.phase = "descend"
+            if self._face_early:
+                self.nav.yaw_target = self.arrival_yaw
             return (dn, de, self.return_z), NAN3
+        self.nav.yaw_target = self.arrival_yaw  # over the destination: its heading (NaN: keep)
         if self.phase == "descend":
             z = max(self.return_z, self.loiter_z)
             if abs(pos[2] - z) < _Z_TOL_M:

@@ -38,6 +38,7 @@ from mavfc.modules.nav_orbit import Orbit
 from mavfc.modules.nav_rtl import RTL_PARAMS, RTL_PUBLISHES, RTL_SUBSCRIBES, Descend, Rtl
 from mavfc.msgs import (
     CommandId,
+    HomePosition,
     MissionItem,
     MissionProgress,
     NavigatorDefaults,
@@ -284,6 +285,10 @@ class NavigatorModule(Module):
         self.takeoff_alt_m = self.cfg["MIS_TAKEOFF_ALT"]
         now = self.clock.now_us()  # the mission store converts uploads with these (it owns neither)
         self._defaults_pub.publish(NavigatorDefaults(now, now, self.takeoff_alt_m, self.cruise_speed))
+
+    @property
+    def home(self) -> HomePosition | None:
+        return self._home_sub.latest()
 
     @property
     def home_ned(self) -> Vec3:

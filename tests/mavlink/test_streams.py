@@ -298,6 +298,17 @@ def test_home_without_a_geodetic_position_is_not_sent(vehicle: Vehicle, gcs: Gcs
     vehicle.publish("home_position", HomePosition(t, t, *REF, (0.0, 0.0, -1.0), True))
     hp = _last(gcs.collect(vehicle, 20), "HOME_POSITION")  # sent at once: home changed
     assert (hp.latitude, hp.longitude, hp.altitude) == (round(REF[0] * 1e7), round(REF[1] * 1e7), 488000)
+    assert list(hp.q) == [1.0, 0.0, 0.0, 0.0]  # no heading recorded: identity
+
+
+def test_home_position_carries_the_home_heading_in_q(vehicle: Vehicle, gcs: Gcs) -> None:
+    """As PX4 does: q is the yaw-only rotation of home_position.yaw (QGC draws the home arrow)."""
+    _all(vehicle)
+    t = vehicle.now()
+    vehicle.publish("home_position", HomePosition(t, t, *REF, (0.0, 0.0, -1.0), True, 2.0))
+    hp = _last(gcs.collect(vehicle, 20), "HOME_POSITION")
+    assert list(hp.q) == pytest.approx([math.cos(1.0), 0.0, 0.0, math.sin(1.0)], abs=1e-6)
+    assert frames.euler_from_q(tuple(hp.q))[2] == pytest.approx(2.0, abs=1e-6)
 
 
 def test_odometry_and_estimator_status(vehicle: Vehicle, gcs: Gcs) -> None:

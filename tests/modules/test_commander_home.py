@@ -92,3 +92,32 @@ def test_set_home_to_coordinates_needs_the_origin() -> None:
     _tick(ap)
     assert _set_home(ap, 0.0, 0, 0, 0, REF[0] + 1e-4, REF[1], REF[2]) == CommandResult.ACCEPTED
     assert ap.bus.latest("home_position").position_ned_m[0] == pytest.approx(11.1, abs=0.1)
+
+
+def _lpos_heading(ap, pos, heading: float) -> None:  # type: ignore[no-untyped-def]
+    t = ap.clock.now_us()
+    ap.bus.publication("vehicle_local_position").publish(VehicleLocalPosition(
+        t, t, pos, (0.0, 0.0, 0.0), heading_rad=heading, ref_lat_deg=REF[0], ref_lon_deg=REF[1],
+        ref_alt_amsl_m=REF[2]))
+
+
+def test_home_records_the_heading_at_arming_and_do_set_home_param4() -> None:
+    """PX4's home_position.yaw: the heading where the vehicle arms (Return lands facing it);
+    DO_SET_HOME takes param4 in degrees, NaN = the vehicle's own heading."""
+    ap = Autopilot(Hal(), LockstepClock(), [CommanderModule])
+    ap.bus.publication("vehicle_attitude").publish(VehicleAttitude(0, 0, (1.0, 0.0, 0.0, 0.0)))
+    _lpos_heading(ap, (0.0, 0.0, 0.0), 0.3)
+    _tick(ap)
+    assert ap.bus.latest("home_position").yaw_rad == pytest.approx(0.3)  # first valid position
+    _lpos_heading(ap, (1.0, 0.0, 0.0), -2.0)  # turned on the ground, then armed
+    t = ap.clock.now_us()
+    ap.bus.publication("vehicle_command").publish(VehicleCommand(t, t, CommandId.ARM_DISARM, 1.0))
+    _tick(ap)
+    home = ap.bus.latest("home_position")
+    assert home.position_ned_m == (1.0, 0.0, 0.0) and home.yaw_rad == pytest.approx(-2.0)
+    assert _set_home(ap, 1.0, 0, 0, 90.0) == CommandResult.ACCEPTED
+    assert ap.bus.latest("home_position").yaw_rad == pytest.approx(math.pi / 2)
+    assert _set_home(ap, 0.0, 0, 0, 270.0, REF[0], REF[1], REF[2]) == CommandResult.ACCEPTED  # wrapped
+    assert ap.bus.latest("home_position").yaw_rad == pytest.approx(-math.pi / 2)
+    assert _set_home(ap, 1.0, 0, 0, math.nan) == CommandResult.ACCEPTED
+    assert ap.bus.latest("home_position").yaw_rad == pytest.approx(-2.0)

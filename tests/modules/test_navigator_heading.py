@@ -191,5 +191,51 @@ def test_goto_faces_the_point_and_rtl_faces_home_on_its_return_leg() -> None:
     rtl = v.log[n0:]
     mid = [sp for _, p, sp in rtl if -8.0 < p[1] < -3.0]  # after the 180 deg turn (4.75 s)
     assert mid and all(abs(_deg(sp.yaw_rad) - 90.0) < 1.0 for sp in mid)
-    # over home (descending, landing) the heading stays the return leg's
+    # over home (descending, landing) the heading stays the return leg's: this home has no heading
     assert all(abs(_deg(sp.yaw_rad) - 90.0) < 1.0 for _, p, sp in rtl if abs(p[1]) < 0.01)
+
+
+def _goto(v: IdealVehicle, ned: tuple[float, float, float], seconds: float) -> None:
+    from mavfc.frames import local_ned_to_global
+    from mavfc.msgs import CommandId, VehicleCommandAccepted
+
+    lat, lon, alt = local_ned_to_global(ned, 47.0, 8.0, 400.0)
+    v.bus.publication("vehicle_command_accepted").publish(
+        VehicleCommandAccepted(0, 0, CommandId.REPOSITION, -1.0, 1.0, 0.0, math.nan, lat, lon, alt))
+    v.fly(seconds)
+
+
+def test_rtl_lands_facing_the_heading_home_was_recorded_with() -> None:
+    """PX4 rtl_direct: over the destination (descend, loiter, land) the yaw is home's
+    (home_position.yaw, the heading at arming); the return leg still faces as MPC_YAW_MODE says."""
+    v = IdealVehicle()
+    v.bus.publication("home_position").publish(HomePosition(0, 0, 47.0, 8.0, 400.0, (0.0, 0.0, 0.0), True, 0.5))
+    v.mode(NavState.AUTO_LOITER)
+    v.fly(0.1)
+    _goto(v, (0.0, -30.0, -5.0), 15.0)  # 30 m west, facing west
+    v.mode(NavState.AUTO_RTL)
+    n0 = len(v.log)
+    v.fly(40.0)
+    rtl = v.log[n0:]
+    mid = [sp for _, p, sp in rtl if -8.0 < p[1] < -3.0]
+    assert mid and all(abs(_deg(sp.yaw_rad) - 90.0) < 1.0 for sp in mid)  # the return leg: east, to home
+    over = [(t, p, sp) for t, p, sp in rtl if abs(p[1]) < 0.01]
+    assert over and _deg(over[-1][2].yaw_rad) == pytest.approx(math.degrees(0.5), abs=0.1)
+    # turned at MPC_YAWRAUTO_MAX (45 deg/s): 61 deg takes more than a second, never a jump
+    yaws = [_deg(sp.yaw_rad) for _, _, sp in over]
+    assert max(abs(b - a) for a, b in zip(yaws, yaws[1:])) <= 45.0 * DT_US * 1e-6 + 1e-6
+
+
+def test_rtl_started_near_home_faces_home_heading_at_once() -> None:
+    """Within RTL_MIN_DIST (10 m) of home PX4 flies the short leg with home's yaw already."""
+    v = IdealVehicle()
+    v.bus.publication("home_position").publish(HomePosition(0, 0, 47.0, 8.0, 400.0, (0.0, 0.0, 0.0), True, -1.0))
+    v.mode(NavState.AUTO_LOITER)
+    v.fly(0.1)
+    _goto(v, (0.0, -6.0, -5.0), 10.0)  # 6 m west, facing west
+    v.mode(NavState.AUTO_RTL)
+    n0 = len(v.log)
+    v.fly(20.0)
+    leg = [sp for _, p, sp in v.log[n0:] if -4.0 < p[1] < -1.0]
+    assert leg and all(abs(_deg(sp.yaw_rad) - 90.0) > 30.0 for sp in leg)  # never turned east
+    assert _deg(v.log[-1][2].yaw_rad) == pytest.approx(math.degrees(-1.0), abs=0.1)

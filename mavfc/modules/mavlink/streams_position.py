@@ -147,14 +147,18 @@ class HomePosition(Encoder):
                 or abs(h.lat_deg) > 90.0 or abs(h.lon_deg) > 180.0:
             return None
         i32 = INT32_MAX
+        # q: the home heading as a yaw-only rotation, as PX4 sends it (identity when none is known)
+        yaw = h.yaw_rad if math.isfinite(h.yaw_rad) else 0.0
+        q = [math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)]
         return M.MAVLink_home_position_message(
             clamp_int(h.lat_deg * 1e7, -i32, i32), clamp_int(h.lon_deg * 1e7, -i32, i32),
-            clamp_int(h.alt_amsl_m * 1000.0, -i32, i32, 0), x, y, z, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0,
+            clamp_int(h.alt_amsl_m * 1000.0, -i32, i32, 0), x, y, z, q, 0.0, 0.0, 0.0,
             h.timestamp_us)
 
     def change_key(self) -> Any:
         h = self.ctx.latest("home_position")
-        return None if h is None else (h.lat_deg, h.lon_deg, h.alt_amsl_m, h.position_ned_m, h.valid)
+        return None if h is None else (h.lat_deg, h.lon_deg, h.alt_amsl_m, h.position_ned_m, h.valid,
+                                      h.yaw_rad if math.isfinite(h.yaw_rad) else None)
 
 
 class VfrHud(Encoder):
