@@ -16,8 +16,9 @@ What stays true:
   compiled with ``-ffp-contract=off`` so no fused multiply-add changes a rounding on ARM);
   ``tests/packaging/test_kernels.py`` flies one seeded SIL flight both ways and compares;
 * it is optional: ``MAVFC_COMPILE=0`` at install, no C compiler, or a failed build gives the pure
-  modules with a warning; ``MAVFC_PURE_PYTHON=1`` at run time loads the sources (a debugger or a
-  profiler then sees every line);
+  modules with a warning (``MAVFC_COMPILE=mavfc.frames,mavfc.lib.pid`` compiles only those: a
+  quick build, or a kernel under suspicion left out); ``MAVFC_PURE_PYTHON=1`` at run time loads
+  the sources (a debugger or a profiler then sees every line);
 * only code that does no I/O is a kernel (``KERNELS``): the frames maths, the bus, and the
   strategies and maths in ``mavfc/lib``; ``sim`` lists its own (plant, sensor models, loop).
 
@@ -194,6 +195,8 @@ def extensions(kernel_paths: Sequence[str], package: str) -> list[Any]:
     if os.environ.get(COMPILE_ENV, "1") == "0":
         print(f"mavfc: {COMPILE_ENV}=0, the kernels stay pure Python", file=sys.stderr)
         return []
+    if not kernel_paths:
+        return []
     try:
         from mypyc.build import mypycify
     except ImportError:
@@ -223,12 +226,27 @@ def extensions(kernel_paths: Sequence[str], package: str) -> list[Any]:
 BUILD_COMMANDS = frozenset({"build", "build_ext", "bdist_wheel", "editable_wheel", "develop", "install"})
 
 
+def selected(kernels: Sequence[str], setting: str | None) -> list[str]:
+    """The kernels ``MAVFC_COMPILE`` asks to compile: all (unset, "" or "1"), none ("0"), or the
+    comma-separated module names it lists (names that are not this package's kernels are
+    ignored, so one setting serves both packages' builds)."""
+    if setting is None or setting.strip() in ("", "1"):
+        return list(kernels)
+    if setting.strip() == "0":
+        return []
+    wanted = {w.strip() for w in setting.split(",")}
+    return [k for k in kernels if k in wanted]
+
+
 def setup_kwargs(root: Path, package_dir: Path, package: str, kernels: Sequence[str]) -> dict[str, Any]:
     """What a setup.py passes to ``setup()`` for its package's kernels: the ``build_ext`` command
     and, when the command line builds, the extensions (``root`` is the setup.py's folder)."""
     build = bool(BUILD_COMMANDS.intersection(sys.argv[1:]))
-    return {"cmdclass": {"build_ext": build_ext_command(root, package_dir, package, kernels)},
-            "ext_modules": extensions(kernel_paths(root, package_dir, kernels), package) if build else []}
+    chosen = selected(kernels, os.environ.get(COMPILE_ENV))
+    if build and len(chosen) < len(kernels) and os.environ.get(COMPILE_ENV, "").strip() != "0":
+        print(f"mavfc: {COMPILE_ENV} selects {len(chosen)} of {package}'s {len(kernels)} kernels", file=sys.stderr)
+    exts = extensions(kernel_paths(root, package_dir, chosen), package) if build else []
+    return {"cmdclass": {"build_ext": build_ext_command(root, package_dir, package, kernels)}, "ext_modules": exts}
 
 
 def kernel_paths(root: Path, package_dir: Path, kernels: Iterable[str]) -> list[str]:

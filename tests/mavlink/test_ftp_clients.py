@@ -144,17 +144,22 @@ def test_pymavlink_mavftp(roots: tuple[Path, Path, FtpConfig], tmp_path: Path) -
         assert master.wait_heartbeat(timeout=5) is not None
         logging.getLogger().setLevel(logging.WARNING)
         ftp = mavftp.MAVFTP(master, 1, 1)
+        # The one-reply operations (list, crc, mkdir, rename, rm) end on mavftp's idle detection:
+        # each waits out idle_detection_time after its reply. For them it is shortened to 1.5 s
+        # (above read_retry_time, 1 s, as mavftp requires); the transfers below keep the default.
+        ftp.ftp_settings.idle_detection_time = 1.5
         ret = ftp.cmd_list(["/"])
         assert ret.error_code == mavftp.FtpError.Success
         assert sorted(e.name for e in ftp.list_result) == ["fs", "state"]
         ret = ftp.cmd_list(["/fs/microsd/log/2026-12-15"])
         assert [(e.name, e.size_b) for e in ftp.list_result] == [("19_42_07.ulg", SIZE)]
 
-        # mavftp's own idle_detection_time (3.7 s) is kept: it also fails a download when it has
-        # *sent* nothing for that long, which is why the vehicle ends a burst every BURST_MAX_FRAMES
-        # frames (the client then asks for the next). A shortened 1.2 s (to save the ~20 s mavftp
-        # spends waiting out idle time after each operation) was outlasted by one 200-frame burst in
-        # a loaded clean-clone CI run (RemoteReplyTimeout); users run with the default.
+        # The transfers keep mavftp's own idle_detection_time (3.7 s): it also fails a download when
+        # it has *sent* nothing for that long, which is why the vehicle ends a burst every
+        # BURST_MAX_FRAMES frames (the client then asks for the next). A shortened 1.2 s was
+        # outlasted by one 200-frame burst in a loaded clean-clone CI run (RemoteReplyTimeout);
+        # users run with the default.
+        ftp.ftp_settings.idle_detection_time = 3.7
         local = tmp_path / "got.ulg"
         t0 = time.monotonic()
         ftp.cmd_get(["/fs/microsd/log/2026-12-15/19_42_07.ulg", str(local)])
@@ -170,6 +175,7 @@ def test_pymavlink_mavftp(roots: tuple[Path, Path, FtpConfig], tmp_path: Path) -
         ret = ftp.process_ftp_reply("CreateFile", timeout=30)
         assert ret.error_code == mavftp.FtpError.Success
         assert (state / "up.bin").read_bytes() == src.read_bytes()
+        ftp.ftp_settings.idle_detection_time = 1.5
         assert ftp.cmd_crc(["/state/up.bin"]).error_code == mavftp.FtpError.Success
         assert px4_crc32(src.read_bytes()) == px4_crc32((state / "up.bin").read_bytes())
         assert ftp.cmd_mkdir(["/state/sub"]).error_code == mavftp.FtpError.Success

@@ -20,6 +20,8 @@ import pytest
 from mavfc.kernels import KERNELS
 from tests.packaging.imports import REPO
 
+WHEEL_KERNELS = ("mavfc.frames", "mavfc.lib.madgwick")  # what the wheel test compiles (MAVFC_COMPILE)
+
 pytestmark = [pytest.mark.packaging, pytest.mark.slow, pytest.mark.e2e]
 
 _IGNORE = shutil.ignore_patterns(".git", "build", "dist", "*.egg-info", "_generated", "__pycache__", ".venv",
@@ -59,9 +61,10 @@ class Venv:
             raise AssertionError(f"{' '.join(args)} -> {p.returncode}\n{p.stdout}\n{p.stderr}")
         return p
 
-    def pip_install(self, *args: str, compile_kernels: bool = True) -> None:
+    def pip_install(self, *args: str, compile_kernels: str = "1") -> None:
+        """``compile_kernels``: MAVFC_COMPILE ("1" all, "0" none, or a list of kernels)."""
         self.run(str(self.bin / "python"), "-m", "pip", "install", "-q", "--disable-pip-version-check", *args,
-                 env={} if compile_kernels else {"MAVFC_COMPILE": "0"})
+                 env={"MAVFC_COMPILE": compile_kernels})
 
     def python(self, code: str, check: bool = True) -> subprocess.CompletedProcess[str]:
         return self.run(str(self.bin / "python"), "-c", code, check=check)
@@ -100,7 +103,10 @@ def _copy_tree(dst: Path) -> Path:
 
 def test_pip_install_dot_is_the_vehicle_only_and_its_import_writes_nothing(venv: Venv, tmp_path: Path) -> None:
     src = _copy_tree(tmp_path / "src")
-    venv.pip_install(str(src))
+    # Two kernels, not all 18: the wheel's packaging of compiled kernels (extensions, shared library,
+    # manifest) is the same for one as for all, and compiling all of them takes a minute here. CI's
+    # own developer install compiles every kernel, and test_kernels fails if one was left pure.
+    venv.pip_install(str(src), compile_kernels=",".join(WHEEL_KERNELS))
     site = venv.site_packages()
     generated = site / "mavfc" / "mavlink_dialect" / "_generated" / "mavfc_v20.py"
     assert generated.is_file(), "the wheel must carry the generated dialect"
@@ -120,10 +126,13 @@ def test_pip_install_dot_is_the_vehicle_only_and_its_import_writes_nothing(venv:
     assert "plugin" not in help_.stderr  # no half-installed simulator plugin complaining
     assert "SYS_AUTOSTART" in params.stdout and "MPC_XY_CRUISE" in params.stdout
     # the wheel carries the compiled kernels, and the installed mavfc uses them
-    k = venv.python("import mavfc.kernels as k, mavfc.lib.madgwick as m; print(k.summary()); print(m.__file__)")
-    summary, madgwick = k.stdout.splitlines()
-    assert summary == f"compiled kernels: {len(KERNELS)} of {len(KERNELS)}", summary
+    k = venv.python("import mavfc.kernels as k, mavfc.lib.madgwick as m, mavfc.lib.pid as p\n"
+                    "print(k.summary()); print(m.__file__); print(p.__file__)")
+    summary, madgwick, pid = k.stdout.splitlines()
+    n = len(WHEEL_KERNELS)
+    assert summary == f"compiled kernels: {n} of {len(KERNELS)} (pure: not compiled)", summary
     assert madgwick.startswith(str(site)) and not madgwick.endswith(".py"), madgwick
+    assert pid == str(site / "mavfc" / "lib" / "pid.py")  # not selected: its source
     for pkg in ("sim", "gcs_tools"):
         r = venv.python(f"import {pkg}", check=False)
         assert r.returncode != 0 and "ModuleNotFoundError" in r.stderr, pkg
@@ -142,7 +151,7 @@ def test_pip_install_dot_is_the_vehicle_only_and_its_import_writes_nothing(venv:
 def test_editable_dev_install_generates_into_the_checkout(venv: Venv, tmp_path: Path) -> None:
     src = _copy_tree(tmp_path / "src")
     # (the kernels are compiled by the wheel test and by the developer install of CI itself)
-    venv.pip_install("-e", str(src), "-e", str(src / "sim"), compile_kernels=False)
+    venv.pip_install("-e", str(src), "-e", str(src / "sim"), compile_kernels="0")
     generated = src / "mavfc" / "mavlink_dialect" / "_generated" / "mavfc_v20.py"
     assert generated.is_file(), "pip install -e must generate the dialect into the checkout"
     p = venv.python(_NO_COMPILE + "import mavfc.mavlink_dialect as d, sim\nprint(d.module_path())\n"

@@ -60,6 +60,13 @@ def test_one_stale_kernel_sends_its_whole_package_to_the_sources() -> None:
     assert kernels.group_states({"p.a": kernels.COMPILED}) == {"p.a": kernels.COMPILED}
 
 
+def test_mavfc_compile_selects_all_none_or_the_listed_kernels() -> None:
+    ks = ("p.a", "p.b", "p.c")
+    assert kernels.selected(ks, None) == kernels.selected(ks, "1") == kernels.selected(ks, " ") == list(ks)
+    assert kernels.selected(ks, "0") == []
+    assert kernels.selected(ks, "p.c, p.a,q.other") == ["p.a", "p.c"]  # the package's order; others ignored
+
+
 def test_every_kernel_is_guarded_and_in_the_build_list() -> None:
     assert set(kernels.status()) == set(ALL)
     for name, pkg in ALL.items():
