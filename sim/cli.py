@@ -278,12 +278,22 @@ def cmd_bench(args: argparse.Namespace) -> int:
                   f"{il['median_us']:.1f} us, p99 {il['p99_us']:.1f} us")
     if "logger" in res:
         lg = res["logger"]
-        for key, label in (("default", "SIL default"), ("default_no_groundtruth", "vehicle default"),
-                           ("high_rate", "high rate")):
+        for key, label in (("default", "default profile + truth, real time"),
+                           ("default_no_groundtruth", "default profile, vehicle"),
+                           ("high_rate", "high rate, real time"),
+                           ("default_lockstep", "default profile + truth, lockstep SIL: control thread packs")):
             r = lg[key]
-            print(f"logger ({label}): {r['per_tick_median_us']:.2f} us per tick = "
-                  f"{100 * r['fraction_of_inner_loop_median']:.1f} % of the inner loop (target < 10 %), "
+            target = " (target < 10 %)" if key == "default" else ""
+            print(f"logger ({label}): {r['per_tick_median_us']:.2f} us per tick on the control thread = "
+                  f"{100 * r['fraction_of_inner_loop_median']:.1f} % of the inner loop{target}, "
+                  f"+ {r['writer_pack_per_tick_us']:.2f} us on the writer thread, "
                   f"{r['bytes_per_s'] / 1024:.0f} KiB/s, {r['dropouts']} dropouts")
+        print(f"logger target (< 10 % of the inner loop on the control thread): "
+              f"{'met' if lg['target_met'] else 'MISSED'}")
+        for key, label in (("whole_default", "lockstep, as mavfc sil"), ("whole_realtime", "real-time logger")):
+            w = lg[key]
+            print(f"logger, whole hover ({label}): {w['overhead_per_tick_us']:.1f} us per tick of wall time (best "
+                  f"of {w['repeats']}: {w['wall_with_s']:.3f} s with, {w['wall_without_s']:.3f} s without)")
     for h in res.get("hil", []):
         target = " (target >= 10x)" if h["rate_hz"] == 250 else ""
         print(f"HIL pair on loopback (mavfc-sim + mavfc run --hil, lockstep), {h['rate_hz']} Hz: "

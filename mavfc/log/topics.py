@@ -12,14 +12,18 @@ flat tuple of field values: this is the only per-sample work the logger does bes
 
 from __future__ import annotations
 
+import ast
 import math
+import operator
+import typing
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from mavfc.frames import euler_from_q
+from mavfc.frames import q_from_euler
+from mavfc.hal.base import TruthState
 from mavfc.log.ulog import Field, Format
-from mavfc.msgs import NavState
+from mavfc.msgs import TOPICS, NavState
 
 PROFILE_DEFAULT = 1  # the PX4-named flight topics
 PROFILE_HIGH_RATE = 2  # fast topics at the inner-loop rate (for FFTs and step responses)
@@ -69,14 +73,24 @@ class LoggedTopic:
     expr: str = ""
     # Or a hand-written emitter: (packer, latest) -> record -> D message.
     make_emitter: Callable[[Callable[..., bytes], Latest], Callable[[Any], bytes]] | None = None
+    # Another bus topic the emitter reads: it then receives (record, that topic's latest value),
+    # taken by the logger when the record is queued.
+    with_topic: str = ""
 
     def format(self) -> Format:
         return Format(self.ulog_name, fields(self.spec))
 
+    @property
+    def record_type(self) -> type:
+        """What the logger hands the emitter: the bus topic's record (the bus refuses any other
+        type), or the simulator's :class:`TruthState`."""
+        return TruthState if self.bus_topic == TRUTH else TOPICS[self.bus_topic]
+
     def emitter(self, fmt: Format, msg_id: int, latest: Latest, namespace: dict[str, Any]) -> Callable[[Any], bytes]:
         """record -> complete ``D`` message."""
         if self.expr:
-            return fmt.compile(msg_id, self.expr, namespace)
+            prologue, expr = indexed(self.expr, self.record_type, namespace)
+            return fmt.compile(msg_id, expr, namespace, prologue)
         if self.make_emitter is not None:
             return self.make_emitter(fmt.packer(msg_id), latest)
         assert self.make_encoder is not None
@@ -84,36 +98,101 @@ class LoggedTopic:
         return lambda m: pack(*enc(m))
 
 
+def _fixed_len(hint: Any) -> int | None:
+    """N for ``tuple[float, ...N times]``; None for anything else (``tuple[float, ...]``, scalars)."""
+    args = typing.get_args(hint)
+    if typing.get_origin(hint) is tuple and args and Ellipsis not in args:
+        return len(args)
+    return None
+
+
+def indexed(expr: str, record: type, namespace: dict[str, Any] | None = None) -> tuple[list[str], str]:
+    """The table's expression over ``m`` rewritten for speed, with the statements it needs first.
+
+    Records are NamedTuples, so ``m.field`` becomes ``m[i]`` (a subscript instead of a descriptor
+    call), and a fixed-length vector spread with ``*m.vec`` is unpacked once into locals that the
+    pack call lists one by one (a star in a call makes Python build the argument tuple the slow way).
+    A constant tuple of ``namespace`` spread with a star (``*ZEROS12``) is unpacked the same way.
+    The bytes are the same (``tests/log/test_topics.py`` compares every entry with the plain
+    expression); the logger's cost per sample drops by about a third."""
+    names: tuple[str, ...] = record._fields  # type: ignore[attr-defined]
+    hints = typing.get_type_hints(record)
+    index = {n: i for i, n in enumerate(names)}
+
+    def is_field(node: ast.AST) -> str | None:
+        if (isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "m"
+                and node.attr in index):
+            return node.attr
+        return None
+
+    class _Subscripts(ast.NodeTransformer):
+        def visit_Attribute(self, node: ast.Attribute) -> ast.AST:
+            self.generic_visit(node)
+            f = is_field(node)
+            if f is None:
+                return node
+            return ast.Subscript(ast.Name("m", ast.Load()), ast.Constant(index[f]), ast.Load())
+
+    tree = ast.parse(f"({expr},)", mode="eval")
+    assert isinstance(tree.body, ast.Tuple)
+    prologue: dict[str, str] = {}
+    out: list[str] = []
+    for e in tree.body.elts:
+        f = is_field(e.value) if isinstance(e, ast.Starred) else None
+        n = _fixed_len(hints[f]) if f is not None else None
+        if f is not None and n is not None:
+            locals_ = [f"_{f}_{k}" for k in range(n)]
+            prologue[f] = f"{', '.join(locals_)}, = m[{index[f]}]"
+            out += locals_
+            continue
+        if (isinstance(e, ast.Starred) and isinstance(e.value, ast.Name)
+                and isinstance((namespace or {}).get(e.value.id), tuple)):
+            c = e.value.id
+            locals_ = [f"_{c}_{k}" for k in range(len((namespace or {})[c]))]
+            prologue[c] = f"{', '.join(locals_)}, = {c}"
+            out += locals_
+            continue
+        out.append(ast.unparse(_Subscripts().visit(e)))
+    return list(prologue.values()), ", ".join(out)
+
+
 def expr_namespace(loop_rate_hz: float) -> dict[str, Any]:
     """Constants the table's expressions use."""
-    return {"IMU_DT_US": int(round(1e6 / loop_rate_hz)), "PWM_DISARMED": (900.0,) * 4, "ZEROS12": (0.0,) * 12,
-            "NAN8": _NAN8, "PX4_NAV_STATE": PX4_NAV_STATE, "euler_from_q": euler_from_q}
+    return {"IMU_DT_US": int(round(1e6 / loop_rate_hz)), "ZEROS12": (0.0,) * 12,
+            "NAN8": _NAN8, "PX4_NAV_STATE": PX4_NAV_STATE, "yaw_from_q": _yaw_from_q}
+
+
+def _yaw_from_q(w: float, x: float, y: float, z: float) -> float:
+    """``frames.euler_from_q(q)[2]``, the same arithmetic without the roll and pitch."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def _const(enc: Encoder) -> Callable[[Latest], Encoder]:
     return lambda _latest: enc
 
 
-def _att_sp(pack: Callable[..., bytes], latest: Latest) -> Callable[[Any], bytes]:
-    """q_d from roll/pitch and the yaw setpoint (``frames.q_from_euler``, inlined: this is the
-    costliest sample of the fast path); with yaw-rate-only control (yaw NaN) the current heading
-    stands in, so roll_d / pitch_d stay plottable."""
-    cos, sin, atan2 = math.cos, math.sin, math.atan2
+def _att_sp(pack: Callable[..., bytes], _latest: Latest) -> Callable[[Any], bytes]:
+    """(setpoint, vehicle_attitude) -> D message: q_d from roll/pitch and the yaw setpoint; with
+    yaw-rate-only control (yaw NaN) the current heading stands in, so roll_d / pitch_d stay
+    plottable. The attitude is the one published with the setpoint (``with_topic``), not the
+    one current when the writer thread packs. The quaternion comes from the compiled frames kernel
+    (``q_from_euler``, several times cheaper than the same arithmetic inlined here)."""
+    atan2 = math.atan2
+    fields_of = operator.attrgetter("timestamp_us", "roll_rad", "pitch_rad", "yaw_rad", "yaw_rate_rad_s",
+                                    "thrust_norm")
 
-    def emit(m: Any) -> bytes:
-        yaw = m.yaw_rad
-        if yaw != yaw:  # NaN
-            att = latest("vehicle_attitude")
+    def emit(pair: Any) -> bytes:
+        m, att = pair
+        t, r, p, yaw, rate, thrust = fields_of(m)
+        y = yaw
+        if y != y:  # NaN
             if att is None:
-                yaw = 0.0
-            else:
-                w, x, y, z = att.q_wxyz
-                yaw = atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        r, p = m.roll_rad, m.pitch_rad
-        cr, sr, cp, sp, cy, sy = cos(r * 0.5), sin(r * 0.5), cos(p * 0.5), sin(p * 0.5), cos(yaw * 0.5), sin(yaw * 0.5)
-        return pack(m.timestamp_us, r, p, m.yaw_rad, m.yaw_rate_rad_s, cr * cp * cy + sr * sp * sy,
-                    sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
-                    0.0, 0.0, -m.thrust_norm)
+                y = 0.0
+            else:  # euler_from_q's yaw, without its roll and pitch
+                w, x, qy, z = att.q_wxyz
+                y = atan2(2.0 * (w * z + x * qy), 1.0 - 2.0 * (qy * qy + z * z))
+        w, x, qy, z = q_from_euler(r, p, y)
+        return pack(t, r, p, yaw, rate, w, x, qy, z, 0.0, 0.0, -thrust)
     return emit
 
 
@@ -121,7 +200,7 @@ _LPOS_EXPR = ("m.timestamp_us, m.timestamp_sample_us, m.xy_valid, m.z_valid, m.x
               "*m.position_ned_m, *m.velocity_ned_m_s, *m.acceleration_ned_m_s2, m.heading_rad, "
               "m.ref_lat_deg, m.ref_lon_deg, m.ref_alt_amsl_m")
 _GT_LPOS_EXPR = ("m.timestamp_sample_us, m.timestamp_sample_us, True, True, True, True, *m.position_ned_m, "
-                 "*m.velocity_ned_m_s, *m.acceleration_ned_m_s2, euler_from_q(m.q_wxyz)[2], "
+                 "*m.velocity_ned_m_s, *m.acceleration_ned_m_s2, yaw_from_q(*m.q_wxyz), "
                  "m.ref_lat_deg, m.ref_lon_deg, m.ref_alt_amsl_m")
 
 
@@ -159,12 +238,12 @@ TABLE: tuple[LoggedTopic, ...] = (
                 None, fast=True, expr="m.timestamp_us, *m.rates_frd_rad_s, 0.0, 0.0, -m.thrust_norm"),
     LoggedTopic("vehicle_attitude_setpoint", "vehicle_attitude_setpoint",
                 "uint64_t timestamp;float roll_body;float pitch_body;float yaw_body;float yaw_sp_move_rate;"
-                "float[4] q_d;float[3] thrust_body", None, fast=True, make_emitter=_att_sp),
+                "float[4] q_d;float[3] thrust_body", None, fast=True, make_emitter=_att_sp,
+                with_topic="vehicle_attitude"),
     LoggedTopic("actuator_motors", "actuator_outputs", "uint64_t timestamp;uint32_t noutputs;float[16] output",
                 None, fast=True,
-                expr="m.timestamp_us, 4, *((1000.0 + 1000.0 * m.control[0], 1000.0 + 1000.0 * m.control[1], "
-                     "1000.0 + 1000.0 * m.control[2], 1000.0 + 1000.0 * m.control[3]) if m.armed "
-                     "else PWM_DISARMED), *ZEROS12"),
+                expr="m.timestamp_us, 4, " + ", ".join(f"1000.0 + 1000.0 * m.control[{i}] if m.armed else 900.0"
+                                                        for i in range(4)) + ", *ZEROS12"),
     LoggedTopic("actuator_motors", "actuator_motors",
                 "uint64_t timestamp;uint64_t timestamp_sample;float[12] control",
                 None, profile=PROFILE_DEBUG, fast=True,

@@ -111,14 +111,18 @@ class Format:
         (the logger's per-sample call)."""
         return partial(self._st.pack, self._size, 68, msg_id)
 
-    def compile(self, msg_id: int, expr: str, namespace: dict[str, Any] | None = None) -> Callable[[Any], bytes]:
+    def compile(self, msg_id: int, expr: str, namespace: dict[str, Any] | None = None,
+                prologue: Sequence[str] = ()) -> Callable[[Any], bytes]:
         """A packer for one record ``m`` from a Python expression listing the field values, e.g.
         ``"m.timestamp_us, *m.q_wxyz"``: one call and no intermediate tuple per sample (the
-        logger's fast path). ``expr`` comes from the topic table in code, never from outside."""
+        logger's fast path). ``prologue`` are statements run first (names the expression reuses).
+        ``expr`` comes from the topic table in code, never from outside."""
         ns: dict[str, Any] = dict(namespace or {})
         ns["_pack"] = self._st.pack
-        fn: Callable[[Any], bytes] = eval(  # noqa: S307 - a constant expression from mavfc.log.topics
-            f"lambda m, _pack=_pack: _pack({self._size}, 68, {int(msg_id)}, {expr})", ns)
+        body = "".join(f"    {line}\n" for line in prologue)
+        src = f"def _emit(m, _pack=_pack):\n{body}    return _pack({self._size}, 68, {int(msg_id)}, {expr})\n"
+        exec(compile(src, f"<ulog {self.name}>", "exec"), ns)  # noqa: S102 - generated from mavfc.log.topics
+        fn: Callable[[Any], bytes] = ns["_emit"]
         return fn
 
     @property

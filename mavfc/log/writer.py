@@ -29,6 +29,7 @@ from collections import deque
 from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 from mavfc.log import store, ulog
 
@@ -75,7 +76,7 @@ class LogWriter:
         self.flush_interval_s = flush_interval_s
         self.fsync_interval_s = fsync_interval_s
         self.sync_interval_s = sync_interval_s
-        self._q: deque[bytes | _Open | _Close] = deque()
+        self._q: deque[bytes | tuple[int, list[Any]] | _Open | _Close] = deque()
         self._enq = 0  # bytes enqueued (control thread only)
         self._deq = 0  # bytes written (writer thread only)
         self._wake = threading.Event()
@@ -87,6 +88,7 @@ class LogWriter:
         self.dropouts = 0
         self.written_bytes = 0
         self.write_errors = 0
+        self.pack_errors = 0
         self.path: Path | None = None  # the file being written (set by the writer thread)
         self.closed_paths: list[Path] = []
         self._fd: int | None = None
@@ -135,6 +137,25 @@ class LogWriter:
         self._enq += n
         if queued > self._kick_bytes and not self._kicked:
             self._kicked = True  # the buffer fills faster than the flush interval: wake the writer now
+            self._wake.set()
+        return True
+
+    def write_deferred(self, items: list[Any], n: int) -> bool:
+        """The logger's fast path: queue one run's messages, packed later on the writer thread.
+        Each item is a finished message (``bytes``) or ``(emit, record)``, where ``emit(record)``
+        is the message and ``n`` the total size of them all (the emitters' sizes are fixed, so the
+        buffer's bound holds without packing here). The records are immutable bus records, so the
+        writer thread packing them later reads what was published, not a later value. All or, when
+        full, none."""
+        queued = self._enq - self._deq
+        if queued + n > self.capacity_bytes and not self._wait_for_space(n):
+            return self._drop(n)
+        if self._drop_start_us is not None:
+            self._end_dropout()
+        self._q.append((n, items))
+        self._enq += n
+        if queued > self._kick_bytes and not self._kicked:
+            self._kicked = True
             self._wake.set()
         return True
 
@@ -226,11 +247,32 @@ class LogWriter:
         chunk: list[bytes] = []
         size = 0
         q = self._q
+        packed = 0
         while q:
             item = q.popleft()
             if type(item) is bytes:
                 chunk.append(item)
                 size += len(item)
+                if size >= 65536:
+                    self._flush_chunk(chunk, size)
+                    chunk, size = [], 0
+                continue
+            if type(item) is tuple:  # a deferred run: pack it here, off the control thread
+                n, items = item
+                got = self._pack(items, chunk)
+                self._deq += n - got  # counted as n when queued; what packs is counted with its chunk
+                size += got
+                packed += len(items)
+                if packed >= 64:
+                    packed = 0
+                    if self._enq - self._deq < self._kick_bytes:
+                        # Hand the GIL back every 64 messages (tens of microseconds): a control thread
+                        # that wakes for its tick waits no longer than that, not for the whole backlog
+                        # (CPython lets a thread that does not yield keep the GIL for 5 ms). Behind by
+                        # more than a quarter of the buffer (a simulation running faster than real
+                        # time keeps the GIL busy), catch up instead: yielding then would starve the
+                        # writer into dropouts.
+                        time.sleep(0)
                 if size >= 65536:
                     self._flush_chunk(chunk, size)
                     chunk, size = [], 0
@@ -243,6 +285,24 @@ class LogWriter:
             else:
                 self._close_file()
         self._flush_chunk(chunk, size)
+
+    def _pack(self, items: list[Any], chunk: list[bytes]) -> int:
+        """Pack a deferred run into ``chunk``; returns the bytes added. An emitter that raises
+        (a record the table cannot encode) loses its message, counted in ``pack_errors``, and
+        never the writer thread."""
+        size = 0
+        for it in items:
+            if type(it) is bytes:
+                data = it
+            else:
+                try:
+                    data = it[0](it[1])
+                except Exception:  # noqa: BLE001 - the writer thread must outlive a bad record
+                    self.pack_errors += 1
+                    continue
+            chunk.append(data)
+            size += len(data)
+        return size
 
     def _flush_chunk(self, chunk: list[bytes], size: int) -> None:
         if not chunk:

@@ -13,10 +13,17 @@ file names) is a :class:`LoggerConfig` bound to a subclass, as the MAVLink modul
 ``LoggerModule.configure(log_dir=args.log_dir)``, and ``mavfc sil`` also passes
 ``groundtruth=sim.truth``.
 
-The fast path (``run``) never touches the disk: for each logged topic with a new sample it packs
-one ULog ``D`` message and appends it to :class:`~mavfc.log.writer.LogWriter`'s bounded buffer;
-a writer thread does the file I/O (see the writer for why a thread). Opening a log (directory,
-file, header, parameter dump) also happens on that thread.
+The fast path (``run``) never touches the disk, and on a vehicle it does not pack either: for
+each logged topic with a new sample it queues the record with the emitter that turns it into one
+ULog ``D`` message, in :class:`~mavfc.log.writer.LogWriter`'s bounded buffer (each emitter's
+message size is fixed, so the bound holds). A writer thread packs and writes (see the writer for
+why a thread): bus records are immutable, so packing later reads exactly what was published. The
+control loop sleeps most of each period, and the packing happens then, as PX4's logger, a
+low-priority task, copies and writes outside the control path. In a lockstep simulation or a
+replay (``lossless``) time is virtual and the control thread never sleeps, so handing the work to
+another thread under the same GIL only adds switches: there the control thread packs, in one pass
+(``LoggerConfig.defer_packing`` overrides; ``mavfc bench --only logger`` measures both). Opening a
+log (directory, file, header, parameter dump) also happens on the writer thread.
 
 The wall clock is read only to name the file (and the log's ``time_ref_utc`` / UTC start info),
 never for anything the controllers see; every timestamp in the log is the injected clock.
@@ -45,6 +52,17 @@ def _none() -> None:
     return None
 
 
+def _paired(update: Callable[[], Any], other: Callable[[], Any]) -> Callable[[], Any]:
+    """The update of an entry whose emitter also reads another topic (``LoggedTopic.with_topic``):
+    (record, that topic's latest value), both taken now, on the control thread; the writer
+    thread packs the pair later."""
+
+    def upd() -> Any:
+        m = update()
+        return None if m is None else (m, other())
+    return upd
+
+
 def _utc_now() -> datetime:
     return datetime.now(timezone.utc)
 
@@ -63,6 +81,10 @@ class LoggerConfig:
     # Wait for the disk instead of dropping when the buffer is full: for a lockstep simulation and
     # for replay, whose time is virtual (a real vehicle must never wait, so False by default).
     lossless: bool = False
+    # Who packs the D messages: the writer thread (True: the control tick only queues records, what
+    # a real-time vehicle wants) or the control thread (False: one pass, no thread hand-offs, the
+    # cheapest in wall time when time is virtual). None = the writer thread unless ``lossless``.
+    defer_packing: bool | None = None
 
     def store(self) -> LogStore:
         """The same directory as the MAVLink log-download protocol sees it:
@@ -84,9 +106,9 @@ PARAMS: tuple[Param, ...] = (
 )
 
 
-# One logged topic on the fast path: (subscription.update, record -> D message); plain tuples, so
-# the loop in run() does no attribute lookups.
-_Entry = tuple[Callable[[], Any], Callable[[Any], bytes]]
+# One logged topic on the fast path: (subscription.update, record -> D message, the message's
+# size); plain tuples, so the loop in run() does no attribute lookups.
+_Entry = tuple[Callable[[], Any], Callable[[Any], bytes], int]
 
 
 class LoggerModule(Module):
@@ -113,6 +135,8 @@ class LoggerModule(Module):
         self._text_sub.drain()  # texts before the module existed are not this flight's
         self.writer = LogWriter(int(self.p("SDLOG_BUF_KB")) * 1024)
         self.writer.lossless = self.config.lossless
+        defer = self.config.defer_packing
+        self._defer = (not self.config.lossless) if defer is None else defer
         self._fast: list[_Entry] = []
         self._slow: list[_Entry] = []
         self._truth_fast: list[_Entry] = []
@@ -168,13 +192,18 @@ class LoggerModule(Module):
         for msg_id, t in enumerate(selected):
             fmt = formats.setdefault(t.ulog_name, t.format())
             emit = t.emitter(fmt, msg_id, latest, ns)
+            size = fmt.message_size
             if t.bus_topic == topics.TRUTH:
-                (self._truth_fast if t.fast else self._truth_slow).append((_none, emit))
+                (self._truth_fast if t.fast else self._truth_slow).append((_none, emit, size))
             else:
                 # A fresh subscription: the first run writes each topic's current value, so topics
                 # published rarely (home position, control mode) are in the log too (as PX4 does).
                 sub = self.bus.subscription(t.bus_topic)
-                (self._fast if t.fast else self._slow).append((sub.update, emit))
+                if t.with_topic:  # the emitter also reads another topic's value, taken now
+                    upd = _paired(sub.update, self.bus.subscription(t.with_topic).latest)
+                else:
+                    upd = sub.update
+                (self._fast if t.fast else self._slow).append((upd, emit, size))
             adds.append(ulog.add_logged(msg_id, t.ulog_name))
         self._param_snapshot = {n: self.params.get(n) for n in self.params.names()}
         snapshot = dict(self._param_snapshot)
@@ -223,36 +252,46 @@ class LoggerModule(Module):
             return
         w = self.writer
         w.now_us = self.clock.now_us()
-        out: list[bytes] = []
+        out: list[Any] = []
         app = out.append
-        for upd, emit in self._fast:
+        n = 0
+        defer = self._defer
+        for upd, emit, size in self._fast:
             m = upd()
             if m is not None:
-                app(emit(m))
+                app((emit, m) if defer else emit(m))
+                n += size
         self._n += 1
         slow = self._n % self._slow_every == 0
         if slow:
-            for upd, emit in self._slow:
+            for upd, emit, size in self._slow:
                 m = upd()
                 if m is not None:
-                    app(emit(m))
+                    app((emit, m) if defer else emit(m))
+                    n += size
         if self._truth_fast or self._truth_slow:
             truth = self.config.groundtruth
             s = truth() if truth is not None else None
             if s is not None:
-                for _, emit in self._truth_fast:
-                    app(emit(s))
+                for _, emit, size in self._truth_fast:
+                    app((emit, s) if defer else emit(s))
+                    n += size
                 if slow:
-                    for _, emit in self._truth_slow:
-                        app(emit(s))
+                    for _, emit, size in self._truth_slow:
+                        app((emit, s) if defer else emit(s))
+                        n += size
         if self._text_sub.updated():
             for t in self._text_sub.drain():
-                app(ulog.logging(t.severity, t.timestamp_us, t.text))
+                b = ulog.logging(t.severity, t.timestamp_us, t.text)
+                app(b)
+                n += len(b)
         if self._param_sub.updated():
             self._param_sub.update()
+            before = len(out)
             self._param_changes(app)
+            n += sum(len(b) for b in out[before:])
         if out:
-            w.write_many(out)
+            w.write_deferred(out, n)
 
     def _state(self, st: Any) -> None:
         mode = self._mode

@@ -11,3 +11,4 @@ def test_fast_path_bench_reports() -> None:
     assert r["ticks"] == 250 and r["logger_run"]["runs"] == 50  # SDLOG_FAST_HZ 50 of 250 Hz
     assert r["per_tick_us"] > 0 and 0 < r["fraction_of_period"] < 1
     assert r["bytes_per_s"] > 10_000 and r["dropouts"] == 0
+    assert r["writer_pack_per_tick_us"] > 0  # the records were packed, on the writer thread

@@ -97,18 +97,19 @@ def test_every_table_format_is_valid_and_parses() -> None:
 
 
 def test_attitude_setpoint_q_d_matches_frames() -> None:
-    """The inlined q_d of vehicle_attitude_setpoint equals frames.q_from_euler; NaN yaw takes the
-    current heading."""
+    """q_d of vehicle_attitude_setpoint equals frames.q_from_euler; NaN yaw takes the heading of
+    the attitude queued with it (the logger pairs each setpoint with vehicle_attitude)."""
     from mavfc.frames import q_from_euler
     from mavfc.msgs import VehicleAttitude, VehicleAttitudeSetpoint
 
     t = next(x for x in TABLE if x.ulog_name == "vehicle_attitude_setpoint")
     fmt = t.format()
     att = VehicleAttitude(0, 0, q_from_euler(0.0, 0.0, 1.2))
-    emit = t.emitter(fmt, 0, lambda name: att, {})
+    assert t.with_topic == "vehicle_attitude"
+    emit = t.emitter(fmt, 0, lambda name: None, {})
     parts = [ulog.header(0), ulog.flag_bits(), fmt.format_message(), ulog.add_logged(0, fmt.name),
-             emit(VehicleAttitudeSetpoint(10, 10, 0.1, -0.2, 0.5, 0.0, 0.6)),
-             emit(VehicleAttitudeSetpoint(20, 20, 0.1, -0.2, math.nan, 0.3, 0.6))]
+             emit((VehicleAttitudeSetpoint(10, 10, 0.1, -0.2, 0.5, 0.0, 0.6), att)),
+             emit((VehicleAttitudeSetpoint(20, 20, 0.1, -0.2, math.nan, 0.3, 0.6), att))]
     d = ULog(io.BytesIO(b"".join(parts))).get_dataset(fmt.name).data
     for i, yaw in enumerate((0.5, 1.2)):
         q = q_from_euler(0.1, -0.2, yaw)
