@@ -82,10 +82,13 @@ class RateControl:
 
     ID: ClassVar[int] = 0
     NAME: ClassVar[str] = "pid"
+    # Yaw P 1.2 (was 0.6): the yaw rate lagged a decelerating yaw setpoint, so a 180 deg turn
+    # overshot by 8 deg in Hold and 7 deg in offboard; at 1.2 it is 4.5 deg and 0.5 deg, and the
+    # 20-seed accuracy sweeps moved by at most 0.009 deg/s (README, "Flying like PX4").
     PARAMS: ClassVar[tuple[Param, ...]] = axis_params("MC_", {
         "ROLLRATE": {"P": 0.30, "I": 0.40, "D": 0.004},
         "PITCHRATE": {"P": 0.30, "I": 0.40, "D": 0.004},
-        "YAWRATE": {"P": 0.60, "I": 0.30, "D": 0.0},
+        "YAWRATE": {"P": 1.20, "I": 0.30, "D": 0.0},
     }, unit="norm/(rad/s)", what="Body-rate PID", max_=50.0) + (
         Param("MC_RR_INT_LIM", 0.30, 0.0, 1.0, unit="norm", description="Roll/pitch rate integrator limit"),
         Param("MC_YR_INT_LIM", 0.30, 0.0, 1.0, unit="norm", description="Yaw rate integrator limit"),

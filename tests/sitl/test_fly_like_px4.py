@@ -18,6 +18,7 @@ from collections.abc import Iterator
 import pytest
 from mavlink_sil import MASK_POS_YAW, MASK_VEL_YAW, MASK_VEL_YAW_RATE, LinkedSil, upload_mission, yaw_err
 
+from mavfc import frames
 from mavfc.mavlink_dialect import mavlink as M
 
 pytestmark = pytest.mark.slow
@@ -28,6 +29,15 @@ def v() -> Iterator[LinkedSil]:
     vehicle = LinkedSil()
     yield vehicle
     vehicle.close()
+
+
+def _overshoot(rows: list[dict[str, float]], goal: float) -> tuple[int, float]:
+    """(first row within 5 deg of ``goal``, how far the heading then went past it): the signed
+    error keeps the side it approached from until it crosses the goal."""
+    signed = [frames.wrap_pi(x["yaw"] - goal) for x in rows]
+    k = next(i for i, e in enumerate(signed) if abs(e) < math.radians(5.0))
+    side = 1.0 if signed[k] > 0.0 else -1.0
+    return k, max(0.0, max(-side * e for e in signed[k:]))
 
 
 def _since(v: LinkedSil, i0: int) -> list[dict[str, float]]:
@@ -152,13 +162,14 @@ def test_yaw_step_180_in_offboard_holds_position(v: LinkedSil) -> None:
     dev = max(math.hypot(x["n"] - n, x["e"] - e) for x in rows)
     dz = max(abs(x["d"] - d) for x in rows)
     errs = [yaw_err(x["yaw"], goal) for x in rows]
-    k = next(i for i, err in enumerate(errs) if err < math.radians(5.0))
-    over = max(errs[k:])
+    k, over = _overshoot(rows, goal)
     print(f"offboard 180 deg yaw step: horizontal deviation {dev:.3f} m, vertical {dz:.3f} m, "
           f"{rows[k]['t'] - rows[0]['t']:.2f} s to 5 deg, overshoot {math.degrees(over):.1f} deg, "
           f"final yaw error {math.degrees(errs[-1]):.2f} deg")
     assert dev < 0.25 and dz < 0.1  # the stated bound (README): 0.25 m horizontally, 0.1 m vertically
-    assert over < math.radians(12.0)  # MC_YAW_ACC_MAX: without the brake it was 88 deg
+    # MC_YAW_ACC_MAX brakes the turn (without it: 88 deg); MC_YAWRATE_P 1.2 tracks the braking
+    # (at 0.6 the heading ran on by 7 deg)
+    assert over < math.radians(3.0)
     assert all(yaw_err(x["yaw"], goal) < math.radians(3.0) for x in rows[-v.sil.cfg.rate_hz:])
 
 
@@ -175,9 +186,11 @@ def test_yaw_step_180_in_hold_is_rate_limited_and_holds_position(v: LinkedSil) -
     dev = max(math.hypot(x["n"] - n, x["e"] - e) for x in rows)
     t5 = next(x["t"] for x in rows if yaw_err(x["yaw"], goal) < math.radians(5.0)) - rows[0]["t"]
     peak = max(abs(x["r"]) for x in rows)
+    _, over = _overshoot(rows, goal)
     print(f"Hold 180 deg yaw step: {t5:.2f} s to within 5 deg, peak yaw rate {math.degrees(peak):.1f} deg/s, "
-          f"horizontal deviation {dev:.3f} m")
+          f"overshoot {math.degrees(over):.1f} deg, horizontal deviation {dev:.3f} m")
     assert dev < 0.25
+    assert over < math.radians(6.0)  # MC_YAWRATE_P 0.6 ran on by 8 deg
     assert t5 > math.pi / math.radians(45.0)  # MPC_YAWRAUTO_MAX: at least 4 s for half a turn
     assert t5 < 6.0
     assert all(yaw_err(x["yaw"], goal) < math.radians(3.0) for x in rows[-v.sil.cfg.rate_hz:])
