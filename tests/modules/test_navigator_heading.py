@@ -7,6 +7,7 @@ tracking (the SIL flight in tests/sitl/test_fly_like_px4.py checks that)."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import pytest
 
@@ -205,18 +206,25 @@ def _goto(v: IdealVehicle, ned: tuple[float, float, float], seconds: float) -> N
     v.fly(seconds)
 
 
+def _return_from_west(home_yaw: float, west_m: float, goto_s: float, rtl_s: float) -> list[Any]:
+    """Home at the origin recorded with ``home_yaw``; a Goto ``west_m`` west (facing west), then
+    Return for ``rtl_s``: the log of the Return."""
+    v = IdealVehicle()
+    v.bus.publication("home_position").publish(
+        HomePosition(0, 0, 47.0, 8.0, 400.0, (0.0, 0.0, 0.0), True, home_yaw))
+    v.mode(NavState.AUTO_LOITER)
+    v.fly(0.1)
+    _goto(v, (0.0, -west_m, -5.0), goto_s)
+    v.mode(NavState.AUTO_RTL)
+    n0 = len(v.log)
+    v.fly(rtl_s)
+    return v.log[n0:]
+
+
 def test_rtl_lands_facing_the_heading_home_was_recorded_with() -> None:
     """PX4 rtl_direct: over the destination (descend, loiter, land) the yaw is home's
     (home_position.yaw, the heading at arming); the return leg still faces as MPC_YAW_MODE says."""
-    v = IdealVehicle()
-    v.bus.publication("home_position").publish(HomePosition(0, 0, 47.0, 8.0, 400.0, (0.0, 0.0, 0.0), True, 0.5))
-    v.mode(NavState.AUTO_LOITER)
-    v.fly(0.1)
-    _goto(v, (0.0, -30.0, -5.0), 15.0)  # 30 m west, facing west
-    v.mode(NavState.AUTO_RTL)
-    n0 = len(v.log)
-    v.fly(40.0)
-    rtl = v.log[n0:]
+    rtl = _return_from_west(0.5, 30.0, 15.0, 40.0)
     mid = [sp for _, p, sp in rtl if -8.0 < p[1] < -3.0]
     assert mid and all(abs(_deg(sp.yaw_rad) - 90.0) < 1.0 for sp in mid)  # the return leg: east, to home
     over = [(t, p, sp) for t, p, sp in rtl if abs(p[1]) < 0.01]
@@ -228,14 +236,7 @@ def test_rtl_lands_facing_the_heading_home_was_recorded_with() -> None:
 
 def test_rtl_started_near_home_faces_home_heading_at_once() -> None:
     """Within RTL_MIN_DIST (10 m) of home PX4 flies the short leg with home's yaw already."""
-    v = IdealVehicle()
-    v.bus.publication("home_position").publish(HomePosition(0, 0, 47.0, 8.0, 400.0, (0.0, 0.0, 0.0), True, -1.0))
-    v.mode(NavState.AUTO_LOITER)
-    v.fly(0.1)
-    _goto(v, (0.0, -6.0, -5.0), 10.0)  # 6 m west, facing west
-    v.mode(NavState.AUTO_RTL)
-    n0 = len(v.log)
-    v.fly(20.0)
-    leg = [sp for _, p, sp in v.log[n0:] if -4.0 < p[1] < -1.0]
+    rtl = _return_from_west(-1.0, 6.0, 10.0, 20.0)
+    leg = [sp for _, p, sp in rtl if -4.0 < p[1] < -1.0]
     assert leg and all(abs(_deg(sp.yaw_rad) - 90.0) > 30.0 for sp in leg)  # never turned east
-    assert _deg(v.log[-1][2].yaw_rad) == pytest.approx(math.degrees(-1.0), abs=0.1)
+    assert _deg(rtl[-1][2].yaw_rad) == pytest.approx(math.degrees(-1.0), abs=0.1)
