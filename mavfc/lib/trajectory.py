@@ -57,6 +57,7 @@ import math
 from collections.abc import Sequence
 
 from mavfc.frames import Vec3
+from mavfc.lib.jerk_profile import JerkProfile, plan
 
 __all__ = ["LineTrajectory", "Waypoint"]
 
@@ -75,7 +76,8 @@ class LineTrajectory:
     carrot may run ahead of the vehicle along the leg.
     """
 
-    __slots__ = ("_spacing", "_radius", "_lookahead", "_cruise", "_accel", "_leg_len", "_leg_v", "_leg_a",
+    __slots__ = ("_spacing", "_radius", "_lookahead", "_cruise", "_accel", "_jerk", "_jp", "_jp_t0", "_jp_s0",
+                 "_jp_v", "_leg_len", "_leg_v", "_leg_a",
                  "_target_acc",
                  "_wps", "_next", "_cur", "_reached",
                  "_leg_n", "_leg_i", "_leg_start", "_leg_end", "_leg_step", "_leg_dir", "_leg_t0",
@@ -95,6 +97,13 @@ class LineTrajectory:
         self._lookahead = 1.0
         self._cruise = 0.0
         self._accel = 0.0
+        self._jerk = 0.0
+        # The current leg's jerk-limited profile (None = trapezoidal), planned at the leg's start or
+        # again from a speed change: it starts _jp_t0 s into the leg, _jp_s0 m along it, for cruise _jp_v.
+        self._jp: JerkProfile | None = None
+        self._jp_t0 = 0.0
+        self._jp_s0 = 0.0
+        self._jp_v = 0.0
         self._leg_len = 0.0
         self._leg_v = 0.0
         self._leg_a = 0.0
@@ -123,13 +132,37 @@ class LineTrajectory:
         v = float(m_s2)
         self._accel = v if 0.0 < v < math.inf else 0.0
 
+    def set_jerk(self, m_s3: float) -> None:
+        """Cruise mode with an acceleration: limit its rate of change too (m/s^3; 0 = unlimited, the
+        trapezoid). PX4's ``MPC_JERK_AUTO``: the carrot's acceleration ramps in and out instead of
+        jumping, so the vehicle, which cannot change its tilt instantly, follows the braking into a
+        waypoint instead of running past it (:mod:`mavfc.lib.jerk_profile`). Applies from the next
+        leg, as does a new acceleration; a new cruise speed re-plans the rest of the current leg
+        from the carrot's speed at that moment."""
+        v = float(m_s3)
+        self._jerk = v if 0.0 < v < math.inf else 0.0
+
     def _profile(self, t: float) -> tuple[float, float]:
         """(distance along the leg, speed) of the scheduled carrot ``t`` s after the leg started:
-        trapezoidal (or triangular, on a short leg) with ``_accel``, constant without. Sets the
-        carrot's acceleration along the leg in ``_leg_a`` as a side result."""
+        jerk-limited with ``_jerk`` (S-curve), else trapezoidal (or triangular, on a short leg)
+        with ``_accel``, constant without. Sets the carrot's acceleration along the leg in
+        ``_leg_a`` as a side result."""
         v = self._cruise
         a = self._accel
         self._leg_a = 0.0
+        jp = self._jp
+        if jp is not None:
+            if v != self._jp_v:  # the cruise speed changed: plan the rest of the leg from the carrot now
+                ds, sv, _ = jp.at(t - self._jp_t0)
+                s0 = self._jp_s0 + ds
+                if a > 0.0 and self._jerk > 0.0:
+                    self._jp = jp = plan(max(0.0, self._leg_len - s0), sv, v, a, self._jerk)
+                    self._jp_t0, self._jp_s0, self._jp_v = t, s0, v
+                else:
+                    jp = self._jp = None  # limits switched off mid-leg: the trapezoid from here
+            if jp is not None:
+                ds, sv, self._leg_a = jp.at(t - self._jp_t0)
+                return min(self._leg_len, self._jp_s0 + ds), sv
         if a <= 0.0:
             return t * v, v
         length = self._leg_len
@@ -298,6 +331,10 @@ class LineTrajectory:
         self._leg_t0 = t_s
         self._leg_len = length
         self._leg_r2 = radius * radius
+        self._jp = None
+        if self._jerk > 0.0 and self._accel > 0.0 and self._cruise > 0.0 and length > 0.0:
+            self._jp = plan(length, 0.0, self._cruise, self._accel, self._jerk)
+            self._jp_t0, self._jp_s0, self._jp_v = 0.0, 0.0, self._cruise
 
     def update(self, position: Vec3, t_s: float) -> Vec3:
         """Advance the queues for the vehicle at ``position`` (NED m) at time ``t_s`` (s, the

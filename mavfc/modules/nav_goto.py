@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 
 from mavfc.lib.trajectory import LineTrajectory
-from mavfc.modules.nav_mode import NAN3, Mode
+from mavfc.modules.nav_mode import NAN3, Mode, leg_follower
 from mavfc.msgs import Vec3
 
 
@@ -42,10 +42,7 @@ class Hold(Mode):
         if all(abs(a - b) < 1e-6 for a, b in zip(start, target, strict=True)):
             self.traj = None  # nowhere to go (a yaw-only reposition)
             return
-        self.traj = LineTrajectory(sample_spacing_m=cfg["NAV_LINE_STEP"], acceptance_radius_m=cfg["NAV_ACC_RAD"],
-                                   lookahead_m=cfg["NAV_LOOKAHEAD"])
-        self.traj.set_cruise_speed(speed_m_s)
-        self.traj.set_acceleration(cfg["MPC_ACC_HOR"])
+        self.traj = leg_follower(cfg, speed_m_s)
         self.traj.set_waypoints([(target, cfg["NAV_ACC_RAD"], 0.0)])
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:

@@ -14,14 +14,28 @@ without a cycle).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
+from mavfc.lib.trajectory import LineTrajectory
 from mavfc.msgs import Vec3
 
 if TYPE_CHECKING:
     from mavfc.modules.navigator import NavigatorModule
 
 NAN3: Vec3 = (math.nan, math.nan, math.nan)
+
+
+def leg_follower(cfg: Mapping[str, float], cruise_m_s: float) -> LineTrajectory:
+    """The carrot every autonomous mode flies its legs with: the navigator's line spacing,
+    acceptance radius and lookahead, ``cruise_m_s``, and PX4's limits along the leg
+    (``MPC_ACC_HOR``, ``MPC_JERK_AUTO``). Waypoints are the caller's."""
+    traj = LineTrajectory(sample_spacing_m=cfg["NAV_LINE_STEP"], acceptance_radius_m=cfg["NAV_ACC_RAD"],
+                          lookahead_m=cfg["NAV_LOOKAHEAD"])
+    traj.set_cruise_speed(cruise_m_s)
+    traj.set_acceleration(cfg["MPC_ACC_HOR"])
+    traj.set_jerk(cfg["MPC_JERK_AUTO"])
+    return traj
 
 
 class Mode:

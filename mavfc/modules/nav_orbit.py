@@ -35,7 +35,7 @@ from mavfc.lib.orbit import (
     orbit_yaw,
 )
 from mavfc.lib.trajectory import LineTrajectory
-from mavfc.modules.nav_mode import Mode
+from mavfc.modules.nav_mode import Mode, leg_follower
 from mavfc.msgs import OrbitStatus, Vec3, VehicleCommandAccepted
 
 if TYPE_CHECKING:
@@ -104,10 +104,7 @@ class Orbit(Mode):
         if math.dist(goal, pos) <= cfg["NAV_ACC_RAD"]:
             self.approach = None
             return
-        self.approach = LineTrajectory(sample_spacing_m=cfg["NAV_LINE_STEP"], acceptance_radius_m=cfg["NAV_ACC_RAD"],
-                                       lookahead_m=cfg["NAV_LOOKAHEAD"])
-        self.approach.set_cruise_speed(self.nav.cfg["MPC_XY_CRUISE"])
-        self.approach.set_acceleration(cfg["MPC_ACC_HOR"])
+        self.approach = leg_follower(cfg, self.nav.cfg["MPC_XY_CRUISE"])
         self.approach.set_waypoints([(goal, cfg["NAV_ACC_RAD"], 0.0)])
 
     # ------------------------------------------------------------------ mode

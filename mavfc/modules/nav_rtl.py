@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 
 from mavfc.lib import rtl
 from mavfc.lib.trajectory import LineTrajectory
-from mavfc.modules.nav_mode import NAN3, Mode
+from mavfc.modules.nav_mode import NAN3, Mode, leg_follower
 from mavfc.msgs import NavState, StatusText, Vec3
 from mavfc.params import Param
 
@@ -125,10 +125,7 @@ class Rtl(Mode):
         cfg = self.nav.cfg
         if not points:
             return
-        traj = LineTrajectory(sample_spacing_m=cfg["NAV_LINE_STEP"], acceptance_radius_m=cfg["NAV_ACC_RAD"],
-                              lookahead_m=cfg["NAV_LOOKAHEAD"])
-        traj.set_cruise_speed(self.nav.cruise_speed)
-        traj.set_acceleration(cfg["MPC_ACC_HOR"])
+        traj = leg_follower(cfg, self.nav.cruise_speed)
         traj.set_waypoints([(p, cfg["NAV_ACC_RAD"], 0.0) for p in points])
         self.path = traj
 

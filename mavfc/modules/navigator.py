@@ -33,7 +33,7 @@ from mavfc.lib.heading import landing_descent_speed, slew_yaw
 from mavfc.lib.trajectory import LineTrajectory
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.nav_goto import Hold
-from mavfc.modules.nav_mode import NAN3, Mode
+from mavfc.modules.nav_mode import NAN3, Mode, leg_follower
 from mavfc.modules.nav_orbit import Orbit
 from mavfc.modules.nav_rtl import RTL_PARAMS, RTL_PUBLISHES, RTL_SUBSCRIBES, Descend, Rtl
 from mavfc.msgs import (
@@ -132,11 +132,7 @@ class _Mission(Mode):
             i += 1
         self.run_end = i
         self._speed_leg = -1
-        self.traj = LineTrajectory(sample_spacing_m=self.nav.cfg["NAV_LINE_STEP"],
-                                   acceptance_radius_m=self.nav.cfg["NAV_ACC_RAD"],
-                                   lookahead_m=self.nav.cfg["NAV_LOOKAHEAD"])
-        self.traj.set_cruise_speed(self.nav.cruise_speed)
-        self.traj.set_acceleration(self.nav.cfg["MPC_ACC_HOR"])
+        self.traj = leg_follower(self.nav.cfg, self.nav.cruise_speed)
         self.traj.set_waypoints(wps)
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
@@ -216,6 +212,8 @@ class NavigatorModule(Module):
         Param("NAV_ACC_RAD", 0.3, 0.05, 10.0, unit="m", description="Default waypoint acceptance radius"),
         Param("MPC_ACC_HOR", 3.0, 0.0, 15.0, unit="m/s^2", description="Autonomous modes: acceleration and "
               "braking along each leg (0 = constant speed); orbit: centripetal limit"),
+        Param("MPC_JERK_AUTO", 4.0, 0.0, 80.0, unit="m/s^3", description="Autonomous modes: jerk limit along "
+              "each leg, so the acceleration ramps in and out (PX4: 1-80; 0 = unlimited, a trapezoid)"),
         Param("MPC_YAWRAUTO_MAX", 45.0, 5.0, 360.0, unit="deg/s", description="Maximum rate of change of the "
               "yaw setpoint in autonomous modes"),
         Param("MPC_YAWRAUTO_ACC", 60.0, 5.0, 360.0, unit="deg/s^2", description="Maximum acceleration of "

@@ -116,7 +116,7 @@ def test_explicit_item_yaw_wins_and_takeoff_keeps_its_heading() -> None:
     v.mission((MissionItem((0.0, 0.0, -5.0), 0.3, kind=NAV_TAKEOFF),
                MissionItem(CORNER[0], 0.3, yaw_rad=math.radians(-90.0)),  # param4: face west, fly north
                MissionItem(CORNER[1], 0.3)))
-    v.fly(1.5)  # climbing (a takeoff item without yaw): the heading it started with
+    v.fly(2.0)  # climbing (a takeoff item without yaw): the heading it started with
     assert -5.0 < v.pos[2] < -2.0 and _deg(v.log[-1][2].yaw_rad) == pytest.approx(30.0, abs=1e-6)
     v.fly(40.0)
     leg1 = _on_leg(v.log, (0.0, 0.0), CORNER[0])
