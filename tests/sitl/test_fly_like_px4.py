@@ -19,6 +19,7 @@ import pytest
 from mavlink_sil import MASK_POS_YAW, MASK_VEL_YAW, MASK_VEL_YAW_RATE, LinkedSil, upload_mission, yaw_err
 
 from mavfc import frames
+from mavfc.lib.jerk_profile import plan
 from mavfc.mavlink_dialect import mavlink as M
 
 pytestmark = pytest.mark.slow
@@ -75,9 +76,12 @@ def test_100m_mission_leg_at_cruise_speed(v: LinkedSil) -> None:
     t_leave = reached[0]
     speed = max(math.hypot(r["vn"], r["ve"]) for r in rows)
     xtrack = max(abs(r["e"]) for r in rows if r["t"] >= t_leave)
-    # 99.5 m at 5 m/s plus one 5/3 s ramp (accelerating and braking at 3 m/s^2 cost v/a in all)
-    ideal = 99.5 / 5.0 + 5.0 / 3.0
-    print(f"100 m leg: {leg_s:.2f} s (ideal {ideal:.2f}), peak speed {speed:.2f} m/s, cross-track {xtrack:.3f} m")
+    # the carrot's own time to within the 0.5 m radius: 99.5 m at 5 m/s on the S-curve of MPC_ACC_HOR
+    # 3 m/s^2 and MPC_JERK_AUTO 4 m/s^3 (22.3 s to the point itself; its slow tail is cut by the radius)
+    carrot = plan(99.5, 0.0, 5.0, 3.0, 4.0)
+    ideal = next(k * 0.01 for k in range(5000) if carrot.at(k * 0.01)[0] >= 99.0)
+    print(f"100 m leg: {leg_s:.2f} s (the carrot: {ideal:.2f} s), peak speed {speed:.2f} m/s, "
+          f"cross-track {xtrack:.3f} m")
     assert ideal - 1.0 < leg_s < ideal + 2.0
     assert 4.8 < speed < 5.5
     assert xtrack < 0.5
