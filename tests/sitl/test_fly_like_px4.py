@@ -92,6 +92,36 @@ def test_100m_mission_leg_at_cruise_speed(v: LinkedSil) -> None:
 CORNER = ((0.0, 0.0), (0.0, 25.0), (-25.0, 25.0))  # take off facing north; fly east, then south
 
 
+def test_do_change_speed_mid_leg_slows_the_leg_smoothly(v: LinkedSil) -> None:
+    """DO_CHANGE_SPEED in the middle of a leg (QGroundControl's "Change speed"): the rest of the leg
+    is re-planned from the carrot's speed, jerk-limited, so the vehicle slows to the new speed
+    without a jump in the velocity it is told to fly."""
+    v.run(1.0)
+    lat0, lon0, _ = v.global_of(0.0, 0.0, 5.0)
+    lat1, lon1, _ = v.global_of(100.0, 0.0, 5.0)
+    upload_mission(v, [(6, M.MAV_CMD_NAV_TAKEOFF, 0.0, 0.0, 0.0, math.nan, lat0, lon0, 5.0),
+                       (6, M.MAV_CMD_NAV_WAYPOINT, 0.0, 0.5, 0.0, math.nan, lat1, lon1, 5.0)])
+    assert v.command_long(M.MAV_CMD_COMPONENT_ARM_DISARM, 1.0).result == M.MAV_RESULT_ACCEPTED
+    assert v.command_long(M.MAV_CMD_MISSION_START, 0.0, 0.0).result == M.MAV_RESULT_ACCEPTED
+    while v.rows[-1]["n"] < 30.0:  # cruising north at MPC_XY_CRUISE
+        v.run(0.25)
+    assert math.hypot(v.rows[-1]["vn"], v.rows[-1]["ve"]) > 4.5
+    i0 = len(v.rows)
+    assert v.command_long(M.MAV_CMD_DO_CHANGE_SPEED, 1.0, 2.0, -1.0).result == M.MAV_RESULT_ACCEPTED
+    sp: list[float] = []
+    for _ in range(8 * 4):
+        for m in v.step(v.sil.cfg.rate_hz // 4):
+            if m.get_type() == "POSITION_TARGET_LOCAL_NED":
+                sp.append(math.hypot(m.vx, m.vy))
+    rows = _since(v, i0)
+    late = [math.hypot(x["vn"], x["ve"]) for x in rows[-v.sil.cfg.rate_hz:]]
+    print(f"DO_CHANGE_SPEED 5 -> 2 m/s mid-leg: speed {min(late):.2f}-{max(late):.2f} m/s after 7 s, "
+          f"largest step of the velocity setpoint {max(abs(b - a) for a, b in zip(sp, sp[1:])):.2f} m/s")
+    assert all(1.8 < s < 2.3 for s in late)
+    assert len(sp) > 20 and max(abs(b - a) for a, b in zip(sp, sp[1:])) < 0.6  # no jump from 5 to 2
+    assert rows[-1]["n"] < 99.0  # still on the leg
+
+
 @pytest.mark.parametrize("yaw_mode", [0, 4])
 def test_mission_faces_each_leg_round_a_90_deg_corner(yaw_mode: int) -> None:
     """PX4's MPC_YAW_MODE: 0 turns towards the next waypoint while flying the leg, 4 turns first and
