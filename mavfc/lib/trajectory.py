@@ -64,6 +64,8 @@ __all__ = ["LineTrajectory", "Waypoint"]
 Waypoint = tuple[Vec3, float, float]  # (position NED m, acceptance radius m or NaN, hold time s)
 
 _NAN = math.nan
+# The jerk a re-planned trapezoid leg uses (MPC_JERK_AUTO 0): steps of acceleration in microseconds.
+_STEP_JERK = 1.0e6
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
@@ -98,8 +100,9 @@ class LineTrajectory:
         self._cruise = 0.0
         self._accel = 0.0
         self._jerk = 0.0
-        # The current leg's jerk-limited profile (None = trapezoidal), planned at the leg's start or
-        # again from a speed change: it starts _jp_t0 s into the leg, _jp_s0 m along it, for cruise _jp_v.
+        # The current leg's jerk-limited profile (None = the trapezoid of cruise _jp_v), planned at
+        # the leg's start or again from a speed change: it starts _jp_t0 s into the leg, _jp_s0 m
+        # along it, for cruise _jp_v.
         self._jp: JerkProfile | None = None
         self._jp_t0 = 0.0
         self._jp_s0 = 0.0
@@ -146,23 +149,31 @@ class LineTrajectory:
         """(distance along the leg, speed) of the scheduled carrot ``t`` s after the leg started:
         jerk-limited with ``_jerk`` (S-curve), else trapezoidal (or triangular, on a short leg)
         with ``_accel``, constant without. Sets the carrot's acceleration along the leg in
-        ``_leg_a`` as a side result."""
+        ``_leg_a`` as a side result. A cruise speed changed since the leg's plan re-plans the rest
+        of the leg from where the carrot is and how fast it goes (a trapezoid's would otherwise
+        jump back along the leg, and the vehicle wait for it)."""
         v = self._cruise
-        a = self._accel
+        if v != self._jp_v and v > 0.0:
+            s0, sv = self._planned(t)
+            rest = max(0.0, self._leg_len - s0)
+            a = self._accel
+            if a > 0.0:
+                jp = plan(rest, sv, v, a, self._jerk if self._jerk > 0.0 else _STEP_JERK)
+            else:  # constant speed: the new one from here
+                jp = JerkProfile([(rest / v, 0.0)], v)
+            self._jp, self._jp_t0, self._jp_s0, self._jp_v = jp, t, s0, v
+        return self._planned(t)
+
+    def _planned(self, t: float) -> tuple[float, float]:
+        """:meth:`_profile` for the current plan: the jerk-limited (or re-planned) profile, or the
+        trapezoid of cruise ``_jp_v`` (the speed the leg was planned with)."""
         self._leg_a = 0.0
         jp = self._jp
         if jp is not None:
-            if v != self._jp_v:  # the cruise speed changed: plan the rest of the leg from the carrot now
-                ds, sv, _ = jp.at(t - self._jp_t0)
-                s0 = self._jp_s0 + ds
-                if a > 0.0 and self._jerk > 0.0:
-                    self._jp = jp = plan(max(0.0, self._leg_len - s0), sv, v, a, self._jerk)
-                    self._jp_t0, self._jp_s0, self._jp_v = t, s0, v
-                else:
-                    jp = self._jp = None  # limits switched off mid-leg: the trapezoid from here
-            if jp is not None:
-                ds, sv, self._leg_a = jp.at(t - self._jp_t0)
-                return min(self._leg_len, self._jp_s0 + ds), sv
+            ds, sv, self._leg_a = jp.at(t - self._jp_t0)
+            return min(self._leg_len, self._jp_s0 + ds), sv
+        v = self._jp_v
+        a = self._accel
         if a <= 0.0:
             return t * v, v
         length = self._leg_len
@@ -332,9 +343,9 @@ class LineTrajectory:
         self._leg_len = length
         self._leg_r2 = radius * radius
         self._jp = None
+        self._jp_t0, self._jp_s0, self._jp_v = 0.0, 0.0, self._cruise
         if self._jerk > 0.0 and self._accel > 0.0 and self._cruise > 0.0 and length > 0.0:
             self._jp = plan(length, 0.0, self._cruise, self._accel, self._jerk)
-            self._jp_t0, self._jp_s0, self._jp_v = 0.0, 0.0, self._cruise
 
     def update(self, position: Vec3, t_s: float) -> Vec3:
         """Advance the queues for the vehicle at ``position`` (NED m) at time ``t_s`` (s, the

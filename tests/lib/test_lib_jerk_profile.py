@@ -84,10 +84,13 @@ def test_trajectory_with_jerk_brakes_gently_into_the_waypoint() -> None:
     assert 4.6 < t_smooth <= 5.0 and 4.2 < t_steps <= 4.0 + 1.0 / 3.0
 
 
-def test_trajectory_speed_change_mid_leg_is_continuous() -> None:
+@pytest.mark.parametrize("jerk", [4.0, 0.0])
+def test_trajectory_speed_change_mid_leg_is_continuous(jerk: float) -> None:
+    # the trapezoid (jerk 0) used to put its carrot where the new speed would have been from the
+    # start of the leg: 5 s x 4 m/s ahead, or far behind on a slow-down, and the vehicle waited
     traj = LineTrajectory(sample_spacing_m=0.01, acceptance_radius_m=0.01, cruise_speed_m_s=1.0, lookahead_m=5.0)
     traj.set_acceleration(3.0)
-    traj.set_jerk(4.0)
+    traj.set_jerk(jerk)
     traj.set_waypoints([((40.0, 0.0, 0.0), math.nan, 0.0)])
     k, pos, speeds = 0, (0.0, 0.0, 0.0), []
     while pos != (40.0, 0.0, 0.0) and k < 6000:  # until the carrot sits on the end point
