@@ -6,7 +6,8 @@ acceleration into tilt, and tilting takes time, so it runs past the carrot: at P
 paper's square (1 m/s, 4 m legs) was flown 0.2 m outside its corners, against 0.1 m at 1 m/s².
 Limiting the jerk ramps the acceleration in and out instead, as PX4's auto modes do.
 
-A profile is a list of phases of constant jerk, integrated exactly (cubic in time): speed-up
+:func:`trapezoid_at` is the profile without the jerk limit (``MPC_JERK_AUTO`` 0). A jerk-limited
+profile is a list of phases of constant jerk, integrated exactly (cubic in time): speed-up
 ramp, cruise, slow-down ramp to rest at the leg's end. Each ramp is the classic three-phase one
 (jerk +j, 0, -j) whose middle phase vanishes when the speed change is too small to reach the
 acceleration limit. :func:`plan` also starts from a moving carrot (a speed change in the middle
@@ -17,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["JerkProfile", "plan"]
+__all__ = ["JerkProfile", "plan", "trapezoid_at"]
 
 
 class JerkProfile:
@@ -110,3 +111,26 @@ def plan(length: float, v0: float, cruise: float, accel: float, jerk: float) -> 
     down, d_down = _ramp(vp, 0.0, accel, jerk)
     cruise_s = max(0.0, (length - d_up - d_down) / vp) if vp > 0.0 else 0.0
     return JerkProfile([*up, (cruise_s, 0.0), *down], v0)
+
+
+def trapezoid_at(t: float, length: float, v: float, a: float) -> tuple[float, float, float]:
+    """(distance, speed, acceleration) ``t`` s into a rest-to-rest leg of ``length`` m at cruise
+    ``v`` with acceleration steps of ``a`` (triangular on a short leg; ``a`` 0 = constant speed,
+    no end): what ``MPC_JERK_AUTO`` 0 gives, the profile before the jerk limit."""
+    if a <= 0.0:
+        return t * v, v, 0.0
+    s_a = v * v / (2.0 * a)
+    if 2.0 * s_a > length:  # triangular: never reaches cruise speed
+        s_a = 0.5 * length
+        v = math.sqrt(a * length)
+    t_a = v / a
+    t_c = (length - 2.0 * s_a) / v if v > 0.0 else 0.0
+    if t <= t_a:
+        return 0.5 * a * t * t, a * t, a
+    if t <= t_a + t_c:
+        return s_a + v * (t - t_a), v, 0.0
+    t_end = 2.0 * t_a + t_c
+    if t >= t_end:
+        return length, 0.0, 0.0
+    r = t_end - t
+    return length - 0.5 * a * r * r, a * r, -a

@@ -48,6 +48,12 @@ the feed-forward and the position error agree when the carrot stops at the waypo
 the discrete algorithm with time-driven pops rather than a continuous carrot, so the paper's
 mode stays a special case of the same code path.
 
+**Speed along a leg** (cruise mode): every leg starts and ends at rest. With an acceleration
+(``set_acceleration``, PX4's ``MPC_ACC_HOR``) the schedule is a trapezoid; with a jerk limit as
+well (``set_jerk``, ``MPC_JERK_AUTO``) an S-curve whose acceleration ramps in and out
+(:mod:`mavfc.lib.jerk_profile`). A cruise speed changed in the middle of a leg re-plans the rest of
+it from where the carrot is and how fast it goes.
+
 Cost: ``update`` ~0.8 us per call in the common case (timeit best-of-5, dev VM).
 """
 
@@ -57,7 +63,7 @@ import math
 from collections.abc import Sequence
 
 from mavfc.frames import Vec3
-from mavfc.lib.jerk_profile import JerkProfile, plan
+from mavfc.lib.jerk_profile import JerkProfile, plan, trapezoid_at
 
 __all__ = ["LineTrajectory", "Waypoint"]
 
@@ -167,33 +173,12 @@ class LineTrajectory:
     def _planned(self, t: float) -> tuple[float, float]:
         """:meth:`_profile` for the current plan: the jerk-limited (or re-planned) profile, or the
         trapezoid of cruise ``_jp_v`` (the speed the leg was planned with)."""
-        self._leg_a = 0.0
         jp = self._jp
         if jp is not None:
             ds, sv, self._leg_a = jp.at(t - self._jp_t0)
             return min(self._leg_len, self._jp_s0 + ds), sv
-        v = self._jp_v
-        a = self._accel
-        if a <= 0.0:
-            return t * v, v
-        length = self._leg_len
-        s_a = v * v / (2.0 * a)
-        if 2.0 * s_a > length:  # triangular: never reaches cruise speed
-            s_a = 0.5 * length
-            v = math.sqrt(a * length)
-        t_a = v / a
-        t_c = (length - 2.0 * s_a) / v if v > 0.0 else 0.0
-        if t <= t_a:
-            self._leg_a = a
-            return 0.5 * a * t * t, a * t
-        if t <= t_a + t_c:
-            return s_a + v * (t - t_a), v
-        t_end = 2.0 * t_a + t_c
-        if t >= t_end:
-            return length, 0.0
-        r = t_end - t
-        self._leg_a = -a
-        return length - 0.5 * a * r * r, a * r
+        ds, sv, self._leg_a = trapezoid_at(t, self._leg_len, self._jp_v, self._accel)
+        return ds, sv
 
     def set_lookahead(self, m: float) -> None:
         """Cruise mode: how far the carrot may run ahead of the vehicle (m)."""
