@@ -56,6 +56,7 @@ EXPERIMENTS = ("rate-step", "angle-step", "position-hold", "trajectory", "altitu
 EXPERIMENT_PARAMS: dict[str, float] = {
     "MPC_XY_CRUISE": 1.0, "MPC_ACC_HOR": 1.0, "MPC_XY_VEL_MAX": 2.0, "MPC_Z_VEL_MAX_DN": 1.0,
     "MPC_TILTMAX_AIR": 30.0,
+    "MPC_XY_TRAJ_P": 0.0,  # the paper's follower stops at every point of the square
 }
 
 

@@ -48,11 +48,22 @@ the feed-forward and the position error agree when the carrot stops at the waypo
 the discrete algorithm with time-driven pops rather than a continuous carrot, so the paper's
 mode stays a special case of the same code path.
 
-**Speed along a leg** (cruise mode): every leg starts and ends at rest. With an acceleration
-(``set_acceleration``, PX4's ``MPC_ACC_HOR``) the schedule is a trapezoid; with a jerk limit as
-well (``set_jerk``, ``MPC_JERK_AUTO``) an S-curve whose acceleration ramps in and out
-(:mod:`mavfc.lib.jerk_profile`). A cruise speed changed in the middle of a leg re-plans the rest of
+**Speed along a leg** (cruise mode, :mod:`mavfc.lib.leg_schedule`): every leg starts and ends at
+rest. With an acceleration (``set_acceleration``, PX4's ``MPC_ACC_HOR``) the schedule is a
+trapezoid; with a jerk limit as well (``set_jerk``, ``MPC_JERK_AUTO``) an S-curve whose
+acceleration ramps in and out. A cruise speed changed in the middle of a leg re-plans the rest of
 it from where the carrot is and how fast it goes.
+
+**Flying through a waypoint** (``set_fly_through``, off by default; PX4's missions): a waypoint
+with no hold time, not named in ``set_waypoints``' ``stops``, with a next leg that keeps the
+altitude, is not stopped at. Its leg ends at the speed the turn allows
+(:func:`mavfc.lib.jerk_profile.corner_speed` on the circle tangent to both legs at the waypoint's
+acceptance radius from it, and no faster than the vehicle can stop from within the next leg). The
+leg's line ends at the first tangent point; the carrot, without waiting for the vehicle, rounds
+the circle at that speed (:class:`mavfc.lib.leg_schedule.CornerArc`, with its centripetal
+acceleration as the feed-forward) and goes on along the next leg from the second. The waypoint
+counts as reached once the vehicle is within its radius or past the corner (the plane through it
+that halves the turn), whichever comes first.
 
 Cost: ``update`` ~0.8 us per call in the common case (timeit best-of-5, dev VM).
 """
@@ -60,19 +71,19 @@ Cost: ``update`` ~0.8 us per call in the common case (timeit best-of-5, dev VM).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 
 from mavfc.frames import Vec3
-from mavfc.lib.jerk_profile import JerkProfile, plan, trapezoid_at
+from mavfc.lib.jerk_profile import corner_speed, max_speed_from_distance
+from mavfc.lib.leg_schedule import CornerArc, LegSchedule
 
 __all__ = ["LineTrajectory", "Waypoint"]
 
 Waypoint = tuple[Vec3, float, float]  # (position NED m, acceptance radius m or NaN, hold time s)
 
 _NAN = math.nan
-# The jerk a re-planned trapezoid leg uses (MPC_JERK_AUTO 0): steps of acceleration in microseconds.
-_STEP_JERK = 1.0e6
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)
+_STRAIGHT_RAD = 1e-3  # a turn smaller than this is flown straight on, with no arc
 
 
 class LineTrajectory:
@@ -84,11 +95,12 @@ class LineTrajectory:
     carrot may run ahead of the vehicle along the leg.
     """
 
-    __slots__ = ("_spacing", "_radius", "_lookahead", "_cruise", "_accel", "_jerk", "_jp", "_jp_t0", "_jp_s0",
-                 "_jp_v", "_leg_len", "_leg_v", "_leg_a",
+    __slots__ = ("_spacing", "_radius", "_lookahead", "_cruise", "_accel", "_jerk", "_sched", "_leg_v", "_leg_a",
+                 "_turn_acc", "_max_dz", "_stops", "_pending", "_pending_n",
+                 "_turn_r", "_turn_out", "_arc",
                  "_target_acc",
                  "_wps", "_next", "_cur", "_reached",
-                 "_leg_n", "_leg_i", "_leg_start", "_leg_end", "_leg_step", "_leg_dir", "_leg_t0",
+                 "_leg_n", "_leg_i", "_leg_start", "_leg_end", "_leg_step", "_leg_dir",
                  "_leg_r2", "_holding", "_hold_until", "_finished", "_target", "_target_vel",
                  "_latched", "_keep_holding")
 
@@ -106,14 +118,13 @@ class LineTrajectory:
         self._cruise = 0.0
         self._accel = 0.0
         self._jerk = 0.0
-        # The current leg's jerk-limited profile (None = the trapezoid of cruise _jp_v), planned at
-        # the leg's start or again from a speed change: it starts _jp_t0 s into the leg, _jp_s0 m
-        # along it, for cruise _jp_v.
-        self._jp: JerkProfile | None = None
-        self._jp_t0 = 0.0
-        self._jp_s0 = 0.0
-        self._jp_v = 0.0
-        self._leg_len = 0.0
+        self._sched = LegSchedule()  # the current leg's speed along it (cruise mode)
+        self._turn_acc = 0.0  # fly through waypoints at this centripetal acceleration (0 = stop at each)
+        self._max_dz = 0.0
+        self._stops: frozenset[int] = frozenset()
+        self._turn_r = 0.0  # the current leg ends this far before its waypoint, where its turn begins
+        self._turn_out: Vec3 = _ZERO3
+        self._arc: CornerArc | None = None  # the carrot is turning through a waypoint
         self._leg_v = 0.0
         self._leg_a = 0.0
         self._target_acc: Vec3 = _ZERO3
@@ -151,34 +162,14 @@ class LineTrajectory:
         v = float(m_s3)
         self._jerk = v if 0.0 < v < math.inf else 0.0
 
-    def _profile(self, t: float) -> tuple[float, float]:
-        """(distance along the leg, speed) of the scheduled carrot ``t`` s after the leg started:
-        jerk-limited with ``_jerk`` (S-curve), else trapezoidal (or triangular, on a short leg)
-        with ``_accel``, constant without. Sets the carrot's acceleration along the leg in
-        ``_leg_a`` as a side result. A cruise speed changed since the leg's plan re-plans the rest
-        of the leg from where the carrot is and how fast it goes (a trapezoid's would otherwise
-        jump back along the leg, and the vehicle wait for it)."""
-        v = self._cruise
-        if v != self._jp_v and v > 0.0:
-            s0, sv = self._planned(t)
-            rest = max(0.0, self._leg_len - s0)
-            a = self._accel
-            if a > 0.0:
-                jp = plan(rest, sv, v, a, self._jerk if self._jerk > 0.0 else _STEP_JERK)
-            else:  # constant speed: the new one from here
-                jp = JerkProfile([(rest / v, 0.0)], v)
-            self._jp, self._jp_t0, self._jp_s0, self._jp_v = jp, t, s0, v
-        return self._planned(t)
-
-    def _planned(self, t: float) -> tuple[float, float]:
-        """:meth:`_profile` for the current plan: the jerk-limited (or re-planned) profile, or the
-        trapezoid of cruise ``_jp_v`` (the speed the leg was planned with)."""
-        jp = self._jp
-        if jp is not None:
-            ds, sv, self._leg_a = jp.at(t - self._jp_t0)
-            return min(self._leg_len, self._jp_s0 + ds), sv
-        ds, sv, self._leg_a = trapezoid_at(t, self._leg_len, self._jp_v, self._accel)
-        return ds, sv
+    def set_fly_through(self, turn_accel_m_s2: float, max_climb_m: float) -> None:
+        """Cruise mode with an acceleration: fly through the waypoints that allow it (module
+        docstring) instead of stopping at each, turning at most at ``turn_accel_m_s2`` (PX4:
+        ``MPC_XY_TRAJ_P`` x ``MPC_ACC_HOR``; 0 = stop at every waypoint, the default) where the
+        next leg climbs or sinks by less than ``max_climb_m``. Applies from the next leg."""
+        v = float(turn_accel_m_s2)
+        self._turn_acc = v if 0.0 < v < math.inf else 0.0
+        self._max_dz = max(0.0, float(max_climb_m))
 
     def set_lookahead(self, m: float) -> None:
         """Cruise mode: how far the carrot may run ahead of the vehicle (m)."""
@@ -193,7 +184,7 @@ class LineTrajectory:
         4) holds a leg this way until the heading is turned; a hold at a reached waypoint, or no
         leg, is not affected."""
         if self._leg_n and dt_s > 0.0 and math.isfinite(dt_s):
-            self._leg_t0 += dt_s
+            self._sched.t0 += dt_s
 
     def keep_holding(self, keep: bool) -> None:
         """While ``keep`` is True a reached waypoint is held beyond its hold time: the caller's own
@@ -201,11 +192,13 @@ class LineTrajectory:
         acceptance of a waypoint with a yaw). Set it before each ``update``; it applies from then on."""
         self._keep_holding = bool(keep)
 
-    def set_waypoints(self, waypoints: Sequence[Waypoint]) -> None:
+    def set_waypoints(self, waypoints: Sequence[Waypoint], stops: Collection[int] = ()) -> None:
         """Replace the mission and restart from its first waypoint.
 
-        Each item is ``(position NED m, acceptance radius m or NaN = default, hold time s)``.
-        Raises ValueError for a non-finite position, a non-positive radius or a negative hold.
+        Each item is ``(position NED m, acceptance radius m or NaN = default, hold time s)``;
+        ``stops``: indices of the waypoints to stop at even when they could be flown through (the
+        navigator's: a waypoint with a heading to reach). Raises ValueError for a non-finite
+        position, a non-positive radius or a negative hold.
         """
         wps: list[Waypoint] = []
         for i, item in enumerate(waypoints):
@@ -225,6 +218,7 @@ class LineTrajectory:
                 raise ValueError(f"waypoint {i}: hold time must be >= 0, got {hold!r}")
             wps.append((p, r, h))
         self._wps = tuple(wps)
+        self._stops = frozenset(stops)
         self._clear_progress()
 
     def _clear_progress(self) -> None:
@@ -237,8 +231,10 @@ class LineTrajectory:
         self._leg_end = _ZERO3
         self._leg_step = 0.0
         self._leg_dir = _ZERO3
-        self._leg_t0 = 0.0
         self._leg_r2 = 0.0
+        self._pending = -1  # a waypoint flown through, not yet reached by the vehicle
+        self._pending_n = _ZERO3
+        self._arc = None
         self._holding = False
         self._hold_until = 0.0
         self._finished = not self._wps
@@ -303,12 +299,13 @@ class LineTrajectory:
         e = self._leg_end
         return (s[0] + k * (e[0] - s[0]), s[1] + k * (e[1] - s[1]), s[2] + k * (e[2] - s[2]))
 
-    def _start_leg(self, pos: Vec3, t_s: float) -> None:
+    def _start_leg(self, pos: Vec3, t_s: float, v0: float = 0.0, exact: bool = False) -> None:
         # A leg after a reached waypoint starts at that waypoint, not wherever inside its acceptance
         # radius the vehicle happened to be: the flown path is then the straight line between the
         # waypoints, not a chain of lines offset by up to one radius. The first leg starts at the
-        # vehicle (the paper's start = current position).
-        if self._reached and self._reached[-1] == self._next - 1:
+        # vehicle (the paper's start = current position); a leg after a waypoint flown through
+        # starts where the carrot left the turn (``pos``, ``exact``), moving at ``v0``.
+        if not exact and self._reached and self._reached[-1] == self._next - 1:
             pos = self._wps[self._next - 1][0]
         end, radius, _ = self._wps[self._next]
         self._cur = self._next
@@ -317,20 +314,76 @@ class LineTrajectory:
         dy = end[1] - pos[1]
         dz = end[2] - pos[2]
         length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        d = (dx / length, dy / length, dz / length) if length > 0.0 else _ZERO3
+        v_end, r_turn, self._turn_out = self._through(self._cur, d, length)
+        self._turn_r = r_turn
+        if r_turn > 0.0:  # the line ends where the turn begins, r_turn before the waypoint
+            end = (end[0] - r_turn * d[0], end[1] - r_turn * d[1], end[2] - r_turn * d[2])
+            length -= r_turn
         n = max(1, math.ceil(length / self._spacing - 1e-9))
         self._leg_n = n
         self._leg_i = 1
         self._leg_start = (float(pos[0]), float(pos[1]), float(pos[2]))
         self._leg_end = end
         self._leg_step = length / n
-        self._leg_dir = (dx / length, dy / length, dz / length) if length > 0.0 else _ZERO3
-        self._leg_t0 = t_s
-        self._leg_len = length
+        self._leg_dir = d
         self._leg_r2 = radius * radius
-        self._jp = None
-        self._jp_t0, self._jp_s0, self._jp_v = 0.0, 0.0, self._cruise
-        if self._jerk > 0.0 and self._accel > 0.0 and self._cruise > 0.0 and length > 0.0:
-            self._jp = plan(length, 0.0, self._cruise, self._accel, self._jerk)
+        self._sched.start(length, t_s, self._cruise, self._accel, self._jerk, v0, v_end)
+
+    def _through(self, i: int, d_in: Vec3, length: float) -> tuple[float, float, Vec3]:
+        """Waypoint ``i``, reached along ``d_in`` on a leg of ``length`` m: (how fast it may be
+        flown through, 0 = stop there; how far before and after it the turn's tangent points lie,
+        0 = straight on; the direction of the leg out). Module docstring."""
+        wps = self._wps
+        if (self._turn_acc <= 0.0 or self._accel <= 0.0 or self._cruise <= 0.0 or length <= 0.0
+                or i + 1 >= len(wps) or wps[i][2] > 0.0 or i in self._stops):
+            return 0.0, 0.0, _ZERO3
+        p, radius, _ = wps[i]
+        q = wps[i + 1][0]
+        dx, dy, dz = q[0] - p[0], q[1] - p[1], q[2] - p[2]
+        out = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if out <= 0.0 or abs(dz) >= self._max_dz:
+            return 0.0, 0.0, _ZERO3
+        d_out = (dx / out, dy / out, dz / out)
+        turn = math.acos(max(-1.0, min(1.0, d_in[0] * d_out[0] + d_in[1] * d_out[1] + d_in[2] * d_out[2])))
+        # the turn's tangent points: the acceptance radius from the corner, within half of each leg
+        r = 0.0 if turn < _STRAIGHT_RAD else min(radius, 0.5 * length, 0.5 * out)
+        if r <= 0.0 and turn >= _STRAIGHT_RAD:
+            return 0.0, 0.0, _ZERO3
+        v = min(corner_speed(d_in, d_out, r, self._turn_acc) if r > 0.0 else math.inf,
+                max_speed_from_distance(self._jerk, self._accel, out - r))
+        return v, r, d_out
+
+    def _reach(self, i: int) -> None:
+        """Waypoint ``i`` reached, after the one flown through before it, if still pending."""
+        if self._pending >= 0:
+            self._reached.append(self._pending)
+            self._pending = -1
+        self._reached.append(i)
+
+    def _pass_waypoint(self, inside: bool) -> None:
+        """The carrot leaves the current waypoint for the next leg: reached now if the vehicle is
+        within its radius, else once it is (or is past the corner: :meth:`_check_passed`)."""
+        i = self._cur
+        if inside:
+            self._reach(i)
+            return
+        if self._pending >= 0:
+            self._reached.append(self._pending)
+        p, q, d = self._wps[i][0], self._wps[i + 1][0], self._leg_dir
+        dx, dy, dz = q[0] - p[0], q[1] - p[1], q[2] - p[2]
+        out = math.sqrt(dx * dx + dy * dy + dz * dz)
+        self._pending = i
+        # the normal of the plane that halves the turn: the sum of the two legs' directions
+        self._pending_n = (d[0] + dx / out, d[1] + dy / out, d[2] + dz / out)
+
+    def _check_passed(self, px: float, py: float, pz: float) -> None:
+        p, radius, _ = self._wps[self._pending]
+        ex, ey, ez = px - p[0], py - p[1], pz - p[2]
+        nn = self._pending_n
+        if ex * ex + ey * ey + ez * ez <= radius * radius or ex * nn[0] + ey * nn[1] + ez * nn[2] >= 0.0:
+            self._reached.append(self._pending)
+            self._pending = -1
 
     def update(self, position: Vec3, t_s: float) -> Vec3:
         """Advance the queues for the vehicle at ``position`` (NED m) at time ``t_s`` (s, the
@@ -343,14 +396,26 @@ class LineTrajectory:
             return self._target
         r2_line = self._radius * self._radius
         cruise = self._cruise
+        if self._pending >= 0:
+            self._check_passed(px, py, pz)
         # Each pass either returns or changes state (leg -> hold -> next leg), so the loop ends.
         while True:
+            arc = self._arc
+            if arc is not None:
+                if t_s < arc.t_end:
+                    self._target, self._target_vel, self._target_acc = arc.at(t_s)
+                    return self._target
+                self._arc = None  # out of the turn: on along the next leg
+                self._start_leg(arc.exit, arc.t_end, arc.speed, exact=True)
+                continue
             if self._leg_n:
                 end = self._leg_end
                 ex = end[0] - px
                 ey = end[1] - py
                 ez = end[2] - pz
-                if ex * ex + ey * ey + ez * ez > self._leg_r2:
+                inside = ex * ex + ey * ey + ez * ez <= self._leg_r2
+                through = cruise > 0.0 and self._sched.v_end > 0.0
+                if not inside or through:
                     n = self._leg_n
                     i = self._leg_i
                     if cruise > 0.0:
@@ -359,8 +424,21 @@ class LineTrajectory:
                         d = self._leg_dir
                         s_veh = (px - s0[0]) * d[0] + (py - s0[1]) * d[1] + (pz - s0[2]) * d[2]
                         step = self._leg_step
-                        due, self._leg_v = self._profile(t_s - self._leg_t0)
+                        sched = self._sched
+                        due, self._leg_v, self._leg_a = sched.at(t_s, cruise)
                         limit = s_veh + self._lookahead
+                        if through and t_s >= sched.arrival_s and sched.length <= limit:
+                            # the carrot is where the turn begins: round it, or straight on
+                            wp = self._wps[self._cur][0]
+                            wx, wy, wz = wp[0] - px, wp[1] - py, wp[2] - pz
+                            self._pass_waypoint(wx * wx + wy * wy + wz * wz <= self._leg_r2)
+                            if self._turn_r > 0.0:
+                                self._leg_n = 0
+                                self._arc = CornerArc(wp, self._leg_dir, self._turn_out, self._turn_r,
+                                                      max(sched.end_speed, 1e-3), sched.arrival_s)
+                            else:
+                                self._start_leg(wp, sched.arrival_s, sched.end_speed, exact=True)
+                            continue
                         while i < n and i * step <= due and (i + 1) * step <= limit:
                             i += 1
                     else:
@@ -374,7 +452,7 @@ class LineTrajectory:
                                 break
                             i += 1
                     self._leg_i = i
-                    if i >= n:
+                    if i >= n and not through:
                         self._target = end
                         self._target_vel = self._target_acc = _ZERO3
                     else:
@@ -390,7 +468,7 @@ class LineTrajectory:
                     return self._target
                 # within the waypoint's acceptance radius: reached (whatever is left of the line)
                 self._leg_n = 0
-                self._reached.append(self._cur)
+                self._reach(self._cur)
                 self._holding = True
                 self._hold_until = t_s + self._wps[self._cur][2]
                 continue

@@ -54,6 +54,9 @@ from mavfc.params import Param
 
 NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
 _POSITION_KINDS = {NAV_WAYPOINT, NAV_LOITER_TIME, NAV_TAKEOFF}
+# PX4 flies through a waypoint only if the next one is at its altitude, within NAV_MC_ALT_RAD (0.8 m
+# by default; mavfc's acceptance radius is one 3-D radius, so PX4's default is used here).
+FLY_THROUGH_MAX_CLIMB_M = 0.8
 
 # Declared here (the navigator owns them); the commander checks command arguments against their range.
 TAKEOFF_ALT_PARAM = Param("MIS_TAKEOFF_ALT", 2.5, 0.5, 100.0, unit="m", description="Takeoff altitude above home")
@@ -132,8 +135,14 @@ class _Mission(Mode):
             i += 1
         self.run_end = i
         self._speed_leg = -1
-        self.traj = leg_follower(self.nav.cfg, self.nav.cruise_speed)
-        self.traj.set_waypoints(wps)
+        cfg = self.nav.cfg
+        self.traj = leg_follower(cfg, self.nav.cruise_speed)
+        # PX4 flies through a plain waypoint; it stops where a heading has to be reached first (an
+        # item's yaw, or every leg with MPC_YAW_MODE 4), at a takeoff and at a loiter
+        self.traj.set_fly_through(cfg["MPC_XY_TRAJ_P"] * cfg["MPC_ACC_HOR"], FLY_THROUGH_MAX_CLIMB_M)
+        yaw_first = int(cfg["MPC_YAW_MODE"]) == YAW_FIRST
+        self.traj.set_waypoints(wps, stops=[k for k, it in enumerate(self.items[self.run_start:i])
+                                            if yaw_first or it.kind != NAV_WAYPOINT or math.isfinite(it.yaw_rad)])
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
         nav = self.nav
@@ -214,6 +223,9 @@ class NavigatorModule(Module):
               "braking along each leg (0 = constant speed); orbit: centripetal limit"),
         Param("MPC_JERK_AUTO", 4.0, 0.0, 80.0, unit="m/s^3", description="Autonomous modes: jerk limit along "
               "each leg, so the acceleration ramps in and out (PX4: 1-80; 0 = unlimited, a trapezoid)"),
+        Param("MPC_XY_TRAJ_P", 0.5, 0.0, 1.0, description="Missions: a waypoint with no hold time is flown "
+              "through, turning at up to this fraction of MPC_ACC_HOR within its acceptance radius (PX4: 0.1-1; "
+              "0 = stop at every waypoint, the paper's follower)"),
         Param("MPC_YAWRAUTO_MAX", 45.0, 5.0, 360.0, unit="deg/s", description="Maximum rate of change of the "
               "yaw setpoint in autonomous modes"),
         Param("MPC_YAWRAUTO_ACC", 60.0, 5.0, 360.0, unit="deg/s^2", description="Maximum acceleration of "

@@ -5,6 +5,7 @@ simulated vehicle really did.
 * a 100 m mission leg at PX4's cruise speed (MPC_XY_CRUISE 5 m/s, MPC_ACC_HOR 3 m/s^2);
 * a mission with a 90 deg corner that faces each leg (MPC_YAW_MODE 0, and 4: turn first), and a
   waypoint's own yaw (param4) that the mission waits for (MIS_YAW_ERR);
+* a mission whose waypoints are flown through, not stopped at (MPC_XY_TRAJ_P);
 * a 180 deg yaw step in offboard and in Hold with the position held;
 * offboard velocity setpoints (LOCAL_NED and BODY_NED) up to 5 m/s while the yaw turns;
 * PX4's Goto (DO_REPOSITION) and Orbit (DO_ORBIT) with their MAVLink faces.
@@ -162,6 +163,47 @@ def test_mission_faces_each_leg_round_a_90_deg_corner(yaw_mode: int) -> None:
         else:
             assert early > 2.0  # turned while flying the leg
     assert reached[2] - reached[0] < 2 * (25.0 / 5.0 + 5.0 / 3.0) + (2 * 2.5 if yaw_mode == 4 else 1.0)
+
+
+THROUGH = ((0.0, 0.0), (30.0, 0.0), (60.0, 0.0), (60.0, 30.0))  # north 60 m past a waypoint, then east
+
+
+@pytest.mark.parametrize("traj_p", [0.5, 0.0])
+def test_mission_flies_through_its_waypoints(traj_p: float) -> None:
+    """PX4's missions do not stop at a waypoint with no hold time: a waypoint straight on is passed
+    at cruise speed, a 90 deg corner at the speed of a turn within the acceptance radius (0.3 m:
+    sqrt(MPC_XY_TRAJ_P MPC_ACC_HOR r) = 0.67 m/s), and every waypoint is still reported reached,
+    in order. MPC_XY_TRAJ_P 0 stops at each (the paper's follower, which the experiments fly)."""
+    v = LinkedSil(params={"MPC_XY_TRAJ_P": traj_p})
+    try:
+        v.run(1.0)
+        items = []
+        for k, (n, e) in enumerate(THROUGH):
+            lat, lon, _ = v.global_of(n, e, 5.0)
+            cmd = M.MAV_CMD_NAV_TAKEOFF if k == 0 else M.MAV_CMD_NAV_WAYPOINT
+            items.append((6, cmd, 0.0, 0.0, 0.0, math.nan, lat, lon, 5.0))
+        reached, rows = _fly_mission(v, items, 3)
+    finally:
+        v.close()
+    assert sorted(reached, key=reached.__getitem__) == [0, 1, 2, 3]
+
+    def speed_near(n: float, e: float) -> float:
+        return min(math.hypot(r["vn"], r["ve"]) for r in rows if math.hypot(r["n"] - n, r["e"] - e) < 0.5)
+
+    straight, corner = speed_near(*THROUGH[1]), speed_near(*THROUGH[2])
+    cut = min(math.hypot(r["n"] - 60.0, r["e"]) for r in rows)  # how close it came to the corner
+    wide = max(r["n"] - 60.0 for r in rows)  # how far past the corner's line it ran
+    flight = reached[3] - reached[0]
+    print(f"MPC_XY_TRAJ_P {traj_p}: {flight:.2f} s from takeoff to the last waypoint; {straight:.2f} m/s at the "
+          f"waypoint straight on, {corner:.2f} m/s at the corner, passing it {cut:.3f} m off and running "
+          f"{max(0.0, wide):.3f} m past it")
+    if traj_p > 0.0:
+        assert straight > 4.5  # not slowed down
+        assert 0.3 < corner < 1.2  # about 0.67 m/s
+        assert cut < 0.3 and wide < 0.1  # rounded within the acceptance radius, not run past
+        assert flight < 22.5  # stopping at each: 22.8 s
+    else:
+        assert straight < 1.5 and corner < 0.5  # stopped at each (accepted within the radius, slowing)
 
 
 def test_mission_item_yaw_param4_wins_and_is_awaited_at_the_waypoint(v: LinkedSil) -> None:
