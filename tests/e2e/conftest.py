@@ -37,8 +37,19 @@ class Vehicle:
     def __init__(self, state_dir: Path, client_port: int, speed: float = SPEED) -> None:
         self.client_port = client_port
         self.state_dir = state_dir
-        self.server = SilServer(instance=0, speed=speed, state_dir=state_dir, links=(
-            UdpLinkSpec(0, ("127.0.0.1", client_port), "127.0.0.1", profile="onboard"),))
+        # The vehicle's own link binds an ephemeral port, which the OS may pick from the ports just
+        # released, the client's among them: then the client (mavsdk_server) fails with "Address in
+        # use" and its connect hangs. Holding the client's port while the vehicle binds rules it out.
+        hold = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            hold.bind(("127.0.0.1", client_port))
+        except OSError:  # already taken again (a restart): the vehicle cannot get it either
+            pass
+        try:
+            self.server = SilServer(instance=0, speed=speed, state_dir=state_dir, links=(
+                UdpLinkSpec(0, ("127.0.0.1", client_port), "127.0.0.1", profile="onboard"),))
+        finally:
+            hold.close()
         self._stop = threading.Event()
         self.errors: list[BaseException] = []
         self._thread = threading.Thread(target=self._run, daemon=True)
