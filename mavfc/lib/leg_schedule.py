@@ -17,7 +17,7 @@ import math
 
 from mavfc.lib.jerk_profile import JerkProfile, plan, trapezoid_at
 
-__all__ = ["CornerArc", "LegSchedule"]
+__all__ = ["LegSchedule"]
 
 # The jerk a re-planned trapezoid leg uses (MPC_JERK_AUTO 0): steps of acceleration in microseconds.
 _STEP_JERK = 1.0e6
@@ -91,44 +91,3 @@ class LegSchedule:
             return min(self.length, self._jp_s0 + ds), sv, acc
         return trapezoid_at(t, self.length, self._jp_v, self._accel)
 
-
-class CornerArc:
-    """The carrot's turn through a waypoint flown through: the circle tangent to both legs at
-    ``r`` m from the corner (PX4's turn model, whose speed :func:`~mavfc.lib.jerk_profile.corner_speed`
-    gives), flown at constant speed from the tangent point on the leg in to the one on the leg out.
-
-    With unit leg directions ``d_in``, ``d_out`` (turning by ``phi``), the circle's radius is
-    ``r / tan(phi / 2)`` and its centre lies ``radius`` inside the turn from the first tangent point.
-    """
-
-    __slots__ = ("t0", "t_end", "exit", "speed", "_p0", "_n", "_d", "_r")
-
-    def __init__(self, corner: tuple[float, float, float], d_in: tuple[float, float, float],
-                 d_out: tuple[float, float, float], r: float, speed: float, t0: float) -> None:
-        c = max(-1.0, min(1.0, d_in[0] * d_out[0] + d_in[1] * d_out[1] + d_in[2] * d_out[2]))
-        phi = math.acos(c)  # the turn; 0 < phi < pi (the caller stops for a straight on or a reversal)
-        self._r = r / math.tan(0.5 * phi)
-        # the unit normal towards the inside of the turn: d_out less its part along d_in
-        nx, ny, nz = d_out[0] - c * d_in[0], d_out[1] - c * d_in[1], d_out[2] - c * d_in[2]
-        nn = math.sqrt(nx * nx + ny * ny + nz * nz)
-        self._n = (nx / nn, ny / nn, nz / nn)
-        self._d = d_in
-        self._p0 = (corner[0] - r * d_in[0], corner[1] - r * d_in[1], corner[2] - r * d_in[2])
-        self.exit = (corner[0] + r * d_out[0], corner[1] + r * d_out[1], corner[2] + r * d_out[2])
-        self.speed = speed
-        self.t0 = t0
-        self.t_end = t0 + self._r * phi / speed
-
-    def at(self, t_s: float) -> tuple[tuple[float, float, float], tuple[float, float, float],
-                                     tuple[float, float, float]]:
-        """(position, velocity, acceleration) of the carrot at ``t_s`` (clamped to the arc)."""
-        r, v, n, d, p0 = self._r, self.speed, self._n, self._d, self._p0
-        f = max(0.0, min(t_s, self.t_end) - self.t0) * v / r
-        cf, sf = math.cos(f), math.sin(f)
-        # p0 + r (1 - cos f) n + r sin f d: on the circle through p0 tangent to d, centre p0 + r n
-        a, b = r * (1.0 - cf), r * sf
-        pos = (p0[0] + a * n[0] + b * d[0], p0[1] + a * n[1] + b * d[1], p0[2] + a * n[2] + b * d[2])
-        vel = (v * (sf * n[0] + cf * d[0]), v * (sf * n[1] + cf * d[1]), v * (sf * n[2] + cf * d[2]))
-        k = v * v / r
-        acc = (k * (cf * n[0] - sf * d[0]), k * (cf * n[1] - sf * d[1]), k * (cf * n[2] - sf * d[2]))
-        return pos, vel, acc

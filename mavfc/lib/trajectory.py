@@ -55,15 +55,9 @@ acceleration ramps in and out. A cruise speed changed in the middle of a leg re-
 it from where the carrot is and how fast it goes.
 
 **Flying through a waypoint** (``set_fly_through``, off by default; PX4's missions): a waypoint
-with no hold time, not named in ``set_waypoints``' ``stops``, with a next leg that keeps the
-altitude, is not stopped at. Its leg ends at the speed the turn allows
-(:func:`mavfc.lib.jerk_profile.corner_speed` on the circle tangent to both legs at the waypoint's
-acceptance radius from it, and no faster than the vehicle can stop from within the next leg). The
-leg's line ends at the first tangent point; the carrot, without waiting for the vehicle, rounds
-the circle at that speed (:class:`mavfc.lib.leg_schedule.CornerArc`, with its centripetal
-acceleration as the feed-forward) and goes on along the next leg from the second. The waypoint
-counts as reached once the vehicle is within its radius or past the corner (the plane through it
-that halves the turn), whichever comes first.
+with no hold time, not named in ``set_waypoints``' ``stops``, is not stopped at where
+:mod:`mavfc.lib.corner` allows: the leg ends where the turn begins, at the turn's speed, and the
+carrot rounds the corner into the next leg without waiting for the vehicle.
 
 Cost: ``update`` ~0.8 us per call in the common case (timeit best-of-5, dev VM).
 """
@@ -74,8 +68,8 @@ import math
 from collections.abc import Collection, Sequence
 
 from mavfc.frames import Vec3
-from mavfc.lib.jerk_profile import corner_speed, max_speed_from_distance
-from mavfc.lib.leg_schedule import CornerArc, LegSchedule
+from mavfc.lib.corner import CornerArc, PassedCorner, plan_turn
+from mavfc.lib.leg_schedule import LegSchedule
 
 __all__ = ["LineTrajectory", "Waypoint"]
 
@@ -83,7 +77,6 @@ Waypoint = tuple[Vec3, float, float]  # (position NED m, acceptance radius m or 
 
 _NAN = math.nan
 _ZERO3: Vec3 = (0.0, 0.0, 0.0)
-_STRAIGHT_RAD = 1e-3  # a turn smaller than this is flown straight on, with no arc
 
 
 class LineTrajectory:
@@ -96,7 +89,7 @@ class LineTrajectory:
     """
 
     __slots__ = ("_spacing", "_radius", "_lookahead", "_cruise", "_accel", "_jerk", "_sched", "_leg_v", "_leg_a",
-                 "_turn_acc", "_max_dz", "_stops", "_pending", "_pending_n",
+                 "_turn_acc", "_max_dz", "_stops", "_pending",
                  "_turn_r", "_turn_out", "_arc",
                  "_target_acc",
                  "_wps", "_next", "_cur", "_reached",
@@ -232,8 +225,7 @@ class LineTrajectory:
         self._leg_step = 0.0
         self._leg_dir = _ZERO3
         self._leg_r2 = 0.0
-        self._pending = -1  # a waypoint flown through, not yet reached by the vehicle
-        self._pending_n = _ZERO3
+        self._pending: PassedCorner | None = None  # flown through, not yet reached by the vehicle
         self._arc = None
         self._holding = False
         self._hold_until = 0.0
@@ -331,59 +323,31 @@ class LineTrajectory:
         self._sched.start(length, t_s, self._cruise, self._accel, self._jerk, v0, v_end)
 
     def _through(self, i: int, d_in: Vec3, length: float) -> tuple[float, float, Vec3]:
-        """Waypoint ``i``, reached along ``d_in`` on a leg of ``length`` m: (how fast it may be
-        flown through, 0 = stop there; how far before and after it the turn's tangent points lie,
-        0 = straight on; the direction of the leg out). Module docstring."""
+        """:func:`mavfc.lib.corner.plan_turn` at waypoint ``i``, or a stop where one is due."""
         wps = self._wps
-        if (self._turn_acc <= 0.0 or self._accel <= 0.0 or self._cruise <= 0.0 or length <= 0.0
-                or i + 1 >= len(wps) or wps[i][2] > 0.0 or i in self._stops):
-            return 0.0, 0.0, _ZERO3
-        p, radius, _ = wps[i]
-        q = wps[i + 1][0]
-        dx, dy, dz = q[0] - p[0], q[1] - p[1], q[2] - p[2]
-        out = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if out <= 0.0 or abs(dz) >= self._max_dz:
-            return 0.0, 0.0, _ZERO3
-        d_out = (dx / out, dy / out, dz / out)
-        turn = math.acos(max(-1.0, min(1.0, d_in[0] * d_out[0] + d_in[1] * d_out[1] + d_in[2] * d_out[2])))
-        # the turn's tangent points: the acceptance radius from the corner, within half of each leg
-        r = 0.0 if turn < _STRAIGHT_RAD else min(radius, 0.5 * length, 0.5 * out)
-        if r <= 0.0 and turn >= _STRAIGHT_RAD:
-            return 0.0, 0.0, _ZERO3
-        v = min(corner_speed(d_in, d_out, r, self._turn_acc) if r > 0.0 else math.inf,
-                max_speed_from_distance(self._jerk, self._accel, out - r))
-        return v, r, d_out
+        if (self._turn_acc <= 0.0 or self._accel <= 0.0 or self._cruise <= 0.0 or i + 1 >= len(wps)
+                or wps[i][2] > 0.0 or i in self._stops):
+            return 0.0, 0.0, (0.0, 0.0, 0.0)
+        return plan_turn(wps[i][0], wps[i][1], d_in, length, wps[i + 1][0], self._turn_acc, self._accel,
+                         self._jerk, self._max_dz)
 
     def _reach(self, i: int) -> None:
         """Waypoint ``i`` reached, after the one flown through before it, if still pending."""
-        if self._pending >= 0:
-            self._reached.append(self._pending)
-            self._pending = -1
+        if self._pending is not None:
+            self._reached.append(self._pending.index)
+            self._pending = None
         self._reached.append(i)
 
     def _pass_waypoint(self, inside: bool) -> None:
         """The carrot leaves the current waypoint for the next leg: reached now if the vehicle is
-        within its radius, else once it is (or is past the corner: :meth:`_check_passed`)."""
-        i = self._cur
+        within its radius, else once it is or is past the corner."""
         if inside:
-            self._reach(i)
+            self._reach(self._cur)
             return
-        if self._pending >= 0:
-            self._reached.append(self._pending)
-        p, q, d = self._wps[i][0], self._wps[i + 1][0], self._leg_dir
-        dx, dy, dz = q[0] - p[0], q[1] - p[1], q[2] - p[2]
-        out = math.sqrt(dx * dx + dy * dy + dz * dz)
-        self._pending = i
-        # the normal of the plane that halves the turn: the sum of the two legs' directions
-        self._pending_n = (d[0] + dx / out, d[1] + dy / out, d[2] + dz / out)
-
-    def _check_passed(self, px: float, py: float, pz: float) -> None:
-        p, radius, _ = self._wps[self._pending]
-        ex, ey, ez = px - p[0], py - p[1], pz - p[2]
-        nn = self._pending_n
-        if ex * ex + ey * ey + ez * ez <= radius * radius or ex * nn[0] + ey * nn[1] + ez * nn[2] >= 0.0:
-            self._reached.append(self._pending)
-            self._pending = -1
+        if self._pending is not None:
+            self._reached.append(self._pending.index)
+        p, radius, _ = self._wps[self._cur]
+        self._pending = PassedCorner(self._cur, p, radius, self._leg_dir, self._turn_out)
 
     def update(self, position: Vec3, t_s: float) -> Vec3:
         """Advance the queues for the vehicle at ``position`` (NED m) at time ``t_s`` (s, the
@@ -396,8 +360,10 @@ class LineTrajectory:
             return self._target
         r2_line = self._radius * self._radius
         cruise = self._cruise
-        if self._pending >= 0:
-            self._check_passed(px, py, pz)
+        pending = self._pending
+        if pending is not None and pending.passed(px, py, pz):
+            self._reached.append(pending.index)
+            self._pending = None
         # Each pass either returns or changes state (leg -> hold -> next leg), so the loop ends.
         while True:
             arc = self._arc

@@ -8,6 +8,7 @@ import math
 
 import pytest
 
+from mavfc.lib.corner import CornerArc, PassedCorner, plan_turn
 from mavfc.lib.jerk_profile import _ramp, corner_speed, max_speed_from_distance, plan
 from mavfc.lib.trajectory import LineTrajectory
 
@@ -74,6 +75,41 @@ def test_plan_too_short_to_speed_up_to_the_end_speed_ends_as_fast_as_it_can() ->
     p = plan(0.5, 0.0, 5.0, 3.0, 4.0, 4.0)
     assert 0.0 < p.end_speed < 4.0
     assert p.distance == pytest.approx(0.5, abs=1e-6)
+
+
+@pytest.mark.parametrize("turn_deg", [30.0, 90.0, 150.0])
+def test_corner_arc_joins_the_two_legs_tangentially_at_constant_speed(turn_deg: float) -> None:
+    t = math.radians(turn_deg)
+    d_in, d_out = (1.0, 0.0, 0.0), (math.cos(t), math.sin(t), 0.0)
+    arc = CornerArc((10.0, 0.0, 0.0), d_in, d_out, 0.3, 0.7, 2.0)
+    p0, v0, _ = arc.at(2.0)
+    p1, v1, _ = arc.at(arc.t_end)
+    assert p0 == pytest.approx((9.7, 0.0, 0.0)) and v0 == pytest.approx((0.7, 0.0, 0.0))
+    assert p1 == pytest.approx(arc.exit) and v1 == pytest.approx(tuple(0.7 * c for c in d_out), abs=1e-12)
+    assert arc.exit == pytest.approx((10.0 + 0.3 * d_out[0], 0.3 * d_out[1], 0.0))
+    r = 0.3 / math.tan(0.5 * t)
+    for k in range(11):
+        p, v, a = arc.at(2.0 + k * (arc.t_end - 2.0) / 10)
+        assert math.hypot(*v) == pytest.approx(0.7) and math.hypot(*a) == pytest.approx(0.49 / r)
+        assert sum(x * y for x, y in zip(v, a)) == pytest.approx(0.0, abs=1e-12)  # centripetal only
+
+
+def test_plan_turn_stops_for_a_climb_and_goes_straight_on_without_an_arc() -> None:
+    east = (0.0, 1.0, 0.0)
+    v, r, d = plan_turn((0.0, 10.0, 0.0), 0.3, east, 10.0, (0.0, 20.0, 0.0), 1.5, 3.0, 4.0, 0.8)
+    assert r == 0.0 and d == east and v == max_speed_from_distance(4.0, 3.0, 10.0)
+    assert plan_turn((0.0, 10.0, 0.0), 0.3, east, 10.0, (0.0, 20.0, -1.0), 1.5, 3.0, 4.0, 0.8)[0] == 0.0
+    v, r, _ = plan_turn((0.0, 10.0, 0.0), 0.3, east, 0.4, (10.0, 10.0, 0.0), 1.5, 3.0, 4.0, 0.8)
+    assert r == pytest.approx(0.2)  # half of a short leg in
+    assert v == pytest.approx(math.sqrt(1.5 * 0.2))
+
+
+def test_passed_corner_by_radius_or_by_the_halving_plane() -> None:
+    c = PassedCorner(3, (10.0, 0.0, 0.0), 0.3, (1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+    assert not c.passed(9.0, 0.0, 0.0) and not c.passed(9.5, -0.4, 0.0)
+    assert c.passed(9.8, 0.1, 0.0)  # within the radius
+    assert c.passed(10.0, 0.5, 0.0)  # beyond the plane (normal (1, 1)) but 0.5 m off
+    assert c.index == 3
 
 
 # -- the trajectory -----------------------------------------------------------------------------
