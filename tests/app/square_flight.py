@@ -123,6 +123,12 @@ def fly_square(port: int, speed: float) -> SquareResult:
         g.wait(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1, 15, "heartbeat")
         g.wait(lambda m: m.get_type() == "SYS_STATUS" and m.onboard_control_sensors_health
                & M.MAV_SYS_STATUS_PREARM_CHECK, 20, "pre-arm checks healthy")
+        # The paper's follower stops at every point of the square, as the experiments do; PX4's
+        # missions fly through them (MPC_XY_TRAJ_P), which on a 4 m box at 0.2 m radius measures
+        # the designed corner-cutting rather than the control. Set it as a user would.
+        g.conn.mav.param_set_send(1, 1, b"MPC_XY_TRAJ_P", 0.0, M.MAV_PARAM_TYPE_REAL32)
+        g.wait(lambda m: m.get_type() == "PARAM_VALUE" and m.param_id == "MPC_XY_TRAJ_P" and m.param_value == 0.0,
+               5, "MPC_XY_TRAJ_P 0")
         g.upload_square()
         g.command(400, 1)  # arm
         g.command(22, 0, 0, 0, math.nan, math.nan, math.nan, math.nan)  # takeoff to MIS_TAKEOFF_ALT
