@@ -67,6 +67,23 @@ def _fly_mission(v: LinkedSil, items: list[tuple], last_seq: int, seconds: float
     return reached, _since(v, i0)
 
 
+def _fly_points(points: tuple[tuple[float, float], ...], params: dict[str, float]
+                ) -> tuple[dict[int, float], list[dict[str, float]]]:
+    """A fresh vehicle with ``params`` flies a takeoff at the first of ``points`` (north, east m),
+    then a plain waypoint at each of the others, all at 5 m: :func:`_fly_mission`'s result."""
+    v = LinkedSil(params=params)
+    try:
+        v.run(1.0)
+        items = []
+        for k, (n, e) in enumerate(points):
+            lat, lon, _ = v.global_of(n, e, 5.0)
+            cmd = M.MAV_CMD_NAV_TAKEOFF if k == 0 else M.MAV_CMD_NAV_WAYPOINT
+            items.append((6, cmd, 0.0, 0.0, 0.0, math.nan, lat, lon, 5.0))
+        return _fly_mission(v, items, len(points) - 1)
+    finally:
+        v.close()
+
+
 def test_100m_mission_leg_at_cruise_speed(v: LinkedSil) -> None:
     v.run(1.0)
     lat0, lon0, alt0 = v.global_of(0.0, 0.0, 5.0)
@@ -127,17 +144,7 @@ def test_do_change_speed_mid_leg_slows_the_leg_smoothly(v: LinkedSil) -> None:
 def test_mission_faces_each_leg_round_a_90_deg_corner(yaw_mode: int) -> None:
     """PX4's MPC_YAW_MODE: 0 turns towards the next waypoint while flying the leg, 4 turns first and
     then flies; both at MPC_YAWRAUTO_MAX / ACC (45 deg/s, 60 deg/s^2: 2.25 s for 90 deg)."""
-    v = LinkedSil(params={"MPC_YAW_MODE": yaw_mode})
-    try:
-        v.run(1.0)
-        items = []
-        for k, (n, e) in enumerate(CORNER):
-            lat, lon, _ = v.global_of(n, e, 5.0)
-            cmd = M.MAV_CMD_NAV_TAKEOFF if k == 0 else M.MAV_CMD_NAV_WAYPOINT
-            items.append((6, cmd, 0.0, 0.0, 0.0, math.nan, lat, lon, 5.0))
-        reached, rows = _fly_mission(v, items, 2)
-    finally:
-        v.close()
+    reached, rows = _fly_points(CORNER, {"MPC_YAW_MODE": yaw_mode})
     for k, (a, b) in enumerate(zip(CORNER, CORNER[1:], strict=False), start=1):
         length = math.dist(a, b)
         u = ((b[0] - a[0]) / length, (b[1] - a[1]) / length)
@@ -174,17 +181,7 @@ def test_mission_flies_through_its_waypoints(traj_p: float) -> None:
     at cruise speed, a 90 deg corner at the speed of a turn within the acceptance radius (0.3 m:
     sqrt(MPC_XY_TRAJ_P MPC_ACC_HOR r) = 0.67 m/s), and every waypoint is still reported reached,
     in order. MPC_XY_TRAJ_P 0 stops at each (the paper's follower, which the experiments fly)."""
-    v = LinkedSil(params={"MPC_XY_TRAJ_P": traj_p})
-    try:
-        v.run(1.0)
-        items = []
-        for k, (n, e) in enumerate(THROUGH):
-            lat, lon, _ = v.global_of(n, e, 5.0)
-            cmd = M.MAV_CMD_NAV_TAKEOFF if k == 0 else M.MAV_CMD_NAV_WAYPOINT
-            items.append((6, cmd, 0.0, 0.0, 0.0, math.nan, lat, lon, 5.0))
-        reached, rows = _fly_mission(v, items, 3)
-    finally:
-        v.close()
+    reached, rows = _fly_points(THROUGH, {"MPC_XY_TRAJ_P": traj_p})
     assert sorted(reached, key=reached.__getitem__) == [0, 1, 2, 3]
 
     def speed_near(n: float, e: float) -> float:
