@@ -91,3 +91,47 @@ def test_grpc_mission_upload_and_start(vehicle: Vehicle) -> None:
             drone._stop_mavsdk_server()
 
     asyncio.run(asyncio.wait_for(main(), 90))
+
+
+@pytest.mark.parametrize("fly_through", [True, False])
+def test_native_mission_is_fly_through(vehicle: Vehicle, fly_through: bool) -> None:
+    """MAVSDK's ``is_fly_through``: True sends hold time 0, and the vehicle passes the middle one of
+    three waypoints in a line at the mission's speed, as PX4 does; False sends a 0.5 s hold, and it
+    stops there."""
+    pytest.importorskip("mavsdk")
+    from mavsdk import ComponentType, Configuration, Mavsdk
+    from mavsdk.plugins.action import Action
+    from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
+    from mavsdk.plugins.telemetry import Telemetry
+
+    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    m.add_any_connection(f"udpin://127.0.0.1:{vehicle.client_port}")
+    system = m.first_autopilot(10.0)
+    tel, act, mis = Telemetry(system), Action(system), Mission(system)
+    wait_for(tel.health_all_ok, 10, "health")
+    home = tel.home()
+    items = [MissionItem(latitude_deg=home.latitude_deg + n / M_PER_DEG_LAT, longitude_deg=home.longitude_deg,
+                         relative_altitude_m=3.0, speed_m_s=4.0, is_fly_through=fly_through,
+                         gimbal_pitch_deg=math.nan, gimbal_yaw_deg=math.nan,
+                         camera_action=MissionItem.CameraAction.NONE, loiter_time_s=math.nan,
+                         camera_photo_interval_s=math.nan, acceptance_radius_m=math.nan, yaw_deg=math.nan,
+                         camera_photo_distance_m=math.nan, vehicle_action=MissionItem.VehicleAction.NONE)
+             for n in (0.0, 15.0, 30.0)]
+    mis.upload_mission(MissionPlan(items))
+    act.arm()
+    mis.start_mission()
+    near_middle: list[float] = []
+
+    def done() -> bool:
+        n, e, _ = vehicle.sim_state.position_ned
+        if abs(n - 15.0) < 1.0 and abs(e) < 1.0:
+            near_middle.append(math.hypot(*vehicle.sim_state.velocity_ned[:2]))
+        return mis.is_mission_finished()
+
+    wait_for(done, 60, "mission finished", poll=0.01)
+    assert near_middle
+    print(f"is_fly_through {fly_through}: {min(near_middle):.2f}-{max(near_middle):.2f} m/s within 1 m of the middle")
+    if fly_through:
+        assert min(near_middle) > 3.0  # passed at about its 4 m/s
+    else:
+        assert min(near_middle) < 1.5  # braked for it (accepted 1 m out, at 0.3-0.4 m/s), then held 0.5 s
