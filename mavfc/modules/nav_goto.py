@@ -45,6 +45,12 @@ class Hold(Mode):
         self.traj = leg_follower(cfg, speed_m_s)
         self.traj.set_waypoints([(target, cfg["NAV_ACC_RAD"], 0.0)])
 
+    def on_position_reset(self, delta: Vec3) -> bool:
+        if self.traj is not None:
+            return False  # a Goto's point is the commanded one: the setpoint slews onto it
+        self.target = (self.target[0] + delta[0], self.target[1] + delta[1], self.target[2] + delta[2])
+        return True  # hold where it physically is, as the flight-mode manager's position hold does
+
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
         self.nav.yaw_target = self.yaw  # NaN: the navigator keeps the heading the Goto ended with
         traj = self.traj

@@ -50,3 +50,10 @@ class Mode:
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
         raise NotImplementedError
+
+    def on_position_reset(self, delta: Vec3) -> bool:
+        """The estimator jumped its position by ``delta`` (NED m). True: the mode moved its own
+        targets with it (a point it latched from the estimate, to stay where it physically is);
+        False (the default): its targets are the world's (waypoints, home), and the navigator
+        moves the setpoint by ``delta`` and slews it back onto them (PX4's reset handling)."""
+        return False

@@ -182,3 +182,6 @@ class Descend(Mode):
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
         return NAN3, (math.nan, math.nan, self.nav.cfg["MPC_LAND_SPEED"])
+
+    def on_position_reset(self, delta: Vec3) -> bool:
+        return True  # no position to move

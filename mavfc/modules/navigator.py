@@ -30,6 +30,7 @@ import math
 from mavfc.frames import euler_from_q, global_to_local_ned
 from mavfc.lib.auto_yaw import YAW_FIRST, AutoHeading, yaw_aligned
 from mavfc.lib.heading import landing_descent_speed, slew_yaw
+from mavfc.lib.setpoint_shift import SetpointShift
 from mavfc.lib.trajectory import LineTrajectory
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.nav_goto import Hold
@@ -94,6 +95,12 @@ class _Takeoff(Mode):
             self.nav.request_mode(NavState.AUTO_LOITER)
         return (self.target[0], self.target[1], z), (math.nan, math.nan, -v if climbing else math.nan)
 
+    def on_position_reset(self, delta: Vec3) -> bool:
+        # the climb is over the launch point and relative to where it began: both move with the estimate
+        self.target = (self.target[0] + delta[0], self.target[1] + delta[1], self.target[2] + delta[2])
+        self.z0 += delta[2]
+        return True
+
 
 class _Land(Mode):
     def on_activation(self, pos: Vec3) -> None:
@@ -101,6 +108,10 @@ class _Land(Mode):
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
         return (self.xy[0], self.xy[1], math.nan), (math.nan, math.nan, self.nav.land_speed(pos))
+
+    def on_position_reset(self, delta: Vec3) -> bool:
+        self.xy = (self.xy[0] + delta[0], self.xy[1] + delta[1])  # land where it is
+        return True
 
 
 class _Mission(Mode):
@@ -143,6 +154,12 @@ class _Mission(Mode):
         yaw_first = int(cfg["MPC_YAW_MODE"]) == YAW_FIRST
         self.traj.set_waypoints(wps, stops=[k for k, it in enumerate(self.items[self.run_start:i])
                                             if yaw_first or it.kind != NAV_WAYPOINT or math.isfinite(it.yaw_rad)])
+
+    def on_position_reset(self, delta: Vec3) -> bool:
+        if self.land_xy is None:
+            return False  # the waypoints are the mission's: the setpoint slews onto them
+        self.land_xy = (self.land_xy[0] + delta[0], self.land_xy[1] + delta[1])  # land where it is
+        return True
 
     def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
         nav = self.nav
@@ -272,6 +289,10 @@ class NavigatorModule(Module):
         self._lpos: VehicleLocalPosition | None = None
         self._requested: NavState | None = None
         self.acc_ff: Vec3 = NAN3
+        # the estimator's reset counters last seen, and the setpoint's offset after a reset
+        self._resets = (-1, -1)
+        self._shift = SetpointShift()
+        self._shift_t = math.nan
         # heading: what the active mode asks for this step, and the slewed setpoint we publish
         self.yaw_target = math.nan
         self.yaw_rate_ff = math.nan
@@ -420,6 +441,7 @@ class NavigatorModule(Module):
             return
         self._lpos = lpos
         pos = lpos.position_ned_m
+        delta = self._reset_delta(lpos)
         m = self._mission_sub.update()
         if m is not None:
             if self.mission is None or m.mission_id != self.mission.mission_id:
@@ -432,6 +454,7 @@ class NavigatorModule(Module):
             self._active = None
             self._requested = None
             self.last_target = None
+            self._shift.clear()
             self._last_t_s = math.nan  # the next AUTO step starts the yaw slew afresh
             self._publish_progress()
             return
@@ -452,6 +475,12 @@ class NavigatorModule(Module):
             mode.goto(pos, self._reposition, speed, yaw)  # type: ignore[attr-defined]
             self._reposition = self._goto = None
         t_s = lpos.timestamp_sample_us * 1e-6
+        if delta is not None and not mode.on_position_reset(delta):
+            # the mode's targets stay where they are: slew the setpoint onto them as a leg is flown
+            c = self.cfg
+            self._shift.add(delta, self.cruise_speed, c["MPC_Z_V_AUTO_DN"], max(c["MPC_ACC_HOR"], 0.5),
+                            c["MPC_JERK_AUTO"])
+            self._shift_t = t_s
         self.acc_ff = NAN3
         self.yaw_target = self.yaw_rate_ff = math.nan
         self.yaw_free = False
@@ -459,11 +488,36 @@ class NavigatorModule(Module):
         # what Hold latches next; a partly velocity-controlled target (orbit, landing) has no point
         # to hold, so Hold takes where the vehicle is rather than a stale point from before
         self.last_target = target if all(map(math.isfinite, target)) else None
+        if self._shift.active:
+            target, vel = self._shifted(target, vel, t_s)
         yaw, yaw_rate = self._heading(t_s)
         now = self.clock.now_us()
         self._traj_pub.publish(TrajectorySetpoint(now, lpos.timestamp_sample_us, target, vel, yaw, yaw_rate,
                                                   acceleration_ned_m_s2=self.acc_ff))
         self._publish_progress()
+
+    def _reset_delta(self, lpos: VehicleLocalPosition) -> Vec3 | None:
+        """The estimator's position jump since the last step (PX4's ``xy/z_reset_counter`` and
+        deltas), or None; a counter seen for the first time is no jump."""
+        xy, z = lpos.xy_reset_counter, lpos.z_reset_counter
+        last_xy, last_z = self._resets
+        self._resets = (xy, z)
+        if last_xy < 0 or (xy == last_xy and z == last_z):
+            return None
+        dxy = lpos.delta_xy_m if xy != last_xy else (0.0, 0.0)
+        return dxy[0], dxy[1], (lpos.delta_z_m if z != last_z else 0.0)
+
+    def _shifted(self, target: Vec3, vel: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
+        """``target`` and ``vel`` with the reset offset (:mod:`mavfc.lib.setpoint_shift`), slewed
+        back at the cruise speed, ``MPC_ACC_HOR`` and ``MPC_JERK_AUTO`` (``MPC_Z_V_AUTO_DN``
+        vertically). Axes the mode leaves velocity-controlled (NaN position) are not moved."""
+        dt = t_s - self._shift_t if self._shift_t == self._shift_t else 0.0
+        self._shift.step(min(max(dt, 0.0), 0.1))
+        self._shift_t = t_s
+        off, ff = self._shift.offset, self._shift.velocity
+        tgt = tuple(p + o if p == p else p for p, o in zip(target, off))
+        v = tuple((w if w == w else 0.0) + f if p == p else w for p, w, f in zip(target, vel, ff))
+        return tgt, v  # type: ignore[return-value]
 
     def _heading(self, t_s: float) -> tuple[float, float]:
         """(yaw, yaw rate) to publish: the mode's target reached at ``MPC_YAWRAUTO_MAX`` from the

@@ -153,3 +153,43 @@ def test_a_vision_frame_reset_moves_the_estimate_not_the_vehicle():
     assert math.dist(lp.position_ned_m, in_new_frame) < 0.05
     assert worst < 0.1, worst  # the vehicle did not move
     assert lp.xy_valid and sil.bus.latest("vehicle_status").nav_state == NavState.POSCTL
+
+
+def _reset_during(nav: NavState, params: dict[str, float]) -> tuple[float, float]:
+    """Hover on mocap, switch to ``nav`` (Hold, or a 30 m mission leg north), jump the mocap's
+    frame by (2, -1, -0.5) m 3 s later: (the vehicle's largest horizontal acceleration, and its
+    largest move from where it was, over the 4 s after the jump)."""
+    MocapWithReset.offset, MocapWithReset.reset = (0.0, 0.0, 0.0), 0
+    sil = Sil(SilConfig(feedback="eskf", seed=3, params={"EKF2_REQ_NSATS": 50, "EKF2_EVP_NOISE": 0.01, **params}),
+              extra_modules=[MocapWithReset])
+    pilot = _hover(sil)
+    if nav == NavState.AUTO_MISSION:
+        pilot.mission([(30.0, 0.0, -1.5)], 0.3)
+    pilot.mode(nav)
+    sil.run_for(3.0)
+    assert sil.bus.latest("vehicle_status").nav_state == nav
+    before = sil.sim.state.position_ned
+    MocapWithReset.offset, MocapWithReset.reset = (2.0, -1.0, -0.5), 1
+    accel, moved, v0 = 0.0, 0.0, sil.sim.state.velocity_ned
+    for _ in range(80):
+        sil.run_for(0.05)
+        v = sil.sim.state.velocity_ned
+        accel = max(accel, math.hypot(v[0] - v0[0], v[1] - v0[1]) / 0.05)
+        v0 = v
+        moved = max(moved, math.dist(sil.sim.state.position_ned, before))
+    return accel, moved
+
+
+def test_a_vision_frame_reset_in_hold_keeps_the_vehicle_where_it_is():
+    """Hold (AUTO_LOITER) latched its point from the estimate: it moves with the jump (PX4's reset
+    handling, as the flight-mode manager's position hold does), so the vehicle does not move."""
+    _, moved = _reset_during(NavState.AUTO_LOITER, {})
+    assert moved < 0.1, moved
+
+
+def test_a_vision_frame_reset_on_a_mission_leg_is_made_up_smoothly():
+    """On a mission leg the waypoint is the mission's, in the new frame 2.3 m from the old: the
+    setpoint moves with the jump, then slews back onto the leg at the cruise speed, MPC_ACC_HOR
+    and MPC_JERK_AUTO, instead of the position controller flying the 2.3 m error at once."""
+    accel, _ = _reset_during(NavState.AUTO_MISSION, {"MPC_XY_CRUISE": 2.0})
+    assert accel < 4.0, accel  # 3.3 m/s^2 measured (MPC_ACC_HOR 3); without the shift 8.0 m/s^2
