@@ -19,8 +19,9 @@ the setpoint is within ``MIS_YAW_ERR`` of its heading (turn first, then fly), an
 mission waypoint with a yaw is reached only once the vehicle's heading is within ``MIS_YAW_ERR``
 of it (unless ``MIS_YAW_TMT`` > 0).
 
-The mission mode flies the paper's trajectory algorithm (:mod:`mavfc.lib.trajectory`) with its
-end-point bug fixed, acceptance radius per item and a hold after the last point.
+The mission mode (:mod:`.nav_mission`) flies the paper's trajectory algorithm
+(:mod:`mavfc.lib.trajectory`) with its end-point bug fixed, acceptance radius per item and a hold
+after the last point, and flies through the waypoints PX4 would.
 """
 
 from __future__ import annotations
@@ -34,13 +35,13 @@ from mavfc.lib.setpoint_shift import SetpointShift
 from mavfc.lib.trajectory import LineTrajectory
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.nav_goto import Hold
-from mavfc.modules.nav_mode import NAN3, Mode, leg_follower
+from mavfc.modules.nav_mission import MissionMode
+from mavfc.modules.nav_mode import NAN3, Mode
 from mavfc.modules.nav_orbit import Orbit
 from mavfc.modules.nav_rtl import RTL_PARAMS, RTL_PUBLISHES, RTL_SUBSCRIBES, Descend, Rtl
 from mavfc.msgs import (
     CommandId,
     HomePosition,
-    MissionItem,
     MissionProgress,
     NavigatorDefaults,
     NavState,
@@ -52,12 +53,6 @@ from mavfc.msgs import (
     VehicleLocalPosition,
 )
 from mavfc.params import Param
-
-NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
-_POSITION_KINDS = {NAV_WAYPOINT, NAV_LOITER_TIME, NAV_TAKEOFF}
-# PX4 flies through a waypoint only if the next one is at its altitude, within NAV_MC_ALT_RAD (0.8 m
-# by default; mavfc's acceptance radius is one 3-D radius, so PX4's default is used here).
-FLY_THROUGH_MAX_CLIMB_M = 0.8
 
 # Declared here (the navigator owns them); the commander checks command arguments against their range.
 TAKEOFF_ALT_PARAM = Param("MIS_TAKEOFF_ALT", 2.5, 0.5, 100.0, unit="m", description="Takeoff altitude above home")
@@ -114,115 +109,6 @@ class _Land(Mode):
         return True
 
 
-class _Mission(Mode):
-    def on_activation(self, pos: Vec3) -> None:
-        self.mission_id = -1
-        self.land_xy: tuple[float, float] | None = None
-        self._start(pos)
-
-    def _start(self, pos: Vec3) -> None:
-        m = self.nav.mission
-        if m is None:
-            return
-        self.mission_id = m.mission_id
-        self.items = list(m.items)
-        self.index = min(max(self.nav.start_index, 0), max(len(self.items) - 1, 0))
-        self.reached = -1
-        self.finished = False
-        self._load_run(pos)
-
-    def _load_run(self, pos: Vec3) -> None:
-        """Feed the consecutive position items from ``index`` to the line follower."""
-        self.run_start = self.index
-        wps = []
-        i = self.index
-        while i < len(self.items) and self.items[i].kind in _POSITION_KINDS:
-            it: MissionItem = self.items[i]
-            p = it.position_ned_m
-            if it.kind == NAV_TAKEOFF:
-                p = (pos[0], pos[1], p[2])  # climb straight up over the launch point
-            acc = it.acceptance_radius_m if it.acceptance_radius_m > 0 else self.nav.cfg["NAV_ACC_RAD"]
-            wps.append((p, acc, it.hold_time_s))
-            i += 1
-        self.run_end = i
-        self._speed_leg = -1
-        cfg = self.nav.cfg
-        self.traj = leg_follower(cfg, self.nav.cruise_speed)
-        # PX4 flies through a plain waypoint; it stops where a heading has to be reached first (an
-        # item's yaw, or every leg with MPC_YAW_MODE 4), at a takeoff and at a loiter
-        self.traj.set_fly_through(cfg["MPC_XY_TRAJ_P"] * cfg["MPC_ACC_HOR"], FLY_THROUGH_MAX_CLIMB_M)
-        yaw_first = int(cfg["MPC_YAW_MODE"]) == YAW_FIRST
-        self.traj.set_waypoints(wps, stops=[k for k, it in enumerate(self.items[self.run_start:i])
-                                            if yaw_first or it.kind != NAV_WAYPOINT or math.isfinite(it.yaw_rad)])
-
-    def on_position_reset(self, delta: Vec3) -> bool:
-        if self.land_xy is None:
-            return False  # the waypoints are the mission's: the setpoint slews onto them
-        self.land_xy = (self.land_xy[0] + delta[0], self.land_xy[1] + delta[1])  # land where it is
-        return True
-
-    def on_active(self, pos: Vec3, t_s: float) -> tuple[Vec3, Vec3]:
-        nav = self.nav
-        if nav.mission is not None and nav.mission.mission_id != self.mission_id:
-            self._start(pos)
-        if nav.mission is None or not self.items:
-            return pos, NAN3
-        if self.land_xy is not None:
-            return (self.land_xy[0], self.land_xy[1], math.nan), (math.nan, math.nan, nav.land_speed(pos))
-        leg = self.traj.current_index
-        if leg != self._speed_leg and self.run_start + leg < len(self.items):
-            # DO_CHANGE_SPEED folded into this item: it applies from the start of the leg to it
-            self._speed_leg = leg
-            v = self.items[self.run_start + leg].speed_m_s
-            if math.isfinite(v) and v > 0:
-                nav.cruise_speed = v
-        self.traj.set_cruise_speed(nav.cruise_speed)
-        nav.wait_for_yaw(self.traj, t_s)
-        k = self.traj.current_index
-        if 0 <= k and self.run_start + k < len(self.items):
-            # PX4: a waypoint with a yaw (param4) is reached once the heading is there too
-            it = self.items[self.run_start + k]
-            self.traj.keep_holding(it.kind != NAV_TAKEOFF and not nav.heading_reached(it.yaw_rad))
-        target = self.traj.update(pos, t_s)
-        k = self.traj.current_index
-        if 0 <= k and self.run_start + k < len(self.items):
-            it = self.items[self.run_start + k]
-            if it.kind == NAV_TAKEOFF:
-                nav.yaw_target = it.yaw_rad  # a takeoff keeps its heading unless it gives one
-            else:
-                wp, radius, _ = self.traj.waypoints[k]
-                nav.face(pos, wp, self.traj.target_velocity, radius, it.yaw_rad)
-        self.index = self.run_start + min(self.traj.current_index, self.run_end - self.run_start - 1) \
-            if self.run_end > self.run_start else self.index
-        last = self.traj.reached_index
-        if last >= 0:
-            self.reached = self.run_start + last
-        if self.traj.finished or self.run_end == self.run_start:
-            nxt = self.run_end
-            if nxt >= len(self.items):
-                if not self.finished:
-                    self.finished = True
-                    self.index = len(self.items) - 1
-                return target, (0.0, 0.0, 0.0)
-            kind = self.items[nxt].kind
-            self.index = nxt
-            if kind == NAV_LAND:
-                p = self.items[nxt].position_ned_m
-                self.land_xy = (p[0], p[1]) if math.isfinite(p[0]) and math.isfinite(p[1]) else (pos[0], pos[1])
-                self.reached = nxt
-                self.finished = True  # landing is the last item: auto-disarm follows touchdown
-            elif kind == NAV_RTL:
-                self.reached = nxt
-                self.finished = True  # the mission's last act: the RTL mode takes over
-                nav.request_mode(NavState.AUTO_RTL)
-            else:  # unknown kind: skip it
-                self.index = nxt + 1
-                self._load_run(pos)
-            return target, NAN3
-        self.nav.acc_ff = self.traj.target_acceleration
-        return target, self.traj.target_velocity
-
-
 class NavigatorModule(Module):
     NAME = "navigator"
     TRIGGER = "vehicle_local_position"
@@ -274,7 +160,7 @@ class NavigatorModule(Module):
         self._orbit_pub = self.pub("orbit_status")
         self._modes: dict[NavState, Mode] = {
             NavState.AUTO_TAKEOFF: _Takeoff(self), NavState.AUTO_LOITER: Hold(self),
-            NavState.AUTO_LAND: _Land(self), NavState.AUTO_RTL: Rtl(self), NavState.AUTO_MISSION: _Mission(self),
+            NavState.AUTO_LAND: _Land(self), NavState.AUTO_RTL: Rtl(self), NavState.AUTO_MISSION: MissionMode(self),
             NavState.AUTO_DESCEND: Descend(self), NavState.ORBIT: Orbit(self),
         }
         self._active: NavState | None = None

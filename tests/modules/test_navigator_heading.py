@@ -15,7 +15,8 @@ from mavfc.clock import LockstepClock
 from mavfc.frames import q_from_euler, wrap_pi
 from mavfc.hal.base import Hal
 from mavfc.loop import Autopilot
-from mavfc.modules.navigator import NAV_TAKEOFF, NavigatorModule
+from mavfc.modules.nav_mission import NAV_TAKEOFF
+from mavfc.modules.navigator import NavigatorModule
 from mavfc.msgs import (
     HomePosition,
     Mission,
