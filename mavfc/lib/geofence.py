@@ -8,7 +8,7 @@ pre-arm check share one rule, tested without a vehicle.
 a point is allowed when it lies inside *at least one* inclusion area (if there is any inclusion
 area) and inside *no* exclusion area. Areas are polygons (``NAV_FENCE_POLYGON_VERTEX_*``: the
 upload carries ``vertex count`` consecutive vertices of the same kind, already checked by
-:func:`mavfc.lib.mission_items.validate_list`) and circles (``NAV_FENCE_CIRCLE_*``, radius in
+:func:`mavfc.lib.mission_validate.validate_list`) and circles (``NAV_FENCE_CIRCLE_*``, radius in
 param1). Return points (``NAV_FENCE_RETURN_POINT``) are not areas and are ignored here.
 
 **Placing**: vertices are converted to local north/east metres around the local origin with

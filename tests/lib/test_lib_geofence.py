@@ -9,6 +9,7 @@ import pytest
 
 from mavfc import frames
 from mavfc.lib import mission_items as mi
+from mavfc.lib import mission_validate as mv
 from mavfc.lib.geofence import LocalArea, LocalFence, place, point_in_circle, point_in_polygon, shapes_from_items
 
 SQUARE = ((-10.0, -10.0), (10.0, -10.0), (10.0, 10.0), (-10.0, 10.0))
@@ -60,7 +61,7 @@ def test_items_become_areas_placed_in_the_local_frame() -> None:
     circle = mi.RawItem(mi.NAV_FENCE_CIRCLE_INCLUSION, 5, 50.0, x=_latlon(0, 100)[0], y=_latlon(0, 100)[1])
     ret = mi.RawItem(mi.NAV_FENCE_RETURN_POINT, 5, x=REF[0], y=REF[1])
     items = [ret, *poly, circle]
-    assert mi.validate_list(items, mi.FENCE)[0] == mi.Result.ACCEPTED
+    assert mv.validate_list(items, mi.FENCE)[0] == mv.Result.ACCEPTED
     shapes = shapes_from_items(items)
     assert [(s.inclusion, len(s.vertices_deg)) for s in shapes] == [(False, 4), (True, 1)]
     fence = place(shapes, *REF)

@@ -1,4 +1,5 @@
-"""Mission item validation and conversion (mavfc.lib.mission_items): pure, no MAVLink I/O."""
+"""Mission item encoding and conversion (mavfc.lib.mission_items) and validation (mavfc.lib.mission_validate):
+pure, no MAVLink I/O."""
 
 from __future__ import annotations
 
@@ -9,7 +10,9 @@ import pytest
 
 from mavfc import frames
 from mavfc.lib import mission_items as mi
-from mavfc.lib.mission_items import RawItem, Result
+from mavfc.lib import mission_validate as mv
+from mavfc.lib.mission_items import RawItem
+from mavfc.lib.mission_validate import Result
 
 NAN = math.nan
 REF = (47.397742, 8.545594, 488.0)
@@ -162,22 +165,22 @@ CASES = [
 
 @pytest.mark.parametrize(("item", "mtype", "expected"), CASES)
 def test_validate_item(item: RawItem, mtype: int, expected: Result) -> None:
-    assert mi.validate_item(item, mtype) == expected
-    assert mi.validate(item, mtype) == expected  # the short name
+    assert mv.validate_item(item, mtype) == expected
+    assert mv.validate(item, mtype) == expected  # the short name
     if expected:
-        assert mi.describe(expected, item)
+        assert mv.describe(expected, item)
 
 
 def test_validate_list_whole_mission_rules() -> None:
-    assert mi.validate_list([wp(0, 0, 5), wp(10, 0, 5)]) == (Result.ACCEPTED, -1)
-    assert mi.validate_list([wp(0, 0, 5), jump(5, 1)]) == (Result.INVALID_PARAM1, 1)  # target outside the list
-    assert mi.validate_list([wp(0, 0, 5), jump(1, 1)]) == (Result.INVALID_PARAM1, 1)  # jump to itself
-    assert mi.validate_list([wp(0, 0, 5), RawItem(16, 3, 0, 0, 0, 0, NAN, 0, 5)]) == (Result.INVALID_PARAM5_X, 1)
-    assert mi.validate_list([wp(0, 0, 5)] * 501)[0] == Result.NO_SPACE
+    assert mv.validate_list([wp(0, 0, 5), wp(10, 0, 5)]) == (Result.ACCEPTED, -1)
+    assert mv.validate_list([wp(0, 0, 5), jump(5, 1)]) == (Result.INVALID_PARAM1, 1)  # target outside the list
+    assert mv.validate_list([wp(0, 0, 5), jump(1, 1)]) == (Result.INVALID_PARAM1, 1)  # jump to itself
+    assert mv.validate_list([wp(0, 0, 5), RawItem(16, 3, 0, 0, 0, 0, NAN, 0, 5)]) == (Result.INVALID_PARAM5_X, 1)
+    assert mv.validate_list([wp(0, 0, 5)] * 501)[0] == Result.NO_SPACE
     # a jump program unrolling beyond MAX_LOCAL_ITEMS is refused as NO_SPACE
-    assert mi.validate_list([wp(0, 0, 5), wp(1, 0, 5), jump(0, 2000)]) == (Result.NO_SPACE, 2)
-    assert mi.validate_list([speed(2), jump(0, 60000)]) == (Result.NO_SPACE, 1)  # DO-only loop: step bound
-    assert mi.validate_list([], 9)[0] == Result.UNSUPPORTED
+    assert mv.validate_list([wp(0, 0, 5), wp(1, 0, 5), jump(0, 2000)]) == (Result.NO_SPACE, 2)
+    assert mv.validate_list([speed(2), jump(0, 60000)]) == (Result.NO_SPACE, 1)  # DO-only loop: step bound
+    assert mv.validate_list([], 9)[0] == Result.UNSUPPORTED
 
 
 def test_validate_list_fence_polygons_are_complete_groups() -> None:
@@ -185,12 +188,12 @@ def test_validate_list_fence_polygons_are_complete_groups() -> None:
         return RawItem(cmd, 0, float(n), 0, 0, 0, LAT, LON, 0)
 
     circle = RawItem(mi.NAV_FENCE_CIRCLE_EXCLUSION, 0, 20, 0, 0, 0, LAT, LON, 0)
-    assert mi.validate_list([v(3), v(3), v(3), circle, v(4, 5002), v(4, 5002), v(4, 5002), v(4, 5002)],
+    assert mv.validate_list([v(3), v(3), v(3), circle, v(4, 5002), v(4, 5002), v(4, 5002), v(4, 5002)],
                             mi.FENCE) == (Result.ACCEPTED, -1)
-    assert mi.validate_list([v(3), v(3)], mi.FENCE) == (Result.INVALID_PARAM1, 1)  # truncated polygon
-    assert mi.validate_list([v(3), v(3), circle], mi.FENCE) == (Result.INVALID_PARAM1, 2)
-    assert mi.validate_list([v(4), v(4), v(4), v(3)], mi.FENCE) == (Result.INVALID_PARAM1, 3)
-    assert mi.validate_list([v(3), v(3), v(3, 5002)], mi.FENCE) == (Result.INVALID_PARAM1, 2)
+    assert mv.validate_list([v(3), v(3)], mi.FENCE) == (Result.INVALID_PARAM1, 1)  # truncated polygon
+    assert mv.validate_list([v(3), v(3), circle], mi.FENCE) == (Result.INVALID_PARAM1, 2)
+    assert mv.validate_list([v(4), v(4), v(4), v(3)], mi.FENCE) == (Result.INVALID_PARAM1, 3)
+    assert mv.validate_list([v(3), v(3), v(3, 5002)], mi.FENCE) == (Result.INVALID_PARAM1, 2)
 
 
 # --------------------------------------------------------------------------- conversion

@@ -24,6 +24,7 @@ from mavlink_harness import GCS_COMPID, GCS_SYSID, Gcs, Vehicle, of_type
 from mavfc import frames
 from mavfc.bus import Bus
 from mavfc.lib import mission_items as mi
+from mavfc.lib.mission_validate import MAX_ITEMS
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.mission_proto import MissionProtocol
 from mavfc.msgs import (
@@ -349,9 +350,9 @@ def test_invalid_jump_target_found_at_the_end(env: Env) -> None:
 
 def test_too_many_items_no_space(env: Env) -> None:
     env.peer.upload(MISSION_5)
-    ack = env.peer.one(M.MAVLink_mission_count_message(1, 1, mi.MAX_ITEMS[0] + 1, 0))
+    ack = env.peer.one(M.MAVLink_mission_count_message(1, 1, MAX_ITEMS[0] + 1, 0))
     assert (ack.get_type(), ack.type) == ("MISSION_ACK", R.MAV_MISSION_NO_SPACE)
-    assert env.peer.one(M.MAVLink_mission_count_message(1, 1, mi.MAX_ITEMS[2] + 1, 2)).type == R.MAV_MISSION_NO_SPACE
+    assert env.peer.one(M.MAVLink_mission_count_message(1, 1, MAX_ITEMS[2] + 1, 2)).type == R.MAV_MISSION_NO_SPACE
     # a jump program that unrolls beyond the bound is NO_SPACE too, at the last item
     ack = env.peer.upload([wp_int(0, 0, 5), wp_int(1, 0, 5), (2, 177, 0.0, 5000.0, 0, 0, 0, 0, NAN)])
     assert ack.type == R.MAV_MISSION_NO_SPACE

@@ -35,9 +35,10 @@ What a client sees (contract section 7; MAVSDK 4.1, ``mavsdk_server`` 4.0.5 and 
   (``total`` = the uploaded item count). A mission published on the bus by someone else (an
   experiment, a test) is reported with index = seq.
 
-The accepted mission is converted to local NED by :mod:`mavfc.lib.mission_items` (validation,
-DO_JUMP unrolling, speed folding, frames) and published as ``Mission`` with a new ``mission_id``
-after every accepted upload or clear of type 0, and at start-up if one was stored. Until
+Items are checked by :mod:`mavfc.lib.mission_validate`; the accepted mission is converted to local
+NED by :mod:`mavfc.lib.mission_items` (DO_JUMP unrolling, speed folding, frames) and published as
+``Mission`` with a new ``mission_id`` after every accepted upload or clear of type 0, and at
+start-up if one was stored. Until
 ``vehicle_local_position`` carries a finite origin the mission is kept raw and published as soon
 as one arrives. Relative altitudes are measured from home, so when home (or the origin) moves
 by more than 5 cm the mission is converted again and republished, continuing from the current
@@ -65,7 +66,9 @@ from typing import Any
 
 from mavfc.clock import Clock
 from mavfc.lib import mission_items as mi
-from mavfc.lib.mission_items import MISSION_TYPES, RawItem, Result
+from mavfc.lib import mission_validate as mv
+from mavfc.lib.mission_items import MISSION_TYPES, RawItem
+from mavfc.lib.mission_validate import Result
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink import mission_store
 from mavfc.modules.mavlink.mission_publish import MissionPlans
@@ -254,9 +257,9 @@ class MissionProtocol(MissionPlans):
             self._text(_SEV_WARNING, f"{_TYPE_NAMES[mtype]} upload refused: another upload is in progress")
             return
         self._upload = None  # a repeated COUNT from the same client restarts its upload
-        if msg.count > mi.MAX_ITEMS[mtype]:
+        if msg.count > mv.MAX_ITEMS[mtype]:
             self._finish(partner, reply, mtype, -1, Result.NO_SPACE,
-                         f"{msg.count} items, at most {mi.MAX_ITEMS[mtype]}")
+                         f"{msg.count} items, at most {mv.MAX_ITEMS[mtype]}")
             return
         if msg.count == 0:  # an empty upload is a clear
             self._commit(mtype, ())
@@ -302,7 +305,7 @@ class MissionProtocol(MissionPlans):
             m, m_int = up.ahead.pop(up.next_seq)
             item = mi.item_from_fields(m.command, m.frame, (m.param1, m.param2, m.param3, m.param4, m.x, m.y, m.z),
                                        m.autocontinue, m_int)
-            r = mi.validate_item(item, mtype)
+            r = mv.validate_item(item, mtype)
             if r:
                 self._upload = None
                 if up.requested > m.seq + 1:
@@ -311,7 +314,7 @@ class MissionProtocol(MissionPlans):
                     # with one request at a time (clients report the failing item that way).
                     cls = M.MAVLink_mission_request_int_message if up.use_int else M.MAVLink_mission_request_message
                     reply(cls(partner[0], partner[1], m.seq, mtype))
-                self._finish(partner, reply, mtype, m.seq, r, mi.describe(r, item),
+                self._finish(partner, reply, mtype, m.seq, r, mv.describe(r, item),
                              range(m.seq + 1, up.requested))
                 return
             up.items.append(item)
@@ -321,10 +324,10 @@ class MissionProtocol(MissionPlans):
                 self._request(up)
             return
         self._upload = None
-        r, bad = mi.validate_list(up.items, mtype)
+        r, bad = mv.validate_list(up.items, mtype)
         if r:
             self._finish(partner, reply, mtype, seq, r,
-                         mi.describe(r, up.items[bad] if bad >= 0 else None) + (f" (item {bad})" if bad >= 0 else ""))
+                         mv.describe(r, up.items[bad] if bad >= 0 else None) + (f" (item {bad})" if bad >= 0 else ""))
             return
         why = first_waypoint_too_far(up.items, self._home.latest(), self.dist_1wp_m) if mtype == mi.MISSION else ""
         if why:

@@ -15,6 +15,7 @@ from typing import Any
 
 from mavfc.durable import read_with_fallback, write_atomic
 from mavfc.lib import mission_items as mi
+from mavfc.lib import mission_validate as mv
 from mavfc.lib.mission_items import RawItem
 
 STORE_FORMAT = "mavfc-mission"
@@ -55,9 +56,9 @@ def load(path: str | os.PathLike[str]) -> tuple[dict[int, tuple[RawItem, ...]], 
         except (ValueError, TypeError) as exc:
             problems.append(f"Mission storage: bad {key} list skipped: {exc}")
             continue
-        r, bad = mi.validate_list(items, t)
+        r, bad = mv.validate_list(items, t)
         if r:
-            problems.append(f"Mission storage: {key} list skipped: item {bad}: {mi.describe(r)}")
+            problems.append(f"Mission storage: {key} list skipped: item {bad}: {mv.describe(r)}")
             continue
         lists[t] = items
     mid = data.get("mission_id", 0)
