@@ -1,6 +1,7 @@
-"""The position filter's per-channel covariance (plain floats), split from
-:mod:`mavfc.lib.position_estimator` to keep that file readable; the model and its equations are
-documented there."""
+"""The position filter's per-channel covariance (plain floats), split from the filter
+(:mod:`mavfc.lib.position_kf_state`, :mod:`mavfc.lib.position_estimator`) to keep those files
+readable; the model and the prediction's equations are documented in the first, the measurement
+rows in the second."""
 
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ class _Cov:
             self.P[i][i] = d
 
     def predict(self, dt: float, qa: float, qb: float, qc: float) -> None:
-        """``P <- F P F^T + Q`` written out (F is sparse: see the module docstring)."""
+        """``P <- F P F^T + Q`` written out (F is sparse: see :mod:`mavfc.lib.position_kf_state`)."""
         P = self.P
         r0, r1, r2 = P[0], P[1], P[2]
         pp, pv, pb = r0[0], r0[1], r0[2]

@@ -33,7 +33,8 @@ from __future__ import annotations
 import math
 
 from mavfc.frames import GRAVITY_M_S2, euler_from_q, global_to_local_ned, q_rotate
-from mavfc.lib.position_estimator import POSITION_ESTIMATORS, PositionKF, PositionKfConfig
+from mavfc.lib.position_estimator import POSITION_ESTIMATORS, PositionKF
+from mavfc.lib.position_kf_state import PositionKfConfig
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.truth_estimator import EST_POS_RATE
 from mavfc.msgs import SensorGps, VehicleLocalPosition

@@ -11,7 +11,8 @@ from collections.abc import Callable
 
 import pytest
 
-from mavfc.lib.position_estimator import POSITION_ESTIMATORS, PositionEstimator, PositionKF, PositionKfConfig
+from mavfc.lib.position_estimator import POSITION_ESTIMATORS, PositionEstimator, PositionKF
+from mavfc.lib.position_kf_state import PositionKfConfig
 
 Vec3 = tuple[float, float, float]
 Traj = Callable[[float], tuple[Vec3, Vec3, Vec3]]  # t -> (position, velocity, acceleration), NED
