@@ -57,6 +57,7 @@ KERNELS: tuple[str, ...] = (
     "mavfc.lib.mixer",
     "mavfc.lib.pid",
     "mavfc.lib.filters",
+    "mavfc.lib.thrust_vector",
     "mavfc.lib.position_control",
     "mavfc.lib.eskf_prop",
     "mavfc.lib.eskf_math",

@@ -55,6 +55,18 @@ def _source(obj: type) -> type:
     return getattr(load_source(obj.__module__), obj.__qualname__)
 
 
+def _source_member(cls: type, name: str) -> Any:
+    """``cls.name`` as the sources define it, looked up along the MRO: a base may live in another
+    kernel (``lib/thrust_vector.PositionControlBase``), whose compiled properties are descriptors."""
+    for klass in cls.__mro__:
+        if klass is object:
+            continue
+        src = _source(klass)
+        if name in vars(src):
+            return vars(src)[name]
+    return None
+
+
 def _protocol_members(proto: type) -> dict[str, Any]:
     """The protocol's own methods and properties, its bases' included (``Strategy.configure``)."""
     out: dict[str, Any] = {}
@@ -103,9 +115,8 @@ def test_methods_match_the_protocol_signatures(kind: str, cls: type) -> None:
     proto = KINDS[kind][1]
     members = _protocol_members(_source(proto))
     assert "configure" in members and "update" in members
-    src_cls = _source(cls)
     for name, want in members.items():
-        have = inspect.getattr_static(src_cls, name, None)
+        have = _source_member(cls, name)
         assert have is not None, f"{cls.__name__} lacks {name}"
         assert isinstance(have, property) == isinstance(want, property), f"{cls.__name__}.{name}: property?"
         sw, sh = _signature(want), _signature(have)

@@ -17,8 +17,8 @@ from mavfc.lib.position_control import (
     CascadePositionControl,
     PaperPositionControl,
     PositionController,
-    attitude_from_acceleration,
 )
+from mavfc.lib.thrust_vector import attitude_from_acceleration
 
 EXACT = 1e-12
 NAN = math.nan
