@@ -23,7 +23,7 @@ from typing import Any
 
 from mavfc import frames
 from mavfc.mavlink_dialect import mavlink as M
-from mavfc.modules.mavlink.module import SerialLinkSpec, UdpLinkSpec
+from mavfc.modules.mavlink.config import SerialLinkSpec, UdpLinkSpec
 from mavfc.msgs import NavState
 
 from .abuse import HOME, SerialFeeder

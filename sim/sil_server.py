@@ -32,7 +32,7 @@ from mavfc.app.vehicle import AppConfig, VehicleApp
 from mavfc.bus import Bus
 from mavfc.clock import LockstepClock, WallClock
 from mavfc.loop import Autopilot
-from mavfc.modules.mavlink.module import SerialLinkSpec, sitl_links
+from mavfc.modules.mavlink.config import SerialLinkSpec, sitl_links
 from mavfc.stack import FEEDBACKS
 
 from .sil import SilConfig, make_simulator, site_params

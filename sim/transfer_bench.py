@@ -58,7 +58,7 @@ def serve(pymavlink_port: int, mavsdk_port: int, state_dir: str, speed: float = 
     import signal
     import threading
 
-    from mavfc.modules.mavlink.module import UdpLinkSpec
+    from mavfc.modules.mavlink.config import UdpLinkSpec
 
     from .sil_server import SilServer
 

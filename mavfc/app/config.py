@@ -34,7 +34,7 @@ from mavfc.hal.config import (
     RangefinderConfig,
 )
 from mavfc.lib.board_rotation import ROTATIONS_DEG
-from mavfc.modules.mavlink.module import LinkSpec, SerialLinkSpec, UdpLinkSpec
+from mavfc.modules.mavlink.config import LinkSpec, SerialLinkSpec, UdpLinkSpec
 
 try:  # Python >= 3.11 (Raspberry Pi OS Bookworm has 3.11)
     import tomllib as _toml

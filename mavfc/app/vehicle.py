@@ -31,10 +31,11 @@ from mavfc.hal.base import Hal
 from mavfc.loop import Autopilot
 from mavfc.modules.base import Module
 from mavfc.modules.logger import LoggerConfig, LoggerModule
+from mavfc.modules.mavlink.config import LinkSpec, MavlinkConfig
 from mavfc.modules.mavlink.ftp import FtpConfig
 from mavfc.modules.mavlink.links import Link
 from mavfc.modules.mavlink.mission_proto import MissionProtocol
-from mavfc.modules.mavlink.module import LinkSpec, MavlinkConfig, make_mavlink_module
+from mavfc.modules.mavlink.module import make_mavlink_module
 from mavfc.msgs import CommandId
 from mavfc.params import ParamRegistry
 from mavfc.stack import feedback_overrides, flight_modules

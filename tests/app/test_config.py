@@ -11,7 +11,7 @@ from mavfc.app.command import example_config
 from mavfc.app.config import ConfigError, load_config, parse_config
 from mavfc.cli import main
 from mavfc.hal.config import GpsConfig, ImuConfig, MagConfig, PwmConfig
-from mavfc.modules.mavlink.module import SerialLinkSpec, UdpLinkSpec
+from mavfc.modules.mavlink.config import SerialLinkSpec, UdpLinkSpec
 
 
 def test_example_is_the_papers_build(tmp_path: Path) -> None:

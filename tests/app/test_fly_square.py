@@ -15,7 +15,7 @@ import pytest
 
 from mavfc.app.config import load_config
 from mavfc.app.run import VehicleRun
-from mavfc.modules.mavlink.module import UdpLinkSpec
+from mavfc.modules.mavlink.config import UdpLinkSpec
 from sim.sil_server import SilServer
 from tests.app.square_flight import HOME, SquareResult, fly_square
 from tests.e2e.conftest import free_udp_port

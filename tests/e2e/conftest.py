@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from mavfc.modules.mavlink.module import UdpLinkSpec
+from mavfc.modules.mavlink.config import UdpLinkSpec
 from sim.sil_server import SilServer
 
 SPEED = 4.0  # MAVSDK's timeouts are on the wall clock; the simulation runs 4x faster than that

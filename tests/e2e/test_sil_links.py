@@ -13,7 +13,7 @@ import pytest
 from pymavlink import mavutil
 
 from mavfc.mavlink_dialect import mavlink as M
-from mavfc.modules.mavlink.module import SerialLinkSpec
+from mavfc.modules.mavlink.config import SerialLinkSpec
 from sim.sil_server import SilServer, parse_home, parse_serial, parse_speed
 from tests.e2e.conftest import wait_ready_to_arm
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from mavfc.mavlink_dialect import mavlink as M
-from mavfc.modules.mavlink.module import UdpLinkSpec
+from mavfc.modules.mavlink.config import UdpLinkSpec
 from sim.sil_server import SilServer
 
 MOCAP_PERIOD_US = 25_000  # 40 Hz

@@ -1,7 +1,8 @@
 """The MAVLink module: links in, bus messages out; bus topics in, telemetry out.
 
-Configuration. ``Module.__init__`` only receives the context, so the link set is bound to a
-subclass: ``make_mavlink_module(MavlinkConfig(links=sitl_links(0)))`` (or the shorthand
+Configuration (:mod:`mavfc.modules.mavlink.config`: link specs, PX4 SITL's ports, the clocks and
+stores). ``Module.__init__`` only receives the context, so the link set is bound to a subclass:
+``make_mavlink_module(MavlinkConfig(links=sitl_links(0)))`` (or the shorthand
 ``MavlinkModule.configure(links=...)``) returns a ``type[Module]`` to hand to ``Autopilot``.
 Sockets and ports are opened when the Autopilot instantiates it, so the class itself is
 reusable. ``MavlinkModule`` as is has no links (useful in wiring tests).
@@ -24,10 +25,8 @@ The simulator (or anything else) can put messages on every link from its own com
 
 from __future__ import annotations
 
-import time
 import traceback
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 from mavfc.clock import Clock, WallClock
@@ -35,9 +34,10 @@ from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.mavlink import streams
 from mavfc.modules.mavlink.commands import CommandTracker
+from mavfc.modules.mavlink.config import MavlinkConfig
 from mavfc.modules.mavlink.ftp import FtpServer
 from mavfc.modules.mavlink.handlers import Incoming
-from mavfc.modules.mavlink.links import Link, Priority, SerialLink, UdpLink
+from mavfc.modules.mavlink.links import Link, Priority
 from mavfc.modules.mavlink.log_proto import LogProtocol
 from mavfc.modules.mavlink.mission_proto import MissionProtocol as _DefaultMission
 from mavfc.modules.mavlink.params_proto import ParamProtocol
@@ -50,82 +50,6 @@ from mavfc.params import Param
 # --------------------------------------------------------------------------- configuration
 
 RX_CHUNK_BYTES = 512  # read per link per turn: the receive budget is checked between turns
-
-
-class UnixClock:
-    """Unix time in microseconds, for SYSTEM_TIME only (peer-facing, never used for control)."""
-
-    def now_us(self) -> int:
-        return time.time_ns() // 1000
-
-
-@dataclass(frozen=True)
-class UdpLinkSpec:
-    """A UDP endpoint: fixed local ``bind_port`` (0 = any, for tests), default ``remote``."""
-
-    bind_port: int
-    remote: tuple[str, int] | None = None
-    bind_host: str = "0.0.0.0"
-    profile: str = "normal"  # stream profile: normal (GCS) / onboard (API) / serial
-    budget_bytes_s: float = 2_000_000.0
-    name: str | None = None
-    secure: bool = False  # every peer trusted like a cable (datagrams from this host always are)
-    require_signing: bool | None = None  # None: MAV_SIGN_CFG decides
-
-    def open(self) -> Link:
-        link = UdpLink(self.bind_port, self.remote, self.bind_host, name=self.name, profile=self.profile,
-                       budget_bytes_s=self.budget_bytes_s)
-        link.secure, link.require_signing = self.secure, self.require_signing
-        return link
-
-
-@dataclass(frozen=True)
-class SerialLinkSpec:
-    """A serial port; the budget defaults to 80% of baud/10 bytes per second."""
-
-    device: str
-    baud: int = 57600
-    profile: str = "serial"
-    budget_bytes_s: float | None = None
-    name: str | None = None
-    secure: bool = False  # True for a USB cable; a telemetry radio is not
-    require_signing: bool | None = None
-
-    def open(self) -> Link:
-        link = SerialLink(self.device, self.baud, name=self.name, profile=self.profile,
-                          budget_bytes_s=self.budget_bytes_s)
-        link.secure, link.require_signing = self.secure, self.require_signing
-        return link
-
-
-LinkSpec = UdpLinkSpec | SerialLinkSpec
-
-
-def sitl_links(instance: int = 0, host: str = "127.0.0.1") -> tuple[UdpLinkSpec, UdpLinkSpec]:
-    """PX4 SITL's ports: GCS bind 18570+N -> 14550 (QGC); API bind 14580+N -> 14540+N (MAVSDK,
-    14549 for instances above 9)."""
-    api_remote = 14540 + instance if instance <= 9 else 14549
-    return (UdpLinkSpec(18570 + instance, (host, 14550), profile="normal", name=f"gcs{instance}"),
-            UdpLinkSpec(14580 + instance, (host, api_remote), profile="onboard", name=f"api{instance}"))
-
-
-@dataclass(frozen=True)
-class MavlinkConfig:
-    links: tuple[LinkSpec | Link, ...] = ()
-    wall_clock: Clock | None = None  # None: WallClock(); tests pass a LockstepClock
-    unix_clock: Clock | None = field(default_factory=UnixClock)  # None: SYSTEM_TIME says "unknown"
-    identity: streams.Identity = field(default_factory=streams.Identity)
-    # (bus, params, sysid, compid) -> object with handle(msg, reply) -> bool and poll(now_us)
-    mission_factory: Callable[..., Any] | None = None
-    max_rx_bytes_per_run: int = 65536  # per link
-    # Wall time one run may spend reading and dispatching (0: no limit). Under a flood the rest waits
-    # in the kernel's buffers (which drop what overflows) instead of taking the inner loop's time.
-    rx_budget_s: float = 0.002
-    command_timeout_s: float = 5.0
-    reject_text_interval_s: float = 2.0  # rate limit of "setpoint refused" STATUSTEXTs
-    log_store: Any | None = None  # mavfc.log.store.LogStore served by log download; None = no logs
-    ftp: Any | None = None  # mavfc.modules.mavlink.ftp.FtpConfig (served roots); None = no FTP, not announced
-    signing_key_path: str | None = None  # where the signing key persists (None: kept in memory only)
 
 
 def make_mavlink_module(config: MavlinkConfig) -> type[MavlinkModule]:
@@ -504,15 +428,3 @@ class MavlinkModule(Module):
 
     def link_stats(self) -> dict[str, dict[str, int]]:
         return {link.describe(): link.stats.as_dict() for link in self.links}
-
-
-def describe_links(specs: Sequence[LinkSpec]) -> list[str]:
-    """Human-readable link list for the CLI banner."""
-    out = []
-    for s in specs:
-        if isinstance(s, UdpLinkSpec):
-            r = f" -> {s.remote[0]}:{s.remote[1]}" if s.remote else ""
-            out.append(f"udp {s.bind_host}:{s.bind_port}{r} ({s.profile})")
-        else:
-            out.append(f"serial {s.device}@{s.baud} ({s.profile})")
-    return out
