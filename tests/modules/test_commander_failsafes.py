@@ -1,5 +1,6 @@
 """Commander failsafes on a bare bus: GCS link loss, offboard setpoint loss, low battery."""
 
+import pytest
 
 from mavfc.clock import LockstepClock
 from mavfc.hal.base import Hal
@@ -100,11 +101,12 @@ def _mode(ap, nav):  # type: ignore[no-untyped-def]
     ap.bus.publication("vehicle_command").publish(VehicleCommand(0, 0, CommandId.SET_MODE, nav_state=nav))
 
 
-def test_position_loss_in_an_auto_mode_falls_back_to_descend_without_position_control():
+@pytest.mark.parametrize("nav", [NavState.AUTO_LOITER, NavState.ORBIT])
+def test_position_loss_in_an_auto_mode_falls_back_to_descend_without_position_control(nav):  # type: ignore[no-untyped-def]
     ap, peer, texts = _flying()
-    _mode(ap, NavState.AUTO_LOITER)
+    _mode(ap, nav)
     _step(ap, peer)
-    assert ap.bus.latest("vehicle_status").nav_state == NavState.AUTO_LOITER
+    assert ap.bus.latest("vehicle_status").nav_state == nav
     ap.bus.publication("vehicle_local_position").publish(_lpos(xy_valid=False))
     _step(ap, peer)
     st, cm = ap.bus.latest("vehicle_status"), ap.bus.latest("vehicle_control_mode")
