@@ -60,6 +60,7 @@ class NavState(IntEnum):
     OFFBOARD = 10
     AUTO_DESCEND = 11  # PX4 DESCEND: land without a position (level, constant descent rate)
     ORBIT = 12  # PX4's Orbit (MAV_CMD_DO_ORBIT); reported as POSCTL / ORBIT like PX4
+    AUTO_FOLLOW_TARGET = 13  # PX4's Follow Me: follows FOLLOW_TARGET reports (MAVSDK follow_me)
 
 
 class OffboardLevel(IntEnum):
@@ -670,6 +671,20 @@ class OrbitStatus(NamedTuple):
     center_ned_m: Vec3 = VEC3_NAN
 
 
+class FollowTarget(NamedTuple):
+    """A Follow Me target report (MAVLink FOLLOW_TARGET, validated): where the target is, global.
+    ``timestamp_sample_us`` is the arrival time on our clock (the sender's own time is not ours);
+    ``velocity_ned_m_s`` is NaN unless the report says it carries one (``est_capabilities`` bit 1);
+    ``alt_amsl_m`` NaN: no altitude."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    lat_deg: float
+    lon_deg: float
+    alt_amsl_m: float = NAN
+    velocity_ned_m_s: Vec3 = VEC3_NAN
+
+
 class TelemetryStatus(NamedTuple):
     """Ground-station link health, published by the MAVLink module (ages on the wall clock)."""
 
@@ -733,6 +748,7 @@ TOPICS: dict[str, type] = {
     "hover_thrust_estimate": HoverThrustEstimate,
     "navigator_defaults": NavigatorDefaults,
     "orbit_status": OrbitStatus,
+    "follow_target": FollowTarget,
 }
 
 # Topics whose every message matters (commands, acks, text): the bus keeps a queue for them.

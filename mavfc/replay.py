@@ -51,7 +51,7 @@ from mavfc.msgs import TOPICS, NavState
 FEEDBACKS = ("estimator", "eskf", "madgwick")
 _AUTO = {NavState.AUTO_MISSION, NavState.AUTO_LOITER, NavState.AUTO_RTL, NavState.AUTO_TAKEOFF,
          NavState.AUTO_LAND, NavState.AUTO_DESCEND,
-         NavState.ORBIT}  # the navigator's modes: their setpoints are logged
+         NavState.ORBIT, NavState.AUTO_FOLLOW_TARGET}  # the navigator's modes: their setpoints are logged
 
 
 class ReplayError(Exception):

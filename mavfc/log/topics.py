@@ -35,7 +35,7 @@ PX4_NAV_STATE: dict[int, int] = {
     NavState.MANUAL: 0, NavState.ALTCTL: 1, NavState.POSCTL: 2, NavState.AUTO_MISSION: 3,
     NavState.AUTO_LOITER: 4, NavState.AUTO_RTL: 5, NavState.ACRO: 10, NavState.OFFBOARD: 14,
     NavState.STABILIZED: 15, NavState.AUTO_TAKEOFF: 17, NavState.AUTO_LAND: 18,
-    NavState.AUTO_DESCEND: 12, NavState.ORBIT: 21,
+    NavState.AUTO_DESCEND: 12, NavState.ORBIT: 21, NavState.AUTO_FOLLOW_TARGET: 19,
 }
 _NAN8 = (math.nan,) * 8
 

@@ -69,7 +69,7 @@ _RCL_EXCEPT_BITS = {NavState.AUTO_MISSION: 1, NavState.AUTO_LOITER: 2, NavState.
 _STRICTNESS = {NavState.AUTO_LOITER: 1, NavState.AUTO_RTL: 2, NavState.AUTO_LAND: 3, NavState.AUTO_DESCEND: 4}
 # The AUTO modes that fly on a position: without one they fall back to Land, else Descend (PX4).
 _AUTO_POSITION_MODES = {NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER, NavState.AUTO_MISSION, NavState.AUTO_RTL,
-                        NavState.AUTO_LAND, NavState.ORBIT}
+                        NavState.AUTO_LAND, NavState.AUTO_FOLLOW_TARGET, NavState.ORBIT}
 
 
 class Failsafes:
@@ -125,7 +125,7 @@ class Failsafes:
     # ------------------------------------------------------------------ each failsafe
     def _position(self) -> None:
         """Estimate loss: POSCTL degrades to Altitude mode or Land (COM_POSCTL_NAVL); an AUTO mode
-        (Takeoff, Hold, Mission, Return, Land) or the orbit to Land, and since Land needs a position too, to
+        (Takeoff, Hold, Mission, Return, Land, Follow Me) or the orbit to Land, and since Land needs a position too, to
         Descend (PX4's fallback chain: level, constant descent rate on the altitude estimate)."""
         c = self.c
         valid = c._position_valid()

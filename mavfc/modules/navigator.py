@@ -2,11 +2,12 @@
 
 Each mode has ``on_activation`` (latch targets) and ``on_active`` (return the position target for
 this step); the base is in :mod:`.nav_mode`, Hold with PX4's Goto in :mod:`.nav_goto`, the orbit
-in :mod:`.nav_orbit`. The navigator publishes ``trajectory_setpoint`` for the position controller,
-reports mission progress, and asks the commander for mode changes through ``vehicle_command``
-(takeoff done -> Hold, mission item RTL -> Return) exactly as any other client would. It acts only
-on commands the commander accepted (``vehicle_command_accepted``: takeoff altitude, reposition,
-orbit, speed, mission current item), already validated, so it checks none of their arguments again.
+in :mod:`.nav_orbit`, Follow Me in :mod:`.nav_follow`. The navigator publishes
+``trajectory_setpoint`` for the position controller, reports mission progress, and asks the
+commander for mode changes through ``vehicle_command`` (takeoff done -> Hold, mission item RTL ->
+Return) exactly as any other client would. It acts only on commands the commander accepted
+(``vehicle_command_accepted``: takeoff altitude, reposition, orbit, speed, mission current item),
+already validated, so it checks none of their arguments again.
 
 Heading: the navigator owns the yaw setpoint of every AUTO mode. A leg (mission item, Goto, the
 return leg of RTL) faces where PX4 would face (:mod:`mavfc.lib.auto_yaw`: the item's explicit yaw,
@@ -34,6 +35,7 @@ from mavfc.lib.heading import landing_descent_speed, slew_yaw
 from mavfc.lib.setpoint_shift import SetpointShift
 from mavfc.lib.trajectory import LineTrajectory
 from mavfc.modules.base import Module, ModuleContext
+from mavfc.modules.nav_follow import FOLLOW_PARAMS, FOLLOW_SUBSCRIBES, FollowMe
 from mavfc.modules.nav_goto import Hold
 from mavfc.modules.nav_mission import MissionMode
 from mavfc.modules.nav_mode import NAN3, Mode
@@ -113,12 +115,13 @@ class NavigatorModule(Module):
     NAME = "navigator"
     TRIGGER = "vehicle_local_position"
     SUBSCRIBES = ("vehicle_status", "mission", "vehicle_command_accepted", "home_position", "vehicle_attitude",
-                  *RTL_SUBSCRIBES)
+                  *RTL_SUBSCRIBES, *FOLLOW_SUBSCRIBES)
     PUBLISHES = ("trajectory_setpoint", "mission_progress", "vehicle_command", "navigator_defaults", "orbit_status",
                  *RTL_PUBLISHES)
     PARAMS = (
         TAKEOFF_ALT_PARAM,
         *RTL_PARAMS,
+        *FOLLOW_PARAMS,
         Param("MPC_LAND_SPEED", 0.7, 0.2, 3.0, unit="m/s", description="Landing descent speed"),
         CRUISE_SPEED_PARAM,
         Param("NAV_ACC_RAD", 0.3, 0.05, 10.0, unit="m", description="Default waypoint acceptance radius"),
@@ -162,6 +165,7 @@ class NavigatorModule(Module):
             NavState.AUTO_TAKEOFF: _Takeoff(self), NavState.AUTO_LOITER: Hold(self),
             NavState.AUTO_LAND: _Land(self), NavState.AUTO_RTL: Rtl(self), NavState.AUTO_MISSION: MissionMode(self),
             NavState.AUTO_DESCEND: Descend(self), NavState.ORBIT: Orbit(self),
+            NavState.AUTO_FOLLOW_TARGET: FollowMe(self),
         }
         self._active: NavState | None = None
         self.last_target: Vec3 | None = None

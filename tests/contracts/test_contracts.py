@@ -18,6 +18,7 @@ def test_declared_topics_exist_and_inputs_have_publishers():
     external = {"pilot_setpoint", "manual_control_setpoint", "offboard_setpoint", "mission", "vehicle_command",
                 "telemetry_status", "sensor_health",  # sensor_health: the app's HAL health monitor
                 "geofence", "rally_points",  # the MAVLink module's mission store
+                "follow_target",  # the MAVLink module's FOLLOW_TARGET input (Follow Me)
                 "loop_status"}  # published by the loop itself (mavfc.loop.Autopilot)
     for m in mods:
         for t in (m.TRIGGER, *m.SUBSCRIBES, *m.PUBLISHES):

@@ -16,6 +16,7 @@ EXPECTED = {  # contract section 3
     NavState.AUTO_LAND: 0x06040000, NavState.OFFBOARD: 0x00060000,
     NavState.AUTO_DESCEND: 0x06040000,  # PX4 reports DESCEND as AUTO.LAND
     NavState.ORBIT: 0x01030000,  # PX4: POSCTL main mode, ORBIT sub mode
+    NavState.AUTO_FOLLOW_TARGET: 0x08040000,  # PX4: AUTO main mode, FOLLOW_TARGET sub mode
 }
 
 

@@ -101,7 +101,7 @@ def _mode(ap, nav):  # type: ignore[no-untyped-def]
     ap.bus.publication("vehicle_command").publish(VehicleCommand(0, 0, CommandId.SET_MODE, nav_state=nav))
 
 
-@pytest.mark.parametrize("nav", [NavState.AUTO_LOITER, NavState.ORBIT])
+@pytest.mark.parametrize("nav", [NavState.AUTO_LOITER, NavState.ORBIT, NavState.AUTO_FOLLOW_TARGET])
 def test_position_loss_in_an_auto_mode_falls_back_to_descend_without_position_control(nav):  # type: ignore[no-untyped-def]
     ap, peer, texts = _flying()
     _mode(ap, nav)

@@ -20,6 +20,7 @@ from mavfc.modules.mavlink.command_map import translate
 from mavfc.modules.mavlink.commands import CommandTracker
 from mavfc.modules.mavlink.data_streams import DataStreamRequests
 from mavfc.modules.mavlink.distance_in import DistanceInput
+from mavfc.modules.mavlink.follow_target import FollowTargetInput
 from mavfc.modules.mavlink.links import Link
 from mavfc.modules.mavlink.log_proto import IDS as LOG_IDS
 from mavfc.modules.mavlink.modes import nav_state_from_px4, split_custom_mode
@@ -127,6 +128,8 @@ class Incoming:
         self.vision = VisionInput(host)  # external vision / motion capture (vision.py)
         self.table[M.MAVLINK_MSG_ID_VISION_POSITION_ESTIMATE] = self.vision.on_vision_position_estimate
         self.table[M.MAVLINK_MSG_ID_ODOMETRY] = self.vision.on_odometry
+        self.follow = FollowTargetInput(host)  # Follow Me target reports (follow_target.py)
+        self.table[M.MAVLINK_MSG_ID_FOLLOW_TARGET] = self.follow.on_follow_target
         self.distance = DistanceInput(host)  # a companion's rangefinder (distance_in.py)
         self.table[M.MAVLINK_MSG_ID_DISTANCE_SENSOR] = self.distance.on_distance_sensor
         self.data_streams = DataStreamRequests(host, self._for_us)  # MAVProxy's stream groups (data_streams.py)

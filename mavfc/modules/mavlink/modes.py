@@ -29,6 +29,7 @@ PX4_AUTO_LOITER = 3
 PX4_AUTO_MISSION = 4
 PX4_AUTO_RTL = 5
 PX4_AUTO_LAND = 6
+PX4_AUTO_FOLLOW_TARGET = 8
 
 NAV_TO_PX4: dict[NavState, tuple[int, int]] = {
     NavState.MANUAL: (PX4_MAIN_MANUAL, 0),
@@ -46,6 +47,7 @@ NAV_TO_PX4: dict[NavState, tuple[int, int]] = {
     # asking for AUTO.LAND gets Land, which the commander refuses without a position.
     NavState.AUTO_DESCEND: (PX4_MAIN_AUTO, PX4_AUTO_LAND),
     NavState.ORBIT: (PX4_MAIN_POSCTL, PX4_POSCTL_ORBIT),
+    NavState.AUTO_FOLLOW_TARGET: (PX4_MAIN_AUTO, PX4_AUTO_FOLLOW_TARGET),
 }
 _PX4_TO_NAV = {v: k for k, v in NAV_TO_PX4.items() if k != NavState.AUTO_DESCEND}
 
@@ -67,6 +69,7 @@ NAV_BASE_FLAGS: dict[NavState, int] = {
     NavState.OFFBOARD: _AUTO_FLAGS,
     NavState.AUTO_DESCEND: _AUTO_FLAGS,
     NavState.ORBIT: _MANUAL_INPUT | _STABILIZE | _GUIDED,
+    NavState.AUTO_FOLLOW_TARGET: _AUTO_FLAGS,
 }
 
 
