@@ -92,3 +92,19 @@ def test_gps_position_home_altitude_battery_and_ground_truth(vehicle: Vehicle) -
     odo = tel.odometry()
     assert math.isfinite(odo.position_body.x_m) and odo.q.w != 0.0
     del m
+
+
+def test_scaled_imu_pressure_and_actuator_outputs(vehicle: Vehicle) -> None:
+    """MAVSDK's scaled_imu and actuator_output_status once their rates are set (PX4 accepts both),
+    and scaled_pressure, which has no rate setter and is streamed on the API link."""
+    m, system, tel = _connect(vehicle)
+    p = wait_for(lambda: (s := tel.scaled_pressure()).absolute_pressure_hpa > 0.0 and s, 5, "SCALED_PRESSURE")
+    assert 900.0 < p.absolute_pressure_hpa < 1050.0 and p.differential_pressure_hpa == 0.0
+    tel.set_rate_scaled_imu(20.0)
+    tel.set_rate_actuator_output_status(10.0)
+    imu = wait_for(lambda: math.isfinite((i := tel.scaled_imu()).acceleration_frd.down_m_s2) and i, 5, "SCALED_IMU")
+    assert imu.acceleration_frd.down_m_s2 == pytest.approx(-9.81, abs=0.3)  # at rest, specific force up
+    assert abs(imu.angular_velocity_frd.down_rad_s) < 0.05 and math.isfinite(imu.magnetic_field_frd.forward_gauss)
+    out = wait_for(lambda: (o := tel.actuator_output_status()).actuator and o, 5, "ACTUATOR_OUTPUT_STATUS")
+    assert out.active == 0b1111 and out.actuator[:4] == [1000.0] * 4  # disarmed: the minimum pulse
+    del m

@@ -368,3 +368,24 @@ def test_ground_truth_on_request_from_a_simulator_hal() -> None:
     finally:
         g.close()
         v.close()
+
+
+def test_scaled_imu_pressure_and_actuator_outputs_on_request(vehicle: Vehicle, gcs: Gcs) -> None:
+    """What MAVSDK's set_rate_scaled_imu / scaled_pressure / set_rate_actuator_output_status ask PX4
+    for: off by default, sent once asked (SET_MESSAGE_INTERVAL), in MAVLink's units."""
+    _all(vehicle)
+    ids = (M.MAVLINK_MSG_ID_SCALED_IMU, M.MAVLINK_MSG_ID_SCALED_PRESSURE, M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS)
+    before = gcs.collect(vehicle, 150)
+    assert not [m for m in before if m.get_msgId() in ids]  # in no profile
+    for mid in ids:
+        gcs.command_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, mid, 50_000)
+        assert _last(gcs.collect(vehicle, 5), "COMMAND_ACK").result == M.MAV_RESULT_ACCEPTED
+    msgs = gcs.collect(vehicle, 100)
+    imu = _last(msgs, "SCALED_IMU")  # flight_state: gyro (0.01, 0.02, 0.03) rad/s, accel (0.1, 0.2, -9.8)
+    assert (imu.xgyro, imu.ygyro, imu.zgyro) == (10, 20, 30)
+    assert (imu.xacc, imu.yacc, imu.zacc) == (10, 20, -999)  # mG
+    assert (imu.xmag, imu.ymag, imu.zmag) == (200, 0, 400) and imu.temperature == 4000
+    p = _last(msgs, "SCALED_PRESSURE")
+    assert p.press_abs == pytest.approx(950.0) and p.press_diff == 0.0 and p.temperature == 2500
+    out = _last(msgs, "ACTUATOR_OUTPUT_STATUS")
+    assert out.active == 0b1111 and list(out.actuator[:5]) == [1500.0, 1600.0, 1700.0, 1800.0, 0.0]

@@ -10,7 +10,8 @@ does, on our own messages:
 
 - Each ``MAV_DATA_STREAM`` id names a group (:data:`GROUPS`), modelled on ArduPilot's SRx_ groups
   with our PX4 messages in the nearest place (ESTIMATOR_STATUS where ArduPilot has
-  EKF_STATUS_REPORT, HIGHRES_IMU for RAW_IMU, ATTITUDE_QUATERNION beside ATTITUDE). ALL is every
+  EKF_STATUS_REPORT, HIGHRES_IMU and SCALED_IMU for RAW_IMU, beside SCALED_PRESSURE as ArduPilot has it,
+  ATTITUDE_QUATERNION beside ATTITUDE). ALL is every
   group. HEARTBEAT is in none (it is never stopped), nor are the messages ArduPilot has no group
   for (HOME_POSITION, ODOMETRY, ORBIT_EXECUTION_STATUS, the version messages, simulator truth):
   they keep their profile rates.
@@ -45,7 +46,8 @@ Half the module's 100 Hz run rate, so it is delivered evenly; SET_MESSAGE_INTERV
 same or more, one message at a time."""
 
 GROUPS: dict[int, tuple[int, ...]] = {
-    M.MAV_DATA_STREAM_RAW_SENSORS: (M.MAVLINK_MSG_ID_HIGHRES_IMU,),
+    M.MAV_DATA_STREAM_RAW_SENSORS: (M.MAVLINK_MSG_ID_HIGHRES_IMU, M.MAVLINK_MSG_ID_SCALED_IMU,
+                                   M.MAVLINK_MSG_ID_SCALED_PRESSURE),
     M.MAV_DATA_STREAM_EXTENDED_STATUS: (
         M.MAVLINK_MSG_ID_SYS_STATUS, M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, M.MAVLINK_MSG_ID_GPS_RAW_INT,
         M.MAVLINK_MSG_ID_MISSION_CURRENT, M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED),

@@ -43,11 +43,14 @@ from mavfc.modules.mavlink.streams_position import (
     HomePosition,
     LocalPositionNed,
     Odometry,
+    ScaledImu,
+    ScaledPressure,
     VfrHud,
     global_position,
     heading_rad,
 )
 from mavfc.modules.mavlink.streams_setpoints import (
+    ActuatorOutputStatus,
     AttitudeTarget,
     MissionCurrent,
     PositionTargetLocalNed,
@@ -74,6 +77,7 @@ __all__ = [
     "HighresImu", "HilStateQuaternion", "HomePosition", "LocalPositionNed", "MissionCurrent", "Odometry",
     "OrbitExecutionStatus",
     "PositionTargetLocalNed", "ProtocolVersion", "ServoOutputRaw", "SysStatus", "SystemTime", "VfrHud",
+    "ActuatorOutputStatus", "ScaledImu", "ScaledPressure",
 ]
 
 ENCODERS: tuple[type[Encoder], ...] = (
@@ -81,6 +85,7 @@ ENCODERS: tuple[type[Encoder], ...] = (
     LocalPositionNed, GpsRawInt, VfrHud, HomePosition, BatteryStatus, Altitude, MissionCurrent,
     SystemTime, Odometry, EstimatorStatus, HighresImu, AttitudeTarget, PositionTargetLocalNed, ServoOutputRaw,
     DistanceSensor, AutopilotVersion, ProtocolVersion, OrbitExecutionStatus,
+    ScaledImu, ScaledPressure, ActuatorOutputStatus,  # in no profile: on request (MAVSDK's set_rate_*)
 )
 """In priority order: when a link is over budget, later entries are skipped first."""
 

@@ -1,5 +1,6 @@
 """Attitude, position and GPS telemetry: ATTITUDE, ATTITUDE_QUATERNION, LOCAL_POSITION_NED,
-GLOBAL_POSITION_INT, GPS_RAW_INT, HOME_POSITION, VFR_HUD, ALTITUDE, HIGHRES_IMU, DISTANCE_SENSOR.
+GLOBAL_POSITION_INT, GPS_RAW_INT, HOME_POSITION, VFR_HUD, ALTITUDE, HIGHRES_IMU, DISTANCE_SENSOR, and
+on request SCALED_IMU and SCALED_PRESSURE (MAVSDK's ``set_rate_scaled_imu``, ``scaled_pressure``).
 
 Units on the wire are MAVLink's (mm, cm/s, cdeg, degE7); the bus is SI.
 """
@@ -244,6 +245,45 @@ class HighresImu(Encoder):
             p_hpa, p_alt, temp = NAN, NAN, imu.temperature_c
         return M.MAVLink_highres_imu_message(imu.timestamp_sample_us, ax, ay, az, gx, gy, gz, mx, my, mz,
                                              p_hpa, 0.0, p_alt, temp, updated, 0)
+
+
+def _cdeg_c(temp_c: float) -> int:
+    """A temperature in cdegC as SCALED_IMU / SCALED_PRESSURE carry it: 0 = unknown, so 0 degC is 1."""
+    if not math.isfinite(temp_c):
+        return 0
+    return clamp_int(temp_c * 100.0, -32768, 32767) or 1
+
+
+class ScaledImu(Encoder):
+    """SCALED_IMU (26): the first IMU in mG, mrad/s and mgauss, body FRD (PX4 streams it on request)."""
+
+    MSG_ID = M.MAVLINK_MSG_ID_SCALED_IMU
+    TOPICS = ("sensor_imu", "sensor_mag")
+    _MG = 1000.0 / 9.80665
+
+    def build(self) -> Any:
+        imu = self.ctx.latest("sensor_imu")
+        if imu is None:
+            return None
+        acc = [clamp_int(a * self._MG, -32767, 32767) for a in imu.accel_frd_m_s2]
+        gyro = [clamp_int(g * 1000.0, -32767, 32767) for g in imu.gyro_frd_rad_s]
+        mag = self.ctx.latest("sensor_mag")
+        mg = [clamp_int(m * 1000.0, -32767, 32767) for m in mag.field_frd_gauss] if mag is not None else [0, 0, 0]
+        return M.MAVLink_scaled_imu_message(self.ctx.boot_ms(), *acc, *gyro, *mg, _cdeg_c(imu.temperature_c))
+
+
+class ScaledPressure(Encoder):
+    """SCALED_PRESSURE (29): the barometer; no airspeed sensor, so no differential pressure."""
+
+    MSG_ID = M.MAVLINK_MSG_ID_SCALED_PRESSURE
+    TOPICS = ("sensor_baro",)
+
+    def build(self) -> Any:
+        baro = self.ctx.latest("sensor_baro")
+        if baro is None or not math.isfinite(baro.pressure_pa):
+            return None
+        return M.MAVLink_scaled_pressure_message(self.ctx.boot_ms(), baro.pressure_pa / 100.0, 0.0,
+                                                 _cdeg_c(baro.temperature_c), 0)
 
 
 class Odometry(Encoder):

@@ -1,5 +1,5 @@
 """Setpoint, output and mission telemetry: ATTITUDE_TARGET, POSITION_TARGET_LOCAL_NED,
-SERVO_OUTPUT_RAW and MISSION_CURRENT."""
+SERVO_OUTPUT_RAW, ACTUATOR_OUTPUT_STATUS (on request) and MISSION_CURRENT."""
 
 from __future__ import annotations
 
@@ -77,6 +77,24 @@ class ServoOutputRaw(Encoder):
         pwm = [clamp_int(1000.0 + 1000.0 * c, 1000, 2000, 1000) if am.armed else 1000 for c in am.control]
         pwm = (pwm + [0] * 16)[:16]
         return M.MAVLink_servo_output_raw_message(am.timestamp_us & 0xFFFFFFFF, 0, *pwm)
+
+
+class ActuatorOutputStatus(Encoder):
+    """ACTUATOR_OUTPUT_STATUS (375), which MAVSDK's ``actuator_output_status`` reads: the same
+    outputs as SERVO_OUTPUT_RAW, as floats (the pulse in microseconds), ``active`` the bitmask of the
+    outputs in use."""
+
+    MSG_ID = M.MAVLINK_MSG_ID_ACTUATOR_OUTPUT_STATUS
+    TOPICS = ("actuator_motors",)
+
+    def build(self) -> Any:
+        am = self.ctx.latest("actuator_motors")
+        if am is None:
+            return None
+        n = min(len(am.control), 32)
+        out = [float(clamp_int(1000.0 + 1000.0 * c, 1000, 2000, 1000)) if am.armed else 1000.0
+               for c in am.control[:n]]
+        return M.MAVLink_actuator_output_status_message(am.timestamp_us, (1 << n) - 1, out + [0.0] * (32 - n))
 
 
 def mission_state(prog: Any, in_mission: bool) -> int:
