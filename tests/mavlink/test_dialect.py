@@ -25,6 +25,9 @@ def test_module_has_the_messages_we_need() -> None:
     assert mavlink.DIALECT == "mavfc"
     pv = mavlink.mavlink_map[mavlink.MAVLINK_MSG_ID_PROTOCOL_VERSION]
     assert pv.id == 300 and pv.crc_extra == 217  # upstream's CRC_EXTRA: same wire format as PX4/QGC
+    # the component information protocol, which the pinned common lacks: upstream's CRC_EXTRAs
+    assert mavlink.mavlink_map[mavlink.MAVLINK_MSG_ID_COMPONENT_METADATA].crc_extra == 182
+    assert mavlink.mavlink_map[mavlink.MAVLINK_MSG_ID_COMPONENT_INFORMATION].crc_extra == 0
     assert build.MODULE_NAME == dialect.MODULE_NAME
 
 

@@ -83,7 +83,7 @@ def test_mavsdk_ftp(roots: tuple[Path, Path, FtpConfig], tmp_path: Path) -> None
         listing = ftp.list_directory("/fs/microsd/log/2026-12-15")
         assert [(e.name, e.size_bytes, e.entry_type) for e in listing.entries] == [
             ("19_42_07.ulg", SIZE, FilesystemEntry.EntryType.FILE)]
-        assert [e.name for e in ftp.list_directory("/").entries] == ["fs", "state"]
+        assert [e.name for e in ftp.list_directory("/").entries] == ["etc", "fs", "state"]  # etc: the metadata
 
         (logs / "2026-12-15" / "19_40_00.ulg").write_bytes(os.urandom(24_000))
         # burst: streamed within the budget; without: one 239-byte round trip per MAVLink run (100 Hz)
@@ -150,7 +150,7 @@ def test_pymavlink_mavftp(roots: tuple[Path, Path, FtpConfig], tmp_path: Path) -
         ftp.ftp_settings.idle_detection_time = 1.5
         ret = ftp.cmd_list(["/"])
         assert ret.error_code == mavftp.FtpError.Success
-        assert sorted(e.name for e in ftp.list_result) == ["fs", "state"]
+        assert sorted(e.name for e in ftp.list_result) == ["etc", "fs", "state"]  # etc: the metadata
         ret = ftp.cmd_list(["/fs/microsd/log/2026-12-15"])
         assert [(e.name, e.size_b) for e in ftp.list_result] == [("19_42_07.ulg", SIZE)]
 

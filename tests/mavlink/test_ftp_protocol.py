@@ -98,7 +98,7 @@ def test_crc_is_px4s() -> None:
 
 def test_virtual_tree_and_listing(env: tuple[Client, Path, Path, Vehicle]) -> None:
     c, logs, state, _ = env
-    assert ack(c.call(F.OP_LIST_DIRECTORY, b"/")) == b"Dfs\0Dstate\0"
+    assert ack(c.call(F.OP_LIST_DIRECTORY, b"/")) == b"Detc\0Dfs\0Dstate\0"  # etc/extras: the component metadata
     assert ack(c.call(F.OP_LIST_DIRECTORY, b"/fs/microsd")) == b"Dlog\0"
     assert ack(c.call(F.OP_LIST_DIRECTORY, b"/fs/microsd/log")) == b"D2026-12-15\0"
     assert ack(c.call(F.OP_LIST_DIRECTORY, b"/fs/microsd/log/2026-12-15")) == b"F19_42_07.ulg\t1000\0"

@@ -83,10 +83,17 @@ class Refused(Exception):
 @dataclass(frozen=True)
 class FtpConfig:
     """``roots``: client path -> directory, e.g. ``{"/fs/microsd/log": log_dir, "/state": state_dir}``.
-    ``hidden``: files never listed, read, written or removed (the signing key)."""
+    ``hidden``: files never listed, read, written or removed (the signing key). ``read_only``: client
+    paths of roots that can be listed and read but not changed (the component metadata)."""
 
     roots: tuple[tuple[str, Path], ...]
     hidden: tuple[Path, ...] = ()
+    read_only: tuple[str, ...] = ()
+
+    def with_root(self, mount: str, directory: Path, read_only: bool = False) -> FtpConfig:
+        """This configuration with one more root."""
+        return FtpConfig(self.roots + ((mount, Path(directory)),), self.hidden,
+                         self.read_only + ((mount,) if read_only else ()))
 
     @classmethod
     def for_vehicle(cls, log_dir: Path | str | None, state_dir: Path | str | None,
@@ -169,6 +176,9 @@ class FtpServer:
         real, _ = self._resolve(raw)
         if real is None or (writing and any(real == d.resolve() for _, d in self.roots)):
             raise Refused(ERR_FAIL_FILE_PROTECTED)  # a virtual directory or a root itself
+        if writing and any(real == d.resolve() or d.resolve() in real.parents
+                           for m, d in self.roots if m in self.config.read_only):  # type: ignore[union-attr]
+            raise Refused(ERR_FAIL_FILE_PROTECTED)  # a read-only root (the component metadata)
         return real
 
     def _not_active(self, path: Path) -> None:

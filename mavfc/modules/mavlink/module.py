@@ -39,6 +39,8 @@ from mavfc.modules.mavlink.ftp import FtpServer
 from mavfc.modules.mavlink.handlers import Incoming
 from mavfc.modules.mavlink.links import Link, Priority
 from mavfc.modules.mavlink.log_proto import LogProtocol
+from mavfc.modules.mavlink.metadata import METADATA_ENCODERS, MetadataFiles
+from mavfc.modules.mavlink.metadata import MOUNT as METADATA_MOUNT
 from mavfc.modules.mavlink.mission_proto import MissionProtocol as _DefaultMission
 from mavfc.modules.mavlink.params_proto import ParamProtocol
 from mavfc.modules.mavlink.scheduler import PROFILES, StreamScheduler
@@ -154,7 +156,11 @@ class MavlinkModule(Module):
         truth = getattr(self.hal, "groundtruth", None)  # a simulator's HAL only (never a vehicle's)
         self.sctx = streams.StreamContext(self._subs, self.clock, cfg.unix_clock, self.sysid, self.compid,
                                           cfg.identity, comm_stats=self._comm_stats, groundtruth=truth)
-        kinds = streams.ENCODERS + (streams.TRUTH_ENCODERS if truth is not None else ())
+        # component metadata (QGC's and MAVSDK's parameter descriptions), fetched over FTP: only with FTP
+        self.metadata = MetadataFiles(self.params) if cfg.ftp is not None else None
+        self.sctx.metadata = self.metadata
+        kinds = streams.ENCODERS + (streams.TRUTH_ENCODERS if truth is not None else ()) \
+            + (METADATA_ENCODERS if self.metadata is not None else ())
         self.encoders: dict[int, streams.Encoder] = {e.MSG_ID: e(self.sctx) for e in kinds}
         now = self.wall.now_us()
         streamable = set(self.encoders)
@@ -174,7 +180,9 @@ class MavlinkModule(Module):
         self.mission = factory(self.bus, self.params, self.sysid, self.compid)
         self.sctx.mission = self.mission
         self.sctx.extra_capabilities = int(getattr(self.mission, "capabilities", 0))
-        self.ftp = FtpServer(cfg.ftp, self.sysid, self.compid)  # MAVLink FTP over the served roots
+        ftp = cfg.ftp.with_root(METADATA_MOUNT, self.metadata.directory, read_only=True) \
+            if cfg.ftp is not None and self.metadata is not None else cfg.ftp
+        self.ftp = FtpServer(ftp, self.sysid, self.compid)  # MAVLink FTP over the served roots
         if self.ftp.enabled:
             self.sctx.extra_capabilities |= M.MAV_PROTOCOL_CAPABILITY_FTP
         self._replies: dict[int, Callable[[Any], None]] = {}
@@ -303,6 +311,8 @@ class MavlinkModule(Module):
         """Close every link (sockets, serial ports)."""
         if hasattr(self, "ftp"):
             self.ftp.close()
+        if getattr(self, "metadata", None) is not None:
+            self.metadata.close()  # type: ignore[union-attr]
         for link in self.links:
             link.close()
 

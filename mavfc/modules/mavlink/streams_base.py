@@ -72,6 +72,7 @@ class StreamContext:
         self.mission: Any = None  # the mission protocol object, for optional hooks
         # the HAL's simulator truth (``Hal.groundtruth``): None on a vehicle, so no truth stream exists
         self.groundtruth = groundtruth
+        self.metadata: Any = None  # the component metadata files (metadata.MetadataFiles), when served
 
     def latest(self, topic: str) -> Any:
         return self._subs[topic].latest()
