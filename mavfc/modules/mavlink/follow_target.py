@@ -17,22 +17,14 @@ back by a router are ignored. The sample time is the arrival time on our clock.
 from __future__ import annotations
 
 import math
-from typing import Any, Protocol
+from typing import Any
 
+from mavfc.modules.mavlink.vision import VisionHost
 from mavfc.msgs import VEC3_NAN, FollowTarget
 
 CAP_POSITION, CAP_VELOCITY = 1, 2  # FOLLOW_TARGET.est_capabilities bits 0 (POS) and 1 (VEL)
 MAX_ALT_M = 100_000.0
 MAX_SPEED_M_S = 100.0
-
-
-class FollowTargetHost(Protocol):
-    sysid: int
-    compid: int
-
-    def now_us(self) -> int: ...
-    def publish(self, topic: str, msg: Any) -> None: ...
-    def reject(self, key: str, text: str) -> None: ...
 
 
 def decode_follow_target(msg: Any, now_us: int) -> FollowTarget | str:
@@ -58,7 +50,7 @@ def decode_follow_target(msg: Any, now_us: int) -> FollowTarget | str:
 class FollowTargetInput:
     """The handler and its counters (``accepted``, ``dropped`` by reason)."""
 
-    def __init__(self, host: FollowTargetHost) -> None:
+    def __init__(self, host: VisionHost) -> None:  # the same host as the vision and rangefinder inputs
         self.h = host
         self.accepted = 0
         self.dropped: dict[str, int] = {}
