@@ -210,6 +210,34 @@ def _rally(it: RawItem) -> Result:
     return _check_position(it)
 
 
+#: Camera and gimbal commands in a mission (QGroundControl's Survey and camera items, MAVSDK's
+#: camera_action and gimbal angles): accepted, as PX4 accepts them on a vehicle with no camera, so
+#: the plan flies; they do nothing here (there is no camera or gimbal), and the upload says so.
+#: The Region of Interest (DO_SET_ROI_*) is not among them: PX4 turns the vehicle to face it, so
+#: taking it and doing nothing would fly the mission differently; it is refused (UNSUPPORTED).
+PAYLOAD_COMMANDS: Mapping[int, str] = {
+    203: "DO_DIGICAM_CONTROL", 205: "DO_MOUNT_CONTROL", 206: "DO_SET_CAM_TRIGG_DIST",
+    214: "DO_SET_CAM_TRIGG_INTERVAL", 530: "SET_CAMERA_MODE", 531: "SET_CAMERA_ZOOM", 532: "SET_CAMERA_FOCUS",
+    1000: "DO_GIMBAL_MANAGER_PITCHYAW", 1001: "DO_GIMBAL_MANAGER_CONFIGURE", 2000: "IMAGE_START_CAPTURE",
+    2001: "IMAGE_STOP_CAPTURE", 2003: "DO_TRIGGER_CONTROL", 2500: "VIDEO_START_CAPTURE", 2501: "VIDEO_STOP_CAPTURE",
+}
+
+
+def _payload(it: RawItem) -> Result:
+    """Any values (they are not acted on), but no infinity: a client that sends one has a bug."""
+    for i, v in enumerate(it.params):
+        if v != v:
+            continue
+        if not math.isfinite(v):
+            return Result(_R.INVALID_PARAM1 + i)
+    return _R.ACCEPTED
+
+
+def payload_items(items: Sequence[RawItem]) -> int:
+    """How many items of a mission are camera or gimbal commands (which do nothing here)."""
+    return sum(1 for it in items if it.command in PAYLOAD_COMMANDS)
+
+
 _Check = Any  # Callable[[RawItem], Result]
 _SPECS: dict[int, dict[int, tuple[frozenset[int], _Check]]] = {
     MISSION: {
@@ -221,6 +249,7 @@ _SPECS: dict[int, dict[int, tuple[frozenset[int], _Check]]] = {
         NAV_DELAY: (_DO_FRAMES, _delay),
         DO_JUMP: (_DO_FRAMES, _do_jump),
         DO_CHANGE_SPEED: (_DO_FRAMES, _change_speed),
+        **{c: (_DO_FRAMES, _payload) for c in PAYLOAD_COMMANDS},
     },
     FENCE: {
         NAV_FENCE_RETURN_POINT: (GLOBAL_FRAMES, _fence_return),

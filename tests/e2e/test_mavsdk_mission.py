@@ -135,3 +135,40 @@ def test_native_mission_is_fly_through(vehicle: Vehicle, fly_through: bool) -> N
         assert min(near_middle) > 3.0  # passed at about its 4 m/s
     else:
         assert min(near_middle) < 1.5  # braked for it (accepted 1 m out, at 0.3-0.4 m/s), then held 0.5 s
+
+
+def test_native_mission_with_camera_and_gimbal_actions_is_accepted_and_flown(vehicle: Vehicle) -> None:
+    """MAVSDK's camera_action and gimbal angles become camera and gimbal commands in the upload. PX4
+    with no camera accepts them and flies the plan; so do we, and the upload says they do nothing."""
+    pytest.importorskip("mavsdk")
+    from mavsdk import ComponentType, Configuration, Mavsdk
+    from mavsdk.plugins.action import Action
+    from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
+    from mavsdk.plugins.telemetry import Telemetry
+
+    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    m.add_any_connection(f"udpin://127.0.0.1:{vehicle.client_port}")
+    system = m.first_autopilot(10.0)
+    tel, act, mis = Telemetry(system), Action(system), Mission(system)
+    wait_for(tel.health_all_ok, 10, "health")
+    home = tel.home()
+    texts = vehicle.server.sil.bus.subscription("statustext")
+    actions = (MissionItem.CameraAction.TAKE_PHOTO, MissionItem.CameraAction.START_VIDEO,
+               MissionItem.CameraAction.STOP_VIDEO)
+    items = [MissionItem(latitude_deg=lat, longitude_deg=lon, relative_altitude_m=3.0, speed_m_s=3.0,
+                         is_fly_through=False, gimbal_pitch_deg=-45.0 if i == 0 else math.nan,
+                         gimbal_yaw_deg=0.0 if i == 0 else math.nan, camera_action=action, loiter_time_s=math.nan,
+                         camera_photo_interval_s=math.nan, acceptance_radius_m=0.5, yaw_deg=math.nan,
+                         camera_photo_distance_m=math.nan, vehicle_action=MissionItem.VehicleAction.NONE)
+             for i, ((lat, lon), action) in enumerate(zip(_square(home.latitude_deg, home.longitude_deg)[:3], actions))]
+    mis.upload_mission(MissionPlan(items))
+    said = [t.text for t in texts.drain()]
+    assert any("camera/gimbal items ignored" in t for t in said), said
+    downloaded = mis.download_mission()
+    assert [i.camera_action for i in downloaded.mission_items] == list(actions)  # stored as sent
+    act.arm()
+    mis.start_mission()
+    wait_for(mis.is_mission_finished, 60, "mission finished", poll=0.1)
+    n, e, _ = vehicle.sim_state.position_ned
+    assert math.hypot(n, e - 4.0) < 0.6  # at the third waypoint, (0, 4) m: the plan was flown
+    del m

@@ -119,7 +119,12 @@ CASES = [
     (RawItem(16, 10, 0, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.UNSUPPORTED_FRAME),  # terrain: no terrain data
     (RawItem(16, 11, 0, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.UNSUPPORTED_FRAME),
     (RawItem(31000, 2), mi.MISSION, Result.UNSUPPORTED),  # unknown command before its frame
-    (RawItem(2000, 2, 0, 0, 1), mi.MISSION, Result.UNSUPPORTED),  # camera: not on this vehicle
+    (RawItem(195, 3, 0, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.UNSUPPORTED),  # ROI: PX4 would face it; refused
+    (RawItem(2000, 2, 0, 0, 1), mi.MISSION, Result.ACCEPTED),  # camera: accepted, does nothing (no camera)
+    (RawItem(206, 2, 25.0, 0, 1), mi.MISSION, Result.ACCEPTED),  # QGC Survey's trigger distance
+    (RawItem(1000, 2, -90.0, 0, NAN, NAN, 0, 0, 0), mi.MISSION, Result.ACCEPTED),  # MAVSDK's gimbal pitch
+    (RawItem(2000, 2, 0, math.inf, 1), mi.MISSION, Result.INVALID_PARAM2),  # but no infinity
+    (RawItem(2000, 2, 0, 0, 1), mi.FENCE, Result.UNSUPPORTED),  # missions only
     (RawItem(19, 3, 10, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.ACCEPTED),
     (RawItem(19, 3, NAN, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.INVALID_PARAM1),  # loiter needs a time
     (RawItem(20, 2), mi.MISSION, Result.ACCEPTED),

@@ -321,7 +321,7 @@ def test_duplicate_item_is_ignored(env: Env) -> None:
     ((3, 16, 0.0, 1.0, 0.0, NAN, 91.0, 8.5, 5.0), R.MAV_MISSION_INVALID_PARAM5_X),
     ((3, 16, -1.0, 1.0, 0.0, NAN, 47.4, 8.5, 5.0), R.MAV_MISSION_INVALID_PARAM1),
     ((2, 178, 1.0, NAN, -1.0, 0.0, 0.0, 0.0, NAN), R.MAV_MISSION_INVALID_PARAM2),
-    ((2, 2000, 0.0, 0.0, 1.0, NAN, 0.0, 0.0, NAN), R.MAV_MISSION_UNSUPPORTED),  # unknown command
+    ((2, 31000, 0.0, 0.0, 1.0, NAN, 0.0, 0.0, NAN), R.MAV_MISSION_UNSUPPORTED),  # unknown command
     ((10, 16, 0.0, 1.0, 0.0, NAN, 47.4, 8.5, 5.0), R.MAV_MISSION_UNSUPPORTED_FRAME),  # terrain frame
     ((2, 16, 0.0, 1.0, 0.0, NAN, 0.0, 0.0, 5.0), R.MAV_MISSION_UNSUPPORTED_FRAME),  # waypoint without position
 ])

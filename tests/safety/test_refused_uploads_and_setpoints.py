@@ -16,7 +16,7 @@ BAD_LAT = 910_000_000  # 91 degrees
 UPLOADS = [
     ("mission latitude 91", 0, [MISSION[0], (6, 16, 0.0, 1.0, 0.0, NAN, BAD_LAT, 0, 5.0)]),
     ("mission NaN altitude", 0, [MISSION[0], wp(5, 5, NAN)]),
-    ("mission unknown command", 0, [MISSION[0], (2, 2000, 0.0, 0.0, 1.0, NAN, 0, 0, NAN)]),
+    ("mission unknown command", 0, [MISSION[0], (2, 31000, 0.0, 0.0, 1.0, NAN, 0, 0, NAN)]),
     ("mission terrain frame", 0, [MISSION[0], (10, 16, 0.0, 1.0, 0.0, NAN, *latlon_e7(5, 5), 5.0)]),
     ("fence latitude 91", 1, [(5, 5003, 80.0, 0.0, 0.0, 0.0, BAD_LAT, 0, 0.0)]),
     ("fence unknown command", 1, [(5, 2000, 80.0, 0.0, 0.0, 0.0, *latlon_e7(0, 0), 0.0)]),

@@ -335,6 +335,10 @@ class MissionProtocol(MissionPlans):
             return
         self._commit(mtype, tuple(up.items))
         self._finish(partner, reply, mtype, seq, Result.ACCEPTED)
+        n_payload = mv.payload_items(up.items) if mtype == mi.MISSION else 0
+        if n_payload:
+            self._text(_SEV_WARNING, f"Mission: {n_payload} camera/gimbal item{'s' if n_payload > 1 else ''} "
+                                     "ignored (no camera or gimbal)")
 
     def set_limits(self, dist_1wp_m: float) -> None:
         """The MAVLink module hands over the store's own parameter values (it owns MIS_DIST_1WP)."""
