@@ -467,6 +467,7 @@ class MissionItem(NamedTuple):
     yaw_rad: float = NAN
     kind: int = 16  # MAV_CMD_NAV_* (16 waypoint, 22 takeoff, 21 land, 20 RTL, 19 loiter time)
     speed_m_s: float = NAN  # NaN = unchanged (DO_CHANGE_SPEED folds into the next item)
+    roi_ned_m: Vec3 = VEC3_NAN  # the Region of Interest to face while flying it (DO_SET_ROI_LOCATION)
 
 
 class Mission(NamedTuple):

@@ -30,6 +30,9 @@ PX4 does: an _INT message says 5/6, a float message 0/3 (:func:`wire_frame`), be
   default cruise speed if one is given.
 * NAV_DELAY adds its delay to the hold time of the previous position item (a delay before any
   position item, or after a land/RTL, has nothing to hold at and is ignored).
+* DO_SET_ROI_LOCATION (and the older DO_SET_ROI with MAV_ROI_LOCATION) sets the Region of Interest
+  for every following navigation item, until DO_SET_ROI_NONE (or DO_SET_ROI with MAV_ROI_NONE):
+  each carries it as ``roi_ned_m`` (NaN = none), and the navigator faces it, as PX4 does.
 * Relative-altitude frames are measured from the home altitude (the ``home_position`` AMSL
   altitude, or the local origin's if there is no home yet); absolute frames from the local origin.
   Takeoff with NaN altitude climbs to ``takeoff_alt_m`` above home; land, RTL and takeoff without
@@ -47,7 +50,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from mavfc.frames import global_to_local_ned, wrap_pi
-from mavfc.msgs import MissionItem
+from mavfc.msgs import VEC3_NAN, MissionItem
 
 NAN = math.nan
 INT32_MAX = 2**31 - 1  # "unset" in integer fields (MISSION_ITEM_INT x/y), the int twin of NaN
@@ -78,6 +81,10 @@ NAV_TAKEOFF = 22
 NAV_DELAY = 93
 DO_JUMP = 177
 DO_CHANGE_SPEED = 178
+DO_SET_ROI_LOCATION = 195
+DO_SET_ROI_NONE = 197
+DO_SET_ROI = 201  # deprecated: param1 MAV_ROI (0 none, 3 location)
+ROI_NONE, ROI_LOCATION = 0, 3
 NAV_FENCE_RETURN_POINT = 5000
 NAV_FENCE_POLYGON_VERTEX_INCLUSION = 5001
 NAV_FENCE_POLYGON_VERTEX_EXCLUSION = 5002
@@ -232,6 +239,7 @@ class Expanded(NamedTuple):
     item: RawItem
     speed_m_s: float  # folded DO_CHANGE_SPEED (NaN = unchanged)
     extra_hold_s: float  # folded NAV_DELAYs
+    roi: RawItem | None = None  # the Region of Interest in force while it is flown (None: none)
 
 
 _NAV_KINDS = frozenset({NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RETURN_TO_LAUNCH, NAV_LAND, NAV_TAKEOFF})
@@ -243,6 +251,7 @@ def expand(items: Sequence[RawItem], default_speed_m_s: float = NAN) -> list[Exp
     out: list[Expanded] = []
     counters: dict[int, int] = {}
     pending_speed = NAN
+    roi: RawItem | None = None
     pc = steps = 0
     n = len(items)
     while pc < n:
@@ -267,13 +276,19 @@ def expand(items: Sequence[RawItem], default_speed_m_s: float = NAN) -> list[Exp
                 elif it.param2 == -2.0 and math.isfinite(default_speed_m_s):
                     pending_speed = default_speed_m_s
             continue
+        if c == DO_SET_ROI_LOCATION or (c == DO_SET_ROI and it.param1 == ROI_LOCATION):
+            roi = it  # from the next navigation item on, until DO_SET_ROI_NONE (PX4)
+            continue
+        if c == DO_SET_ROI_NONE or (c == DO_SET_ROI and it.param1 == ROI_NONE):
+            roi = None
+            continue
         if c == NAV_DELAY:
             if out and out[-1].item.command in _HOLDABLE:
                 out[-1] = out[-1]._replace(extra_hold_s=out[-1].extra_hold_s + it.param1)
             continue
         if c not in _NAV_KINDS:
             continue
-        out.append(Expanded(pc - 1, it, pending_speed, 0.0))
+        out.append(Expanded(pc - 1, it, pending_speed, 0.0, roi))
         pending_speed = NAN
         if len(out) > MAX_LOCAL_ITEMS:
             raise ExpansionTooLong(f"more than {MAX_LOCAL_ITEMS} navigation items after unrolling DO_JUMP")
@@ -357,7 +372,8 @@ def convert(items: Sequence[RawItem], ref_lat: float, ref_lon: float, ref_alt_am
         if c in _HOLDABLE:
             hold += ex.extra_hold_s
         pos = _position(it, ref, home_down, takeoff_alt_m)
-        local.append(MissionItem(pos, acc, hold, yaw, c, ex.speed_m_s))
+        roi = _position(ex.roi, ref, home_down, takeoff_alt_m) if ex.roi is not None else VEC3_NAN
+        local.append(MissionItem(pos, acc, hold, yaw, c, ex.speed_m_s, roi))
         seqs.append(ex.seq)
     return Conversion(tuple(local), tuple(seqs))
 

@@ -23,6 +23,9 @@ from typing import Any
 from mavfc.lib.mission_items import (
     DO_CHANGE_SPEED,
     DO_JUMP,
+    DO_SET_ROI,
+    DO_SET_ROI_LOCATION,
+    DO_SET_ROI_NONE,
     FENCE,
     FRAME_LOCAL_NED,
     FRAME_MISSION,
@@ -42,6 +45,8 @@ from mavfc.lib.mission_items import (
     NAV_TAKEOFF,
     NAV_WAYPOINT,
     RALLY,
+    ROI_LOCATION,
+    ROI_NONE,
     ExpansionTooLong,
     RawItem,
     expand,
@@ -213,8 +218,8 @@ def _rally(it: RawItem) -> Result:
 #: Camera and gimbal commands in a mission (QGroundControl's Survey and camera items, MAVSDK's
 #: camera_action and gimbal angles): accepted, as PX4 accepts them on a vehicle with no camera, so
 #: the plan flies; they do nothing here (there is no camera or gimbal), and the upload says so.
-#: The Region of Interest (DO_SET_ROI_*) is not among them: PX4 turns the vehicle to face it, so
-#: taking it and doing nothing would fly the mission differently; it is refused (UNSUPPORTED).
+#: The Region of Interest (DO_SET_ROI_*) is not among them: PX4 turns the vehicle to face it, and
+#: so does the navigator (:func:`_roi`).
 PAYLOAD_COMMANDS: Mapping[int, str] = {
     203: "DO_DIGICAM_CONTROL", 205: "DO_MOUNT_CONTROL", 206: "DO_SET_CAM_TRIGG_DIST",
     214: "DO_SET_CAM_TRIGG_INTERVAL", 530: "SET_CAMERA_MODE", 531: "SET_CAMERA_ZOOM", 532: "SET_CAMERA_FOCUS",
@@ -230,6 +235,24 @@ def _payload(it: RawItem) -> Result:
             continue
         if not math.isfinite(v):
             return Result(_R.INVALID_PARAM1 + i)
+    return _R.ACCEPTED
+
+
+def _roi(it: RawItem) -> Result:
+    """DO_SET_ROI_LOCATION: a horizontal position is needed (the altitude is not used: the vehicle
+    only turns to it). The deprecated DO_SET_ROI: param1 MAV_ROI_NONE or MAV_ROI_LOCATION only
+    (the waypoint and target modes point at things this vehicle does not track)."""
+    if it.command == DO_SET_ROI:
+        if it.param1 not in (ROI_NONE, ROI_LOCATION):
+            return _R.INVALID_PARAM1
+        if it.param1 == ROI_NONE:
+            return _R.ACCEPTED
+    if it.frame == FRAME_MISSION:
+        return _R.UNSUPPORTED_FRAME  # a location needs a frame that places it
+    return _check_position(it, z="optional")
+
+
+def _roi_none(it: RawItem) -> Result:
     return _R.ACCEPTED
 
 
@@ -249,6 +272,9 @@ _SPECS: dict[int, dict[int, tuple[frozenset[int], _Check]]] = {
         NAV_DELAY: (_DO_FRAMES, _delay),
         DO_JUMP: (_DO_FRAMES, _do_jump),
         DO_CHANGE_SPEED: (_DO_FRAMES, _change_speed),
+        DO_SET_ROI_LOCATION: (_DO_FRAMES, _roi),
+        DO_SET_ROI_NONE: (_DO_FRAMES, _roi_none),
+        DO_SET_ROI: (_DO_FRAMES, _roi),
         **{c: (_DO_FRAMES, _payload) for c in PAYLOAD_COMMANDS},
     },
     FENCE: {

@@ -6,7 +6,9 @@ follower (:mod:`mavfc.lib.trajectory`), which flies through the waypoints PX4 wo
 (``MPC_XY_TRAJ_P``) and stops where PX4 stops: a hold time, an item's yaw (which it waits for,
 ``MIS_YAW_ERR``), ``MPC_YAW_MODE`` 4, a takeoff, a loiter, the run's last item. A LAND item lands
 where it says, an RTL item asks for Return, an unknown kind is skipped. A DO_CHANGE_SPEED folded
-into an item applies from the start of the leg to it.
+into an item applies from the start of the leg to it. While a Region of Interest is in force
+(DO_SET_ROI_LOCATION, carried by each item as ``roi_ned_m``) the vehicle faces it instead of the
+leg (PX4's mission heading), and flies through waypoints as it would without one.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import math
 
 from mavfc.lib.auto_yaw import YAW_FIRST
+from mavfc.lib.heading import bearing
 from mavfc.modules.nav_mode import NAN3, Mode, leg_follower
 from mavfc.msgs import MissionItem, NavState, Vec3
 
@@ -22,6 +25,7 @@ _POSITION_KINDS = {NAV_WAYPOINT, NAV_LOITER_TIME, NAV_TAKEOFF}
 # PX4 flies through a waypoint only if the next one is at its altitude, within NAV_MC_ALT_RAD (0.8 m
 # by default; mavfc's acceptance radius is one 3-D radius, so PX4's default is used here).
 FLY_THROUGH_MAX_CLIMB_M = 0.8
+ROI_MIN_DIST_M = 1.0  # closer to the Region of Interest than this its bearing is noise: keep the heading
 
 
 class MissionMode(Mode):
@@ -95,13 +99,21 @@ class MissionMode(Mode):
         if 0 <= k and self.run_start + k < len(self.items):
             # PX4: a waypoint with a yaw (param4) is reached once the heading is there too
             it = self.items[self.run_start + k]
-            self.traj.keep_holding(it.kind != NAV_TAKEOFF and not nav.heading_reached(it.yaw_rad))
+            # (a Region of Interest replaces the item's yaw, so there is no heading to wait for then)
+            yaw = it.yaw_rad if not math.isfinite(it.roi_ned_m[0]) else math.nan
+            self.traj.keep_holding(it.kind != NAV_TAKEOFF and not nav.heading_reached(yaw))
         target = self.traj.update(pos, t_s)
         k = self.traj.current_index
         if 0 <= k and self.run_start + k < len(self.items):
             it = self.items[self.run_start + k]
             if it.kind == NAV_TAKEOFF:
                 nav.yaw_target = it.yaw_rad  # a takeoff keeps its heading unless it gives one
+            elif math.isfinite(it.roi_ned_m[0]):
+                # a Region of Interest is in force (DO_SET_ROI_LOCATION): face it, as PX4 does,
+                # whatever MPC_YAW_MODE or the item's yaw says; right over it, keep the heading
+                roi = (it.roi_ned_m[0], it.roi_ned_m[1])
+                if math.dist(roi, (pos[0], pos[1])) > ROI_MIN_DIST_M:
+                    nav.yaw_target = bearing((pos[0], pos[1]), roi)
             else:
                 wp, radius, _ = self.traj.waypoints[k]
                 nav.face(pos, wp, self.traj.target_velocity, radius, it.yaw_rad)

@@ -172,3 +172,59 @@ def test_native_mission_with_camera_and_gimbal_actions_is_accepted_and_flown(veh
     n, e, _ = vehicle.sim_state.position_ned
     assert math.hypot(n, e - 4.0) < 0.6  # at the third waypoint, (0, 4) m: the plan was flown
     del m
+
+
+def test_native_mission_raw_with_a_region_of_interest_faces_it(vehicle: Vehicle) -> None:
+    """QGroundControl's ROI item (DO_SET_ROI_LOCATION), uploaded as it does with MAVSDK's MissionRaw:
+    the vehicle takes off and flies the legs facing the ROI, as PX4 does, until DO_SET_ROI_NONE."""
+    pytest.importorskip("mavsdk")
+    from mavsdk import ComponentType, Configuration, Mavsdk
+    from mavsdk.plugins.action import Action
+    from mavsdk.plugins.mission_raw import MissionItem, MissionRaw
+    from mavsdk.plugins.telemetry import Telemetry
+
+    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
+    m.add_any_connection(f"udpin://127.0.0.1:{vehicle.client_port}")
+    system = m.first_autopilot(10.0)
+    tel, act, raw = Telemetry(system), Action(system), MissionRaw(system)
+    wait_for(tel.health_all_ok, 10, "health")
+    home = tel.home()
+    m_lon = M_PER_DEG_LAT * math.cos(math.radians(home.latitude_deg))
+
+    def at(north: float, east: float) -> tuple[int, int]:
+        return (round((home.latitude_deg + north / M_PER_DEG_LAT) * 1e7),
+                round((home.longitude_deg + east / m_lon) * 1e7))
+
+    rel, mission = 6, 2  # MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, MAV_FRAME_MISSION
+    plan = [(rel, 22, 0, 0, 0, math.nan, (0, 0), 3.0),  # takeoff where it is
+            (rel, 195, 0, 0, 0, 0, at(0, 30), 0.0),  # ROI 30 m east of home
+            (rel, 16, 0, 0.5, 0, math.nan, at(40, 0), 3.0),  # north 40 m: facing the ROI, not north
+            (mission, 197, 0, 0, 0, 0, (0, 0), 0.0),  # ROI none
+            (rel, 16, 0, 0.5, 0, math.nan, at(70, 0), 3.0)]  # north again: facing the leg
+    items = [MissionItem(i, f, c, 1 if i == 0 else 0, 1, p1, p2, p3, p4, x, y, z, 0)
+             for i, (f, c, p1, p2, p3, p4, (x, y), z) in enumerate(plan)]
+    raw.upload_mission(items)
+    act.arm()
+    raw.start_mission()
+
+    def yaw() -> float:
+        w, x, y, z = vehicle.sim_state.q_wxyz
+        return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+    headings: list[tuple[float, float, float]] = []
+
+    def north_of(d: float) -> bool:
+        n, e, _ = vehicle.sim_state.position_ned
+        headings.append((n, e, yaw()))
+        return n > d
+
+    wait_for(lambda: north_of(69.5), 60, "at the last waypoint", poll=0.05)
+    # past the first seconds of the turn (the yaw setpoint moves at MPC_YAWRAUTO_MAX, 45 deg/s)
+    to_roi = [abs(math.remainder(h - math.atan2(30.0 - e, 0.0 - n), 2 * math.pi)) for n, e, h in headings
+              if 25.0 < n < 38.0]
+    after = [abs(math.remainder(h, 2 * math.pi)) for n, e, h in headings if 58.0 < n < 68.0]
+    print(f"ROI: heading within {math.degrees(max(to_roi)):.1f} deg of the ROI, then "
+          f"{math.degrees(max(after)):.1f} deg of the leg after DO_SET_ROI_NONE")
+    assert to_roi and max(to_roi) < math.radians(10)  # facing the ROI on the first leg
+    assert after and max(after) < math.radians(10)  # facing north, along the leg, after ROI none
+    del m

@@ -119,7 +119,14 @@ CASES = [
     (RawItem(16, 10, 0, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.UNSUPPORTED_FRAME),  # terrain: no terrain data
     (RawItem(16, 11, 0, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.UNSUPPORTED_FRAME),
     (RawItem(31000, 2), mi.MISSION, Result.UNSUPPORTED),  # unknown command before its frame
-    (RawItem(195, 3, 0, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.UNSUPPORTED),  # ROI: PX4 would face it; refused
+    (RawItem(195, 3, 0, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.ACCEPTED),  # Region of Interest: faced
+    (RawItem(195, 3, 0, 0, 0, 0, LAT, LON, NAN), mi.MISSION, Result.ACCEPTED),  # its altitude is not used
+    (RawItem(195, 2, 0, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.UNSUPPORTED_FRAME),  # a location needs a frame
+    (RawItem(195, 3, 0, 0, 0, 0, NAN, LON, 5), mi.MISSION, Result.INVALID_PARAM5_X),
+    (RawItem(197, 2), mi.MISSION, Result.ACCEPTED),  # ROI none
+    (RawItem(201, 3, 3, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.ACCEPTED),  # the old DO_SET_ROI, location
+    (RawItem(201, 2, 0), mi.MISSION, Result.ACCEPTED),  # ... and none
+    (RawItem(201, 3, 1, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.INVALID_PARAM1),  # next waypoint: not tracked
     (RawItem(2000, 2, 0, 0, 1), mi.MISSION, Result.ACCEPTED),  # camera: accepted, does nothing (no camera)
     (RawItem(206, 2, 25.0, 0, 1), mi.MISSION, Result.ACCEPTED),  # QGC Survey's trigger distance
     (RawItem(1000, 2, -90.0, 0, NAN, NAN, 0, 0, 0), mi.MISSION, Result.ACCEPTED),  # MAVSDK's gimbal pitch
@@ -301,6 +308,33 @@ def test_speed_folding_across_a_jump() -> None:
     conv = mi.convert(items, *REF)
     assert conv.seqs == (0, 0, 3)
     assert math.isnan(conv.items[0].speed_m_s) and conv.items[1].speed_m_s == 2.0 and conv.items[2].speed_m_s == 2.0
+
+
+def _roi(north: float, east: float) -> RawItem:
+    lat, lon = _latlon(north, east)
+    return RawItem(195, mi.FRAME_GLOBAL_RELATIVE_ALT, 0, 0, 0, 0, lat, lon, 0.0)
+
+
+def test_region_of_interest_holds_from_the_next_item_until_roi_none() -> None:
+    items = [wp(0, 0, 5), _roi(20, 20), wp(10, 0, 5), wp(20, 0, 5), RawItem(197, 2), wp(30, 0, 5),
+             RawItem(201, 3, mi.ROI_LOCATION, 0, 0, 0, *_latlon(-5, 3), 0), wp(40, 0, 5),
+             RawItem(201, 2, mi.ROI_NONE), wp(50, 0, 5)]
+    conv = mi.convert(items, *REF)
+    rois = [i.roi_ned_m for i in conv.items]
+    assert math.isnan(rois[0][0])  # before the ROI item: none
+    assert _close(rois[1][:2], (20.0, 20.0), 0.01) and rois[1] == rois[2]  # in force for both legs
+    assert math.isnan(rois[3][0])  # DO_SET_ROI_NONE
+    assert _close(rois[4][:2], (-5.0, 3.0), 0.01)  # the deprecated DO_SET_ROI, MAV_ROI_LOCATION
+    assert math.isnan(rois[5][0])  # ... and MAV_ROI_NONE
+    assert conv.seqs == (0, 2, 3, 5, 7, 9)  # ROI items are not navigation items
+
+
+def test_region_of_interest_follows_the_program_through_a_jump() -> None:
+    # the loop body sets the ROI after its waypoint: the first pass flies without it, the second with it
+    items = [wp(0, 0, 5), _roi(5, 5), jump(0, 1), wp(9, 0, 5)]
+    conv = mi.convert(items, *REF)
+    assert math.isnan(conv.items[0].roi_ned_m[0])
+    assert _close(conv.items[1].roi_ned_m[:2], (5.0, 5.0), 0.01) and conv.items[2].roi_ned_m == conv.items[1].roi_ned_m
 
 
 def test_expansion_bounds() -> None:

@@ -241,3 +241,31 @@ def test_rtl_started_near_home_faces_home_heading_at_once() -> None:
     leg = [sp for _, p, sp in rtl if -4.0 < p[1] < -1.0]
     assert leg and all(abs(_deg(sp.yaw_rad) - 90.0) > 30.0 for sp in leg)  # never turned east
     assert _deg(rtl[-1][2].yaw_rad) == pytest.approx(math.degrees(-1.0), abs=0.1)
+
+
+def test_a_region_of_interest_is_faced_on_every_leg_it_covers() -> None:
+    """DO_SET_ROI_LOCATION (each item's roi_ned_m): the vehicle faces it, whatever MPC_YAW_MODE says,
+    and faces the legs again once it is cleared (PX4's mission heading)."""
+    roi = (10.0, -30.0, 0.0)
+    v = IdealVehicle()
+    v.mission((MissionItem(CORNER[0], 0.5, roi_ned_m=roi), MissionItem(CORNER[1], 0.5, roi_ned_m=roi),
+               MissionItem((40.0, 20.0, -5.0), 0.5)))
+    v.fly(60.0)
+    on_roi = [(pos, sp) for _, pos, sp in v.log if math.isfinite(sp.yaw_rad) and pos[0] < 19.0 and pos[1] < 1.0]
+    assert len(on_roi) > 50
+    # once the slew has caught up (45 deg/s), the setpoint points at the ROI from where the vehicle is
+    late = on_roi[len(on_roi) // 2:]
+    assert all(abs(_deg(sp.yaw_rad - math.atan2(roi[1] - p[1], roi[0] - p[0]))) < 3.0 for p, sp in late)
+    # the last leg has no ROI: north along it, as MPC_YAW_MODE 0 faces the waypoint
+    last = [sp for _, pos, sp in v.log if 22.0 < pos[0] < 38.0]
+    assert last and abs(_deg(last[-1].yaw_rad)) < 3.0
+
+
+def test_a_region_of_interest_replaces_the_items_yaw_so_nothing_waits_for_it() -> None:
+    """An item with a yaw (param4) and a ROI in force: the ROI is faced and the item's yaw is not
+    waited for (it would never be reached while facing the ROI; MIS_YAW_TMT -1 waits forever)."""
+    roi = (10.0, -30.0, 0.0)
+    v = IdealVehicle()
+    v.mission((MissionItem(CORNER[0], 0.5, yaw_rad=math.pi / 2, roi_ned_m=roi), MissionItem(CORNER[1], 0.5)))
+    v.fly(40.0)
+    assert math.dist(v.pos[:2], CORNER[1][:2]) < 0.6  # went on past the first item to the second

@@ -119,3 +119,19 @@ def test_mission_with_a_far_first_waypoint_is_refused_and_the_old_plan_kept() ->
         assert w.upload(far).type == M.MAV_MISSION_ACCEPTED
     finally:
         w.close()
+
+
+def test_mis_dist_1wp_skips_a_takeoff_at_zero_zero_as_the_conversion_does() -> None:
+    """A takeoff with latitude and longitude 0 (MAVSDK MissionRaw and QGroundControl's "where it
+    is") has no position: the check judges the first item that has one (it judged 0/0 as a place
+    5335 km away and refused the plan)."""
+    from mavfc.lib.mission_items import RawItem
+    from mavfc.modules.mavlink.mission_upload import first_waypoint_too_far
+    from mavfc.msgs import HomePosition
+
+    home = HomePosition(0, 0, 47.3977, 8.5456, 488.0)
+    takeoff = RawItem(22, 6, 0, 0, 0, NAN, 0.0, 0.0, 3.0)  # GLOBAL_RELATIVE_ALT_INT, x = y = 0
+    near = RawItem(16, 6, 0, 0, 0, NAN, 47.3981, 8.5456, 3.0)
+    far = RawItem(16, 6, 0, 0, 0, NAN, 47.42, 8.5456, 3.0)
+    assert first_waypoint_too_far([takeoff, near], home, 900.0) == ""
+    assert "first waypoint too far away: 2480 m" in first_waypoint_too_far([takeoff, far], home, 900.0)

@@ -79,7 +79,7 @@ def first_waypoint_too_far(items: list[RawItem], home: Any, limit_m: float) -> s
         return ""
     for it in items:
         if it.command in (mi.NAV_WAYPOINT, mi.NAV_LOITER_TIME, mi.NAV_TAKEOFF) and it.frame in _GLOBAL_FRAMES \
-                and math.isfinite(it.x) and math.isfinite(it.y):
+                and math.isfinite(it.x) and math.isfinite(it.y) and not mi.xy_unset(it):  # 0/0: "where it is"
             n, e, _ = global_to_local_ned(it.x, it.y, home.alt_amsl_m, home.lat_deg, home.lon_deg, home.alt_amsl_m)
             dist = math.hypot(n, e)
             if dist > limit_m:
