@@ -32,10 +32,17 @@ def test_parameter_metadata_is_fetched_and_describes_every_parameter(vehicle: Ve
             done.set()
 
     cm.subscribe_metadata_available(on_update)
-    cm.request_autopilot_component()
-    wait_for(done.is_set, 20, "component metadata: all types completed")
+    try:
+        cm.request_autopilot_component()
+        wait_for(done.is_set, 20, "component metadata: all types completed")
+        doc = json.loads(cm.get_metadata(1, MetadataType.PARAMETER).json_metadata)
+    finally:
+        # The plugin holds a callback subscription, so it is freed only by the cyclic garbage
+        # collector, at any later moment; if the Mavsdk instance went first, that unsubscribe would
+        # abort the process (seen once, in a later test). Destroy both now, plugin first.
+        cm.destroy()
+        m.destroy()
     assert (1, int(MetadataType.PARAMETER)) in updates
-    doc = json.loads(cm.get_metadata(1, MetadataType.PARAMETER).json_metadata)
     by_name = {p["name"]: p for p in doc["parameters"]}
     registry = vehicle.server.sil.ap.params
     assert set(by_name) == set(registry.names())  # every parameter the vehicle has, nothing else
@@ -45,4 +52,3 @@ def test_parameter_metadata_is_fetched_and_describes_every_parameter(vehicle: Ve
     assert (cruise["min"], cruise["max"], cruise["default"]) == (decl.min, decl.max, decl.default)
     assert cruise["shortDesc"] and cruise["group"] == "MPC"
     assert by_name["FLW_TGT_ALT_M"]["type"] == "Int32" and by_name["MAV_SYS_ID"]["rebootRequired"] is True
-    del m
