@@ -99,16 +99,13 @@ def test_native_mission_is_fly_through(vehicle: Vehicle, fly_through: bool) -> N
     three waypoints in a line at the mission's speed, as PX4 does; False sends a 0.5 s hold, and it
     stops there."""
     pytest.importorskip("mavsdk")
-    from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
-    from mavsdk.plugins.telemetry import Telemetry
 
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    m.add_any_connection(f"udpin://127.0.0.1:{vehicle.client_port}")
-    system = m.first_autopilot(10.0)
-    tel, act, mis = Telemetry(system), Action(system), Mission(system)
-    wait_for(tel.health_all_ok, 10, "health")
+    from tests.e2e.native_client import connect
+
+    m, system, tel = connect(vehicle)
+    act, mis = Action(system), Mission(system)
     home = tel.home()
     items = [MissionItem(latitude_deg=home.latitude_deg + n / M_PER_DEG_LAT, longitude_deg=home.longitude_deg,
                          relative_altitude_m=3.0, speed_m_s=4.0, is_fly_through=fly_through,
@@ -141,16 +138,13 @@ def test_native_mission_with_camera_and_gimbal_actions_is_accepted_and_flown(veh
     """MAVSDK's camera_action and gimbal angles become camera and gimbal commands in the upload. PX4
     with no camera accepts them and flies the plan; so do we, and the upload says they do nothing."""
     pytest.importorskip("mavsdk")
-    from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
-    from mavsdk.plugins.telemetry import Telemetry
 
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    m.add_any_connection(f"udpin://127.0.0.1:{vehicle.client_port}")
-    system = m.first_autopilot(10.0)
-    tel, act, mis = Telemetry(system), Action(system), Mission(system)
-    wait_for(tel.health_all_ok, 10, "health")
+    from tests.e2e.native_client import connect
+
+    m, system, tel = connect(vehicle)
+    act, mis = Action(system), Mission(system)
     home = tel.home()
     texts = vehicle.server.sil.bus.subscription("statustext")
     actions = (MissionItem.CameraAction.TAKE_PHOTO, MissionItem.CameraAction.START_VIDEO,
@@ -178,16 +172,13 @@ def test_native_mission_raw_with_a_region_of_interest_faces_it(vehicle: Vehicle)
     """QGroundControl's ROI item (DO_SET_ROI_LOCATION), uploaded as it does with MAVSDK's MissionRaw:
     the vehicle takes off and flies the legs facing the ROI, as PX4 does, until DO_SET_ROI_NONE."""
     pytest.importorskip("mavsdk")
-    from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.mission_raw import MissionItem, MissionRaw
-    from mavsdk.plugins.telemetry import Telemetry
 
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    m.add_any_connection(f"udpin://127.0.0.1:{vehicle.client_port}")
-    system = m.first_autopilot(10.0)
-    tel, act, raw = Telemetry(system), Action(system), MissionRaw(system)
-    wait_for(tel.health_all_ok, 10, "health")
+    from tests.e2e.native_client import connect
+
+    m, system, tel = connect(vehicle)
+    act, raw = Action(system), MissionRaw(system)
     home = tel.home()
     m_lon = M_PER_DEG_LAT * math.cos(math.radians(home.latitude_deg))
 
