@@ -325,6 +325,10 @@ class VehicleCommand(NamedTuple):
     link_id: int = -1  # which MAVLink link it came in on (-1 = internal)
     request_id: int = 0  # the requester's tag, copied into the ack (0 = nobody waits for it)
     nav_state: NavState | None = None  # SET_MODE: the mode asked for (None = not given)
+    # SET_MODE made by a mode itself (the navigator: takeoff done -> Hold, mission's RTL item ->
+    # Return): applied only while that is still the mode, so it never undoes a newer choice (PX4
+    # leaves takeoff for Hold only from takeoff). None = anyone's request, applied as it comes.
+    from_nav_state: NavState | None = None
 
 
 class VehicleCommandAck(NamedTuple):

@@ -334,6 +334,10 @@ class CommanderModule(Module):
 
     def _cmd_set_mode(self, cmd: VehicleCommand) -> Verdict | None:
         assert cmd.nav_state is not None  # the argument check refuses a missing mode
+        if cmd.from_nav_state is not None and cmd.from_nav_state != self.nav:
+            # a mode's own request that a newer mode change overtook (a client switched to Follow Me
+            # while takeoff was finishing): stale, refused without a word (nobody waits for it)
+            return Verdict(CommandResult.DENIED, "")
         return self._refuse(self.set_nav(cmd.nav_state))
 
     def _cmd_nav(self, nav: NavState, need_armed: bool):  # type: ignore[no-untyped-def]

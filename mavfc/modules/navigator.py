@@ -226,7 +226,7 @@ class NavigatorModule(Module):
             return
         self._requested = nav
         now = self.clock.now_us()
-        self._cmd_pub.publish(VehicleCommand(now, now, CommandId.SET_MODE, nav_state=nav))
+        self._cmd_pub.publish(VehicleCommand(now, now, CommandId.SET_MODE, nav_state=nav, from_nav_state=self._active))
 
     @property
     def local_position(self) -> VehicleLocalPosition | None:

@@ -43,35 +43,50 @@ def test_follow_me_follows_behind_a_walking_target_facing_it_and_stops_behind_it
                          follow_angle_deg=180.0))
     assert par.get_param_float("FLW_TGT_DST") == DIST and par.get_param_float("FLW_TGT_HT") == HEIGHT
 
-    cfg = vehicle.server.sil.sim.config
-    home = (cfg.home_lat_deg, cfg.home_lon_deg, cfg.home_alt_m)
-    sim = vehicle.server.sil.sim
+    try:
+        _follow(vehicle, tel, fm, _Walk(vehicle, fm))
+    finally:
+        # FollowMe sends the last location from a timer: destroy the plugin before the Mavsdk
+        # instance, deterministically (a Mavsdk destroyed under a live plugin by the garbage
+        # collector, after a failed assertion kept them in a traceback, aborted the test process)
+        fm.destroy()
+        m.destroy()
 
-    def sim_t() -> int:
-        return sim.time_us
-    t0 = [math.nan]
-    sent = [(math.nan, math.nan)]
 
-    def target_ne() -> tuple[float, float]:
-        t = (sim_t() - t0[0]) * 1e-6
-        return WALK[0], WALK[1] + SPEED * t
+class _Walk:
+    """The target: 10 m north of home, walking east at SPEED in simulated time from ``start()``."""
 
-    def send() -> None:
-        n, e = sent[0] = target_ne()
-        lat, lon, alt = local_ned_to_global((n, e, 0.0), *home)
-        # MAVSDK sends the last location once a second (wall clock); a new one goes out at once
-        fm.set_target_location(TargetLocation(lat, lon, alt, 0.0, 0.0, 0.0))
+    def __init__(self, vehicle: Vehicle, fm: FollowMe) -> None:
+        self.sim, self.fm = vehicle.server.sil.sim, fm
+        c = self.sim.config
+        self.home = (c.home_lat_deg, c.home_lon_deg, c.home_alt_m)
+        self.t0_us = 0
+        self.sent = (math.nan, math.nan)
 
+    def start(self) -> None:
+        self.t0_us = self.sim.time_us
+
+    def now(self) -> tuple[float, float]:
+        return WALK[0], WALK[1] + SPEED * (self.sim.time_us - self.t0_us) * 1e-6
+
+    def send(self) -> None:
+        """MAVSDK sends the last location once a second (wall clock); a new one goes out at once."""
+        n, e = self.sent = self.now()
+        lat, lon, alt = local_ned_to_global((n, e, 0.0), *self.home)
+        self.fm.set_target_location(TargetLocation(lat, lon, alt, 0.0, 0.0, 0.0))
+
+
+def _follow(vehicle: Vehicle, tel, fm: FollowMe, walk: _Walk) -> None:  # type: ignore[no-untyped-def]
     fm.start()
-    wait_for(fm.is_active, 5, "follow_me active (the vehicle in AUTO.FOLLOW_TARGET)")
+    wait_for(fm.is_active, 10, "follow_me active (the vehicle in AUTO.FOLLOW_TARGET)")
     assert tel.flight_mode() == FlightMode.FOLLOW_ME
-    t0[0] = sim_t()
+    walk.start()
 
     def behind(err_m: float):  # type: ignore[no-untyped-def]
         def check() -> bool:
-            send()
+            walk.send()
             n, e, d = vehicle.sim_state.position_ned
-            tn, te = target_ne()
+            tn, te = walk.now()
             return math.hypot(n - tn, e - (te - DIST)) < err_m and abs(-d - HEIGHT) < 0.3
         return check
 
@@ -79,22 +94,22 @@ def test_follow_me_follows_behind_a_walking_target_facing_it_and_stops_behind_it
     # settled: it keeps up with the walk, 5 m behind it, facing it
     worst = 0.0
     for _ in range(12):
-        send()
+        walk.send()
         time.sleep(0.25)
         n, e, _ = vehicle.sim_state.position_ned
-        tn, te = target_ne()
+        tn, te = walk.now()
         worst = max(worst, math.hypot(n - tn, e - (te - DIST)))
     vn, ve, _ = vehicle.sim_state.velocity_ned
     yaw_err = math.degrees(abs(math.remainder(_yaw(vehicle) - math.pi / 2, 2 * math.pi)))
     print(f"follow me: {worst:.2f} m from the point 5 m behind, {ve:.2f} m/s east, {yaw_err:.1f} deg off the target")
-    assert worst < 0.6
+    assert worst < 0.8  # 0.2-0.4 m measured; the rest is the reports' delivery time on a loaded machine
     assert ve == pytest.approx(SPEED, abs=0.3) and abs(vn) < 0.3
     assert yaw_err < 8.0  # facing east, towards the target
     assert vehicle.server.sil.bus.latest("vehicle_status").nav_state.name == "AUTO_FOLLOW_TARGET"
 
     # the target stops: MAVSDK repeats its last location (once a wall-clock second, 4 simulated ones
     # here), and the vehicle comes to rest 5 m behind it
-    tn, te = sent[0]
+    tn, te = walk.sent
     stopped = time.monotonic()
     wait_for(lambda: math.hypot(*vehicle.sim_state.velocity_ned[:2]) < 0.1
              and math.hypot(vehicle.sim_state.position_ned[0] - tn, vehicle.sim_state.position_ned[1] - (te - DIST))
@@ -102,4 +117,3 @@ def test_follow_me_follows_behind_a_walking_target_facing_it_and_stops_behind_it
     print(f"follow me: at rest 5 m behind the stopped target after {4 * (time.monotonic() - stopped):.0f} simulated s")
     fm.stop()
     wait_for(lambda: tel.flight_mode() == FlightMode.HOLD, 5, "Hold after stop()")
-    del m

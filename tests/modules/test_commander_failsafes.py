@@ -201,3 +201,25 @@ def test_eskf_reports_its_position_accuracy_from_its_covariance():
     var = est.variances()
     assert est.eph_m == math.sqrt(max(var[0], var[1])) and est.epv_m == math.sqrt(var[2])
     assert est.eph_m > 0.0 and est.epv_m > 0.0
+
+
+def test_a_modes_own_request_overtaken_by_a_newer_mode_change_is_ignored():
+    """The navigator's "takeoff done -> Hold" was published while the takeoff finished, and a client
+    switched to Follow Me in the same instant: the commander must not undo the client's choice (PX4
+    leaves takeoff for Hold only from takeoff). Still in takeoff, the same request is applied."""
+    ap, peer, texts = _flying()
+    _mode(ap, NavState.AUTO_TAKEOFF)
+    _step(ap, peer)
+    cmds = ap.bus.publication("vehicle_command")
+    cmds.publish(VehicleCommand(0, 0, CommandId.SET_MODE, nav_state=NavState.AUTO_FOLLOW_TARGET))  # the client
+    cmds.publish(VehicleCommand(0, 0, CommandId.SET_MODE, nav_state=NavState.AUTO_LOITER,
+                                from_nav_state=NavState.AUTO_TAKEOFF))  # the navigator, a moment too late
+    _step(ap, peer)
+    assert ap.bus.latest("vehicle_status").nav_state == NavState.AUTO_FOLLOW_TARGET
+    assert not [t for t in texts.drain() if t.severity <= 4]  # refused without a word
+    _mode(ap, NavState.AUTO_TAKEOFF)
+    _step(ap, peer)
+    cmds.publish(VehicleCommand(0, 0, CommandId.SET_MODE, nav_state=NavState.AUTO_LOITER,
+                                from_nav_state=NavState.AUTO_TAKEOFF))
+    _step(ap, peer)
+    assert ap.bus.latest("vehicle_status").nav_state == NavState.AUTO_LOITER
