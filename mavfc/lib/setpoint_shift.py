@@ -42,6 +42,16 @@ class _Axis:
         s, v, _ = self.plan.at(self.t)
         return max(0.0, self.dist - s), v
 
+    def advance(self, dt_s: float) -> tuple[float, float] | None:
+        """Move ``dt_s`` s along the plan: (length left, speed), both 0 once it is over; None
+        without a plan."""
+        if self.plan is None:
+            return None
+        self.t += dt_s
+        if self.t >= self.plan.duration:
+            return 0.0, 0.0
+        return self.now()
+
     def set(self, vec: tuple[float, ...], v0: float, speed: float, accel: float, jerk: float) -> None:
         d = math.sqrt(sum(c * c for c in vec))
         self.t = 0.0
@@ -96,20 +106,14 @@ class SetpointShift:
             return
         ox, oy, oz = self.offset
         vx = vy = vz = 0.0
-        a = self._xy
-        if a.plan is not None:
-            a.t += dt_s
-            left, sp = a.now()
-            if a.t >= a.plan.duration:
-                left = sp = 0.0
-            ox, oy = a.dir[0] * left, a.dir[1] * left
-            vx, vy = -a.dir[0] * sp, -a.dir[1] * sp
-        a = self._z
-        if a.plan is not None:
-            a.t += dt_s
-            left, sp = a.now()
-            if a.t >= a.plan.duration:
-                left = sp = 0.0
-            oz, vz = a.dir[0] * left, -a.dir[0] * sp
+        xy = self._xy.advance(dt_s)
+        if xy is not None:
+            (left, sp), d = xy, self._xy.dir
+            ox, oy = d[0] * left, d[1] * left
+            vx, vy = -d[0] * sp, -d[1] * sp
+        z = self._z.advance(dt_s)
+        if z is not None:
+            (left, sp), d = z, self._z.dir
+            oz, vz = d[0] * left, -d[0] * sp
         self.offset = (ox, oy, oz)
         self.velocity = (vx, vy, vz)
