@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from mavfc.modules.mavlink.vision import VisionHost
+from mavfc.modules.mavlink.vision import DecodedInput
 from mavfc.msgs import DistanceSensor
 
 
@@ -36,21 +36,12 @@ def decode_distance_sensor(msg: Any, now_us: int) -> DistanceSensor | str:
     return DistanceSensor(now_us, now_us, d, lo, hi, var, quality, int(msg.orientation))
 
 
-class DistanceInput:
+class DistanceInput(DecodedInput):
     """The handler and its counters (``accepted``, ``dropped`` by reason)."""
 
-    def __init__(self, host: VisionHost) -> None:
-        self.h = host
-        self.accepted = 0
-        self.dropped: dict[str, int] = {}
+    TOPIC = "distance_sensor"
+    KEY = "distance"
 
     def on_distance_sensor(self, link: Any, msg: Any) -> None:
-        if msg.get_srcSystem() == self.h.sysid and msg.get_srcComponent() == self.h.compid:
-            return
-        rec = decode_distance_sensor(msg, self.h.now_us())
-        if isinstance(rec, str):
-            self.dropped[rec] = self.dropped.get(rec, 0) + 1
-            self.h.reject("distance", f"DISTANCE_SENSOR dropped: {rec}")
-            return
-        self.accepted += 1
-        self.h.publish("distance_sensor", rec)
+        if not self.own(msg):
+            self.take("DISTANCE_SENSOR", decode_distance_sensor(msg, self.h.now_us()))

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from mavfc.modules.mavlink.vision import VisionHost
+from mavfc.modules.mavlink.vision import DecodedInput
 from mavfc.msgs import VEC3_NAN, FollowTarget
 
 CAP_POSITION, CAP_VELOCITY = 1, 2  # FOLLOW_TARGET.est_capabilities bits 0 (POS) and 1 (VEL)
@@ -47,21 +47,12 @@ def decode_follow_target(msg: Any, now_us: int) -> FollowTarget | str:
     return FollowTarget(now_us, now_us, lat, lon, alt, vel)
 
 
-class FollowTargetInput:
+class FollowTargetInput(DecodedInput):
     """The handler and its counters (``accepted``, ``dropped`` by reason)."""
 
-    def __init__(self, host: VisionHost) -> None:  # the same host as the vision and rangefinder inputs
-        self.h = host
-        self.accepted = 0
-        self.dropped: dict[str, int] = {}
+    TOPIC = "follow_target"
+    KEY = "follow_target"
 
     def on_follow_target(self, link: Any, msg: Any) -> None:
-        if msg.get_srcSystem() == self.h.sysid and msg.get_srcComponent() == self.h.compid:
-            return
-        rec = decode_follow_target(msg, self.h.now_us())
-        if isinstance(rec, str):
-            self.dropped[rec] = self.dropped.get(rec, 0) + 1
-            self.h.reject("follow_target", f"FOLLOW_TARGET dropped: {rec}")
-            return
-        self.accepted += 1
-        self.h.publish("follow_target", rec)
+        if not self.own(msg):
+            self.take("FOLLOW_TARGET", decode_follow_target(msg, self.h.now_us()))

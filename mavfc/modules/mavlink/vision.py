@@ -34,7 +34,7 @@ by a router (our sysid and compid) are ignored.
 from __future__ import annotations
 
 import math
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 from mavfc import frames
 from mavfc.mavlink_dialect import mavlink as M
@@ -60,6 +60,36 @@ class VisionHost(Protocol):
     def now_us(self) -> int: ...
     def publish(self, topic: str, msg: Any) -> None: ...
     def reject(self, key: str, text: str) -> None: ...
+
+
+class DecodedInput:
+    """What every decoded sensor-like input shares (this one, the rangefinder's, Follow Me's): our
+    own messages echoed back by a router are ignored; a message the decoder refuses is counted by
+    reason in :attr:`dropped` and said in a rate-limited STATUSTEXT (``KEY``); a good one is
+    counted in :attr:`accepted` and published on ``TOPIC``."""
+
+    TOPIC: ClassVar[str] = ""
+    KEY: ClassVar[str] = ""
+
+    def __init__(self, host: VisionHost) -> None:
+        self.h = host
+        self.accepted = 0
+        self.dropped: dict[str, int] = {}
+
+    def own(self, msg: Any) -> bool:
+        return msg.get_srcSystem() == self.h.sysid and msg.get_srcComponent() == self.h.compid
+
+    def drop(self, reason: str, text: str) -> None:
+        self.dropped[reason] = self.dropped.get(reason, 0) + 1
+        self.h.reject(self.KEY, text)
+
+    def take(self, what: str, rec: Any) -> None:
+        """``rec``: the decoded record, or why the message is dropped."""
+        if isinstance(rec, str):
+            self.drop(rec, f"{what} dropped: {rec}")
+            return
+        self.accepted += 1
+        self.h.publish(self.TOPIC, rec)
 
 
 def position_variance(cov: Any) -> float | str:
@@ -154,38 +184,24 @@ def decode_odometry(msg: Any, now_us: int) -> VehicleVisualOdometry | str:
     return VehicleVisualOdometry(now_us, now_us, pos, q, var, reset_counter=reset)  # type: ignore[arg-type]
 
 
-class VisionInput:
+class VisionInput(DecodedInput):
     """The two handlers and their counters (``accepted``, ``dropped`` by reason)."""
 
-    def __init__(self, host: VisionHost) -> None:
-        self.h = host
-        self.accepted = 0
-        self.dropped: dict[str, int] = {}
-
-    def _own(self, msg: Any) -> bool:
-        return msg.get_srcSystem() == self.h.sysid and msg.get_srcComponent() == self.h.compid
-
-    def _take(self, what: str, rec: VehicleVisualOdometry | str) -> None:
-        if isinstance(rec, str):
-            self.dropped[rec] = self.dropped.get(rec, 0) + 1
-            self.h.reject("vision", f"{what} dropped: {rec}")
-            return
-        self.accepted += 1
-        self.h.publish("vehicle_visual_odometry", rec)
+    TOPIC = "vehicle_visual_odometry"
+    KEY = "vision"
 
     def on_vision_position_estimate(self, link: Any, msg: Any) -> None:
-        if not self._own(msg):
-            self._take("VISION_POSITION_ESTIMATE", decode_vision_position_estimate(msg, self.h.now_us()))
+        if not self.own(msg):
+            self.take("VISION_POSITION_ESTIMATE", decode_vision_position_estimate(msg, self.h.now_us()))
 
     def on_odometry(self, link: Any, msg: Any) -> None:
-        if self._own(msg):
+        if self.own(msg):
             return
         rec = decode_odometry(msg, self.h.now_us())
         if not isinstance(rec, str):
             vel = odometry_velocity(msg)
             if isinstance(vel, str):  # the pose is still good: the velocity alone is left out, and said
-                self.dropped[vel] = self.dropped.get(vel, 0) + 1
-                self.h.reject("vision", f"ODOMETRY velocity ignored: {vel}")
+                self.drop(vel, f"ODOMETRY velocity ignored: {vel}")
             elif vel is not None:
                 rec = rec._replace(velocity_m_s=vel[0], velocity_frame=vel[1], velocity_variance_m2_s2=vel[2])
-        self._take("ODOMETRY", rec)
+        self.take("ODOMETRY", rec)
