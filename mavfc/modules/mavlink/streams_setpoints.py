@@ -66,6 +66,12 @@ class PositionTargetLocalNed(Encoder):
             ts.yaw_rad, ts.yaw_rate_rad_s)
 
 
+def pulses_us(am: Any) -> list[int]:
+    """The motors' pulses as SERVO_OUTPUT_RAW and ACTUATOR_OUTPUT_STATUS report them:
+    ``1000 + 1000 x command`` while armed, the minimum (1000) while disarmed."""
+    return [clamp_int(1000.0 + 1000.0 * c, 1000, 2000, 1000) if am.armed else 1000 for c in am.control]
+
+
 class ServoOutputRaw(Encoder):
     MSG_ID = M.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW
     TOPICS = ("actuator_motors",)
@@ -74,8 +80,7 @@ class ServoOutputRaw(Encoder):
         am = self.ctx.latest("actuator_motors")
         if am is None:
             return None
-        pwm = [clamp_int(1000.0 + 1000.0 * c, 1000, 2000, 1000) if am.armed else 1000 for c in am.control]
-        pwm = (pwm + [0] * 16)[:16]
+        pwm = (pulses_us(am) + [0] * 16)[:16]
         return M.MAVLink_servo_output_raw_message(am.timestamp_us & 0xFFFFFFFF, 0, *pwm)
 
 
@@ -91,9 +96,8 @@ class ActuatorOutputStatus(Encoder):
         am = self.ctx.latest("actuator_motors")
         if am is None:
             return None
-        n = min(len(am.control), 32)
-        out = [float(clamp_int(1000.0 + 1000.0 * c, 1000, 2000, 1000)) if am.armed else 1000.0
-               for c in am.control[:n]]
+        out = [float(p) for p in pulses_us(am)[:32]]
+        n = len(out)
         return M.MAVLink_actuator_output_status_message(am.timestamp_us, (1 << n) - 1, out + [0.0] * (32 - n))
 
 
