@@ -22,6 +22,7 @@ from typing import Any, ClassVar
 from mavfc.bus import Bus
 from mavfc.clock import Clock
 from mavfc.hal.base import Hal
+from mavfc.msgs import StatusText
 from mavfc.params import Param, ParamRegistry
 
 
@@ -60,6 +61,7 @@ class Module:
         self.errors = 0  # exceptions caught by the scheduler around run()
         self._declared = frozenset(p.name for p in self.PARAMS)
         self.cfg: dict[str, float] = {}  # declared values as of the last on_params (see copy_params)
+        self._say_pub: Any = None  # the statustext publication, made on the first say()
 
     def sub(self, topic: str) -> Any:
         if topic != self.TRIGGER and topic not in self.SUBSCRIBES:
@@ -70,6 +72,14 @@ class Module:
         if topic not in self.PUBLISHES:
             raise KeyError(f"{self.NAME}: publishes undeclared topic {topic!r}")
         return self.bus.publication(topic)
+
+    def say(self, severity: int, text: str) -> None:
+        """A STATUSTEXT from this module (which declares ``statustext`` in PUBLISHES); severity is
+        MAV_SEVERITY's (2 critical, 4 warning, 6 info)."""
+        if self._say_pub is None:
+            self._say_pub = self.pub("statustext")
+        now = self.clock.now_us()
+        self._say_pub.publish(StatusText(now, now, severity, text))
 
     def p(self, name: str) -> float:
         """A parameter this module declares (another module's is refused: it has one owner)."""

@@ -42,7 +42,7 @@ from mavfc.lib.calibration import (
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.imu import ACC_CAL_PARAMS, BOARD_ROT, GYRO_CAL_PARAMS, LEVEL_PARAMS, board_corrections, param_vec
 from mavfc.modules.sensors import MAG_CAL_PARAMS, MAG_ROT, mag_correction
-from mavfc.msgs import CommandId, StatusText
+from mavfc.msgs import CommandId
 
 INFO, CRITICAL = 6, 2
 GYRO_SAMPLES = 150  # 3 s at 50 Hz
@@ -68,7 +68,6 @@ class CalibrationModule(Module):
         self._cmd_sub = self.sub("vehicle_command_accepted")
         self._imu_sub = self.sub("sensor_imu")
         self._mag_sub = self.sub("sensor_mag")
-        self._text_pub = self.pub("statustext")
         self.kind: str | None = None  # "gyro", "accel", "level", "mag" while running
         self.last_result: str = ""  # "done: gyro", "failed: ...", "cancelled" (tests, logs)
         self._reset_job()
@@ -90,8 +89,7 @@ class CalibrationModule(Module):
 
     # ------------------------------------------------------------------ messages
     def _text(self, text: str, severity: int = INFO) -> None:
-        now = self.clock.now_us()
-        self._text_pub.publish(StatusText(now, now, severity, text))
+        self.say(severity, text)
 
     def _progress_to(self, pct: int) -> None:
         if pct != self._progress:

@@ -37,7 +37,6 @@ from mavfc.msgs import (
     HomePosition,
     NavState,
     OffboardLevel,
-    StatusText,
     VehicleCommand,
     VehicleCommandAccepted,
     VehicleCommandAck,
@@ -139,7 +138,6 @@ class CommanderModule(Module):
         self._ack_pub = self.pub("vehicle_command_ack")
         self._accepted_pub = self.pub("vehicle_command_accepted")
         self._home_pub = self.pub("home_position")
-        self._text_pub = self.pub("statustext")
         self.armed = False
         self.nav = NavState.POSCTL
         self.failsafe = False
@@ -162,16 +160,12 @@ class CommanderModule(Module):
         self.failure_detector.on_params()
 
     # ------------------------------------------------------------------ helpers
-    def _text(self, severity: int, text: str) -> None:
-        now = self.clock.now_us()
-        self._text_pub.publish(StatusText(now, now, severity, text))
-
     def _ack(self, cmd: VehicleCommand, result: CommandResult, reason: str = "") -> None:
         now = self.clock.now_us()
         self._ack_pub.publish(VehicleCommandAck(now, now, cmd.command, result, cmd.source_system,
                                                 cmd.source_component, cmd.link_id, reason, cmd.request_id))
         if reason and result != CommandResult.ACCEPTED:
-            self._text(2 if reason.startswith("Preflight Fail") else 4, reason)  # PX4: critical, QGC pops it up
+            self.say(2 if reason.startswith("Preflight Fail") else 4, reason)  # PX4: critical, QGC pops it up
         if result in (CommandResult.ACCEPTED, CommandResult.IN_PROGRESS):
             self._accepted_pub.publish(VehicleCommandAccepted(
                 now, now, cmd.command, cmd.param1, cmd.param2, cmd.param3, cmd.param4, cmd.param5, cmd.param6,
@@ -253,7 +247,7 @@ class CommanderModule(Module):
             self._took_off = False
             self.failsafe = False
             self._update_home(arming=True)  # as PX4: home again where the vehicle arms
-        self._text(6, ("Armed" if armed else "Disarmed") + (f" by {reason}" if reason else ""))
+        self.say(6, ("Armed" if armed else "Disarmed") + (f" by {reason}" if reason else ""))
 
     def _set_home(self, lat: float = math.nan, lon: float = math.nan, alt: float = math.nan,
                   yaw_deg: float = math.nan) -> None:
@@ -447,7 +441,7 @@ class CommanderModule(Module):
         if self.nav == _OFFBOARD and not self._offboard_fresh():
             action = NavState.AUTO_LAND if self.cfg["COM_OBL_RC_ACT"] else NavState.AUTO_LOITER
             what = "landing" if action == NavState.AUTO_LAND else "holding"
-            self._text(4, f"Failsafe: offboard setpoints lost, {what}")
+            self.say(4, f"Failsafe: offboard setpoints lost, {what}")
             if self.set_nav(action):
                 self.nav = NavState.AUTO_LAND
             self.failsafe = True

@@ -93,11 +93,11 @@ class Failsafes:
         c = self.c
         land = c._land_t.last
         if land is not None and land.landed:
-            c._text(4, f"Failsafe: {why} (on the ground, no action)")
+            c.say(4, f"Failsafe: {why} (on the ground, no action)")
             return
         if _STRICTNESS.get(c.nav, 0) > _STRICTNESS.get(nav, 0) >= 1:
             # something stricter is running (Return over Hold, Land over Return): say so, as PX4 does
-            c._text(4, f"Failsafe: {why} ({c.nav.name.replace('AUTO_', '').lower()} continues)")
+            c.say(4, f"Failsafe: {why} ({c.nav.name.replace('AUTO_', '').lower()} continues)")
             return
         before = c.nav
         for choice in dict.fromkeys((nav, NavState.AUTO_LAND, NavState.AUTO_DESCEND)):
@@ -106,7 +106,7 @@ class Failsafes:
         if c.nav == before == nav:
             return  # already doing it
         c.failsafe = True
-        c._text(2, f"Failsafe: {why}, {c.nav.name.replace('AUTO_', '').lower()}")
+        c.say(2, f"Failsafe: {why}, {c.nav.name.replace('AUTO_', '').lower()}")
 
     def step(self) -> None:
         self.c.sensor_failsafes.step(self)  # first: a failed IMU outranks all (commander_sensor_failsafes)
@@ -132,7 +132,7 @@ class Failsafes:
         if valid:
             if self._pos_lost:
                 self._pos_lost = False
-                c._text(6, "Position estimate regained")
+                c.say(6, "Position estimate regained")
             return
         if self._pos_lost:
             return
@@ -148,7 +148,7 @@ class Failsafes:
             return
         c.nav = NavState.ALTCTL  # always allowed: altitude hold needs no horizontal position
         c.failsafe = True
-        c._text(2, "Failsafe: position estimate lost, altitude mode")
+        c.say(2, "Failsafe: position estimate lost, altitude mode")
 
     def _note_rc(self) -> None:
         c = self.c
@@ -167,14 +167,14 @@ class Failsafes:
             self._rc_lost = True
             act = int(c.cfg["NAV_RCL_ACT"])
             if int(c.cfg["COM_RCL_EXCEPT"]) & _RCL_EXCEPT_BITS.get(c.nav, 0):
-                c._text(4, f"RC lost ({c.nav.name} is excepted by COM_RCL_EXCEPT)")
+                c.say(4, f"RC lost ({c.nav.name} is excepted by COM_RCL_EXCEPT)")
             elif act in _ACTIONS:
                 self.act(_ACTIONS[act], "RC lost")
             else:
-                c._text(4, "RC lost (NAV_RCL_ACT = 0: no action)")
+                c.say(4, "RC lost (NAV_RCL_ACT = 0: no action)")
         elif not lost and self._rc_lost:
             self._rc_lost = False
-            c._text(6, "RC regained")
+            c.say(6, "RC regained")
 
     def _link(self) -> None:
         c = self.c
@@ -188,10 +188,10 @@ class Failsafes:
             if act in _ACTIONS:
                 self.act(_ACTIONS[act], "GCS link lost")
             else:
-                c._text(4, "GCS link lost (NAV_DLL_ACT = 0: no action)")
+                c.say(4, "GCS link lost (NAV_DLL_ACT = 0: no action)")
         elif not lost and self._dl_lost:
             self._dl_lost = False
-            c._text(6, "GCS link regained")
+            c.say(6, "GCS link regained")
 
     def _battery(self) -> None:
         c = self.c
@@ -208,7 +208,7 @@ class Failsafes:
         act = int(cfg["COM_LOW_BAT_ACT"])
         pct = f"{100 * r:.0f}%"
         if level == 1 or act == 0:
-            c._text(4 if level == 1 else 2, f"Battery {('low', 'critical', 'emergency')[level - 1]}: {pct}")
+            c.say(4 if level == 1 else 2, f"Battery {('low', 'critical', 'emergency')[level - 1]}: {pct}")
         elif level == 2:
             self.act(NavState.AUTO_LAND if act == 2 else NavState.AUTO_RTL, f"battery critical {pct}")
         elif act in (2, 3) or level == 3:

@@ -86,11 +86,11 @@ class FailureDetectorFailsafe:
         window = c.cfg["COM_LKDOWN_TKO"]
         if self._takeoff_us >= 0 and window > 0.0 and now - self._takeoff_us < window * 1e6:
             c.failsafe = True
-            c._text(0, f"Critical failure detected ({axis}): lockdown")
+            c.say(0, f"Critical failure detected ({axis}): lockdown")
             c.set_armed(False, "lockdown")
         elif int(c.cfg["CBRK_FLIGHTTERM"]) != CBRK_FLIGHTTERM_KEY:
             c.failsafe = True
-            c._text(0, f"Critical failure detected ({axis}): terminate")
+            c.say(0, f"Critical failure detected ({axis}): terminate")
             c.set_armed(False, "flight termination")
         else:
-            c._text(0, f"Critical failure detected ({axis})")  # the breaker is set: PX4 only says so
+            c.say(0, f"Critical failure detected ({axis})")  # the breaker is set: PX4 only says so

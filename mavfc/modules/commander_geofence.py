@@ -100,8 +100,8 @@ class GeofenceCheck:
             if act and action in GF_ACTIONS:
                 self.fs.act(GF_ACTIONS[action], why)
             elif act:
-                c._text(4, f"Warning: {why}")
+                c.say(4, f"Warning: {why}")
         elif not why and self.breached:
             self.breached = False
             if act:
-                c._text(6, "Geofence: back inside")
+                c.say(6, "Geofence: back inside")

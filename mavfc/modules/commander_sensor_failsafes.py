@@ -94,16 +94,16 @@ class SensorFailsafes:
         elif "accel" in new:
             self._imu_failed(fs, fail_text("accel", status.accel_fault))  # type: ignore[union-attr]
         if "baro" in new:
-            c._text(4, "Warning: Baro #0 failed, height from GPS")
+            c.say(4, "Warning: Baro #0 failed, height from GPS")
         if "mag" in new:
-            c._text(4, "Warning: Compass #0 failed, mag fusion stopped")
+            c.say(4, "Warning: Compass #0 failed, mag fusion stopped")
 
     def _imu_failed(self, fs: Failsafes, why: str) -> None:
         """Attitude still valid: Land (disarm if still on the ground)."""
         c = self.c
         if not c._in_air():
             c.failsafe = True
-            c._text(2, f"Failsafe: {why}, disarm")
+            c.say(2, f"Failsafe: {why}, disarm")
             c.set_armed(False, "failsafe")
             return
         fs.act(NavState.AUTO_LAND, why)
@@ -115,7 +115,7 @@ class SensorFailsafes:
             return
         if int(c.cfg["CBRK_FLIGHTTERM"]) != CBRK_FLIGHTTERM_KEY:
             c.failsafe = True
-            c._text(0, "Failsafe: attitude invalid, flight termination")  # the cause: the monitor's text
+            c.say(0, "Failsafe: attitude invalid, flight termination")  # the cause: the monitor's text
             c.set_armed(False, "flight termination")
             return
         fs.act(NavState.AUTO_LAND, "attitude invalid, no termination")  # CBRK_FLIGHTTERM = 121212

@@ -24,7 +24,7 @@ import random
 from typing import Any
 
 from mavfc.modules.base import Module, ModuleContext
-from mavfc.msgs import CommandId, FailureType, FailureUnit, StatusText
+from mavfc.msgs import CommandId, FailureType, FailureUnit
 
 _HAL_SLOT = {FailureUnit.SENSOR_GYRO: "imu", FailureUnit.SENSOR_ACCEL: "imu", FailureUnit.SENSOR_MAG: "mag",
              FailureUnit.SENSOR_BARO: "baro", FailureUnit.SENSOR_GPS: "gps"}
@@ -109,7 +109,6 @@ class FailureInjectorModule(Module):
     def __init__(self, ctx: ModuleContext) -> None:
         super().__init__(ctx)
         self._cmd_sub = self.sub("vehicle_command_accepted")
-        self._text_pub = self.pub("statustext")
         rng = random.Random(0)
         self._proxies: dict[str, _SourceProxy] = {}
         for slot in ("imu", "mag", "baro", "gps"):
@@ -135,12 +134,8 @@ class FailureInjectorModule(Module):
         else:
             proxy = self._proxies.get(_HAL_SLOT[unit])
             if proxy is None or instance > 1:
-                self._text(4, f"Failure injection: no {unit.name} {instance}")
+                self.say(4, f"Failure injection: no {unit.name} {instance}")
                 return
             field = None if kind == FailureType.OFF else _FIELD.get(unit)  # OFF: the whole chip
             proxy.set(field, kind)
-        self._text(4, f"Failure injected: {unit.name} {kind.name}" + (f" #{instance}" if instance else ""))
-
-    def _text(self, severity: int, text: str) -> None:
-        now = self.clock.now_us()
-        self._text_pub.publish(StatusText(now, now, severity, text))
+        self.say(4, f"Failure injected: {unit.name} {kind.name}" + (f" #{instance}" if instance else ""))

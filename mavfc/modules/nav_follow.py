@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 from mavfc.lib.follow_target import FollowGeometry, Pursuit, TargetFilter
 from mavfc.lib.heading import bearing
 from mavfc.modules.nav_mode import Mode
-from mavfc.msgs import FollowTarget, StatusText, Vec3
+from mavfc.msgs import FollowTarget, Vec3
 from mavfc.params import Param
 
 if TYPE_CHECKING:
@@ -63,7 +63,6 @@ class FollowMe(Mode):
     def __init__(self, nav: NavigatorModule) -> None:
         super().__init__(nav)
         self._target_sub = nav.sub("follow_target")
-        self._text_pub = nav.pub("statustext")
         self.filter = TargetFilter()
         self.geometry = FollowGeometry()
         self.pursuit = Pursuit()
@@ -73,10 +72,6 @@ class FollowMe(Mode):
         self._said = ""
         self.target: Vec3 = (math.nan, math.nan, math.nan)
         self._seen: FollowTarget | None = None
-
-    def _say(self, text: str) -> None:
-        now = self.nav.clock.now_us()
-        self._text_pub.publish(StatusText(now, now, 6, text))
 
     def on_activation(self, pos: Vec3) -> None:
         lp = self.nav.local_position
@@ -141,7 +136,7 @@ class FollowMe(Mode):
                 "Follow Me: target lost, holding" if self.filter.initialised else "Follow Me: waiting for the target")
         if text != self._said:
             self._said = text
-            self._say(text)
+            self.nav.say(6, text)
         acc = max(cfg["MPC_ACC_HOR"], 0.5)
         if fresh:
             (tn, te, tz), (vn, ve, _) = self.filter.predict(t_s)

@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING
 from mavfc.lib import rtl
 from mavfc.lib.trajectory import LineTrajectory
 from mavfc.modules.nav_mode import NAN3, Mode, leg_follower
-from mavfc.msgs import NavState, StatusText, Vec3
+from mavfc.msgs import NavState, Vec3
 from mavfc.params import Param
 
 if TYPE_CHECKING:
@@ -70,7 +70,6 @@ class Rtl(Mode):
     def __init__(self, nav: NavigatorModule) -> None:
         super().__init__(nav)
         self._rally_sub = nav.sub("rally_points")
-        self._text_pub = nav.pub("statustext")
         self.phase = "climb"
         self.destination = rtl.Destination(rtl.HOME, (0.0, 0.0, 0.0))
         self.target: Vec3 = (0.0, 0.0, 0.0)
@@ -84,10 +83,6 @@ class Rtl(Mode):
         if msg is None or lp is None or not math.isfinite(lp.ref_lat_deg):
             return []
         return rtl.place_rally(msg.points, lp.ref_lat_deg, lp.ref_lon_deg, lp.ref_alt_amsl_m, self.nav.home_z)
-
-    def _say(self, text: str) -> None:
-        now = self.nav.clock.now_us()
-        self._text_pub.publish(StatusText(now, now, 6, text))
 
     def on_activation(self, pos: Vec3) -> None:
         cfg = self.nav.cfg
@@ -119,7 +114,7 @@ class Rtl(Mode):
         self.loiter_since_s = math.nan
         what = self.destination.kind + (f" {self.destination.index}" if self.destination.kind == rtl.RALLY else "")
         how = "along the mission" if self.path is not None else f"{dist:.0f} m, at {h:.1f} m"
-        self._say(f"RTL: to {what}, {how}")  # one STATUSTEXT (50 characters) says it all
+        self.nav.say(6, f"RTL: to {what}, {how}")  # one STATUSTEXT (50 characters) says it all
 
     def _start_path(self, pos: Vec3, points: list[Vec3]) -> None:
         cfg = self.nav.cfg
@@ -171,7 +166,7 @@ class Rtl(Mode):
             delay = cfg["RTL_LAND_DELAY"]
             if delay >= 0 and t_s - self.loiter_since_s >= delay:
                 self.phase = "land"
-                self._say("RTL: landing")
+                self.nav.say(6, "RTL: landing")
             return (dn, de, max(self.return_z, self.loiter_z)), NAN3
         return (dn, de, math.nan), (math.nan, math.nan, self.nav.land_speed(pos))
 

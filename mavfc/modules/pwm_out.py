@@ -44,7 +44,7 @@ from mavfc.hal.config import PwmConfig
 from mavfc.lib.mixer import OutputStage
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.imu import IMU_RATE
-from mavfc.msgs import CommandId, StatusText, VehicleCommandAccepted
+from mavfc.msgs import CommandId, VehicleCommandAccepted
 from mavfc.params import Param
 
 N_MOTORS = 4
@@ -109,7 +109,6 @@ class PwmOutModule(Module):
         self._motors_sub = self.sub("actuator_motors")
         self._status_sub = self.sub("vehicle_status")
         self._cmd_sub = self.sub("vehicle_command_accepted")
-        self._text_pub = self.pub("statustext")
         self._out = self.hal.motors
         self._tests: dict[int, tuple[float, int]] = {}  # motor index -> (thrust_norm, end_us)
         self._limits: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]] | None = None
@@ -118,8 +117,7 @@ class PwmOutModule(Module):
         self.geometry_error = ""
 
     def _text(self, severity: int, text: str) -> None:
-        now = self.clock.now_us()
-        self._text_pub.publish(StatusText(now, now, severity, text[:50]))
+        self.say(severity, text[:50])
 
     def on_params(self) -> None:
         p = self.p

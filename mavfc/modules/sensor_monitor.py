@@ -29,7 +29,7 @@ from mavfc.lib.sensor_checks import (
     fail_text,
 )
 from mavfc.modules.base import Module, ModuleContext
-from mavfc.msgs import SensorsStatus, StatusText
+from mavfc.msgs import SensorsStatus
 from mavfc.params import Param
 
 NAMES = ("gyro", "accel", "mag", "baro")
@@ -54,7 +54,6 @@ class SensorMonitorModule(Module):
         self._mag_sub = self.sub("sensor_mag")
         self._baro_sub = self.sub("sensor_baro")
         self._pub = self.pub("sensors_status")
-        self._text_pub = self.pub("statustext")
         self.checks = {"gyro": SensorCheck(GYRO), "accel": SensorCheck(ACCEL), "mag": SensorCheck(MAG),
                        "baro": SensorCheck(BARO)}
         self._strength: MagStrengthCheck | None = None
@@ -91,16 +90,12 @@ class SensorMonitorModule(Module):
             for name, chk, said in zip(NAMES, (gyro, accel, magc, baroc), changed):
                 if said:
                     if chk.fault:
-                        self._text(0, fail_text(name, chk.fault) + (f" ({chk.detail})" if chk.detail else ""))
+                        self.say(0, fail_text(name, chk.fault) + (f" ({chk.detail})" if chk.detail else ""))
                     else:
-                        self._text(6, f"{LABELS[name]} #0 recovered")
+                        self.say(6, f"{LABELS[name]} #0 recovered")
         # SensorCheck.healthy spelt out (present and no fault), twelve fields without a generator
         self._pub.publish(SensorsStatus(
             now, now, gyro.present, gyro.present and not gyro.fault, gyro.fault,
             accel.present, accel.present and not accel.fault, accel.fault,
             magc.present, magc.present and not magc.fault, magc.fault,
             baroc.present, baroc.present and not baroc.fault, baroc.fault))
-
-    def _text(self, severity: int, text: str) -> None:
-        now = self.clock.now_us()
-        self._text_pub.publish(StatusText(now, now, severity, text))
