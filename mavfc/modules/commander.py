@@ -52,9 +52,9 @@ FORCE_ARM_QGC = 2989.0  # QGC's force-arm param2
 _POSITION_MODES = {NavState.POSCTL, NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER, NavState.AUTO_MISSION,
                    NavState.AUTO_RTL, NavState.AUTO_LAND, NavState.ORBIT, NavState.AUTO_FOLLOW_TARGET}
 # Members read on every 50 Hz step, looked up once (an enum attribute costs about 0.1 us each time).
-_ORBIT, _AUTO_DESCEND, _AUTO_TAKEOFF, _OFFBOARD = NavState.ORBIT, NavState.AUTO_DESCEND, NavState.AUTO_TAKEOFF, \
-    NavState.OFFBOARD
+_AUTO_DESCEND, _AUTO_TAKEOFF, _OFFBOARD = NavState.AUTO_DESCEND, NavState.AUTO_TAKEOFF, NavState.OFFBOARD
 _OB_VELOCITY = OffboardLevel.VELOCITY
+_IN_FLIGHT_ONLY = {NavState.ORBIT: "Orbit", NavState.AUTO_FOLLOW_TARGET: "Follow Me"}  # no arming in them
 _FLAGS: dict[tuple[NavState, bool, OffboardLevel], tuple[bool, bool, bool, bool]] = {}  # control_flags' answers
 
 
@@ -210,10 +210,9 @@ class CommanderModule(Module):
         if why:
             return why
         nav = self.nav
-        if nav == _ORBIT:  # PX4: the orbit is entered in flight, never armed into
-            return "Arming denied: not in Orbit"
-        if nav == NavState.AUTO_FOLLOW_TARGET:  # nor is Follow Me (take off first)
-            return "Arming denied: not in Follow Me"
+        name = _IN_FLIGHT_ONLY.get(nav)
+        if name:  # PX4: entered in flight, never armed into
+            return f"Arming denied: not in {name}"
         if nav in _POSITION_MODES and not self._position_valid():
             return "Preflight Fail: position estimate missing"
         if nav == _AUTO_DESCEND:

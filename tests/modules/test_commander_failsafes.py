@@ -223,3 +223,18 @@ def test_a_modes_own_request_overtaken_by_a_newer_mode_change_is_ignored():
                                 from_nav_state=NavState.AUTO_TAKEOFF))
     _step(ap, peer)
     assert ap.bus.latest("vehicle_status").nav_state == NavState.AUTO_LOITER
+
+
+@pytest.mark.parametrize(("nav", "name"), [(NavState.ORBIT, "Orbit"), (NavState.AUTO_FOLLOW_TARGET, "Follow Me")])
+def test_arming_is_refused_in_the_modes_entered_only_in_flight(nav, name):  # type: ignore[no-untyped-def]
+    ap = Autopilot(Hal(), LockstepClock(), [CommanderModule])
+    bus = ap.bus
+    bus.publication("vehicle_attitude").publish(VehicleAttitude(0, 0, (1.0, 0.0, 0.0, 0.0)))
+    bus.publication("vehicle_local_position").publish(VehicleLocalPosition(
+        0, 0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), ref_lat_deg=47.0, ref_lon_deg=8.0, ref_alt_amsl_m=400.0))
+    bus.publication("vehicle_land_detected").publish(VehicleLandDetected(0, 0, True))
+    ap.tick()
+    commander = ap.module("commander")
+    assert commander.prearm_failure() == ""
+    commander.nav = nav
+    assert commander.prearm_failure() == f"Arming denied: not in {name}"
