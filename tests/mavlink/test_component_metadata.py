@@ -70,7 +70,10 @@ def test_component_metadata_points_at_files_that_describe_every_parameter(rig) -
 
 
 def test_the_metadata_cannot_be_changed_over_ftp(rig) -> None:  # type: ignore[no-untyped-def]
-    c, _, _ = rig
+    c, gcs, v = rig
+    # nothing is written until a client asks for the URI (no start pays for unread metadata)
+    assert nak(c.call(F.OP_LIST_DIRECTORY, b"/etc/extras")) == F.ERR_EOF
+    _request(gcs, v, M.MAVLINK_MSG_ID_COMPONENT_METADATA)
     for op, data in ((F.OP_CREATE_FILE, b"/etc/extras/parameters.json.xz"),
                      (F.OP_OPEN_FILE_WO, b"/etc/extras/component_general.json.xz"),
                      (F.OP_REMOVE_FILE, b"/etc/extras/parameters.json.xz"),

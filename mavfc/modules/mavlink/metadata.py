@@ -15,16 +15,16 @@ same thing the same way, so a client needs nothing new:
 * the files are xz-compressed JSON, as PX4's (both clients inflate ``.xz``); the CRCs are zlib's
   CRC32 of the files as served (clients use them as cache keys).
 
-The files are written when the MAVLink module starts, from the parameter declarations of the stack
-it runs in (so a different build describes its own parameters), into a private directory served
-read-only as ``/etc/extras``; only when FTP is on (it is how they are fetched). No FTP, no
-metadata: COMPONENT_METADATA is then unsupported, as for a PX4 built without it.
+The files are written on the first request for them (COMPONENT_METADATA / COMPONENT_INFORMATION),
+from the parameter declarations of the stack it runs in (so a different build describes its own
+parameters), into a private directory served read-only as ``/etc/extras``; only when FTP is on
+(it is how they are fetched). No FTP, no metadata: COMPONENT_METADATA is then unsupported, as for
+a PX4 built without it.
 """
 
 from __future__ import annotations
 
 import json
-import lzma
 import shutil
 import tempfile
 import zlib
@@ -70,21 +70,33 @@ def general_metadata(param_crc: int, vendor: str = "mavfc", model: str = "mavfc"
 
 
 def _xz(doc: dict[str, Any]) -> bytes:
+    import lzma  # only when a client asks: most flights never do, and the vehicle starts without it
+
     return lzma.compress(json.dumps(doc, separators=(",", ":")).encode(), format=lzma.FORMAT_XZ, preset=1)
 
 
 class MetadataFiles:
     """The two files in a private directory (removed by :meth:`close`), and what COMPONENT_METADATA
-    says about them."""
+    says about them. The directory exists from the start (FTP serves it); the files are written
+    the first time a client asks for COMPONENT_METADATA or COMPONENT_INFORMATION, which is how a
+    client learns their URI, so no start pays for metadata nobody reads."""
 
     def __init__(self, params: ParamRegistry) -> None:
         self.directory = Path(tempfile.mkdtemp(prefix="mavfc-metadata-"))
-        param_bytes = _xz(parameter_metadata(params))
-        (self.directory / PARAMETER_FILE).write_bytes(param_bytes)
-        general = _xz(general_metadata(zlib.crc32(param_bytes)))
-        (self.directory / GENERAL_FILE).write_bytes(general)
+        self._params = params
         self.uri = URI_PREFIX + GENERAL_FILE
-        self.crc = zlib.crc32(general)
+        self._crc: int | None = None
+
+    @property
+    def crc(self) -> int:
+        """The general file's CRC32, writing both files first if they are not yet there."""
+        if self._crc is None:
+            param_bytes = _xz(parameter_metadata(self._params))
+            (self.directory / PARAMETER_FILE).write_bytes(param_bytes)
+            general = _xz(general_metadata(zlib.crc32(param_bytes)))
+            (self.directory / GENERAL_FILE).write_bytes(general)
+            self._crc = zlib.crc32(general)
+        return self._crc
 
     def close(self) -> None:
         shutil.rmtree(self.directory, ignore_errors=True)
