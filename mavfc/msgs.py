@@ -96,6 +96,8 @@ class CommandId(IntEnum):
     INJECT_FAILURE = 15
     ORBIT = 16
     WAYPOINT = 17
+    ROI_LOCATION = 18  # DO_SET_ROI_LOCATION (and DO_SET_ROI with MAV_ROI_LOCATION): param5..7 the location
+    ROI_NONE = 19  # DO_SET_ROI_NONE (and DO_SET_ROI with MAV_ROI_NONE)
 
 
 class CommandResult(IntEnum):

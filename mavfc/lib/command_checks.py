@@ -173,6 +173,11 @@ def _change_speed(c: VehicleCommand, lim: Limits) -> Verdict | None:
     return None
 
 
+def _roi_location(c: VehicleCommand, lim: Limits) -> Verdict | None:
+    """A location is required (the altitude is optional: a multicopter only turns towards it)."""
+    return _location("ROI", c.param5, c.param6, c.param7, lim, required=True)
+
+
 def _set_home(c: VehicleCommand, lim: Limits) -> Verdict | None:
     if not _unset(c.param1) and c.param1 not in (0.0, 1.0):
         return _deny("Set home: param1 must be 0 or 1")
@@ -287,6 +292,8 @@ CHECKS: dict[CommandId, Check] = {
     CommandId.ACTUATOR_TEST: _actuator_test,
     CommandId.PREFLIGHT_CALIBRATION: _calibration,
     CommandId.INJECT_FAILURE: _inject_failure,
+    CommandId.ROI_LOCATION: _roi_location,
+    CommandId.ROI_NONE: _no_args,
 }
 
 

@@ -399,6 +399,9 @@ class CommanderModule(Module):
             CommandId.ACTUATOR_TEST: self._cmd_actuator_test,
             CommandId.PREFLIGHT_CALIBRATION: self._cmd_calibration,
             CommandId.INJECT_FAILURE: self._cmd_inject_failure,
+            # a Region of Interest is accepted in any state, as PX4's navigator does: a mission faces it
+            CommandId.ROI_LOCATION: self._cmd_accept,
+            CommandId.ROI_NONE: self._cmd_accept,
         }
 
     def decide(self, cmd: VehicleCommand) -> CommandResult:

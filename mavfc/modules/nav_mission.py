@@ -6,9 +6,16 @@ follower (:mod:`mavfc.lib.trajectory`), which flies through the waypoints PX4 wo
 (``MPC_XY_TRAJ_P``) and stops where PX4 stops: a hold time, an item's yaw (which it waits for,
 ``MIS_YAW_ERR``), ``MPC_YAW_MODE`` 4, a takeoff, a loiter, the run's last item. A LAND item lands
 where it says, an RTL item asks for Return, an unknown kind is skipped. A DO_CHANGE_SPEED folded
-into an item applies from the start of the leg to it. While a Region of Interest is in force
-(DO_SET_ROI_LOCATION, carried by each item as ``roi_ned_m``) the vehicle faces it instead of the
-leg (PX4's mission heading), and flies through waypoints as it would without one.
+into an item applies from the start of the leg to it. While a Region of Interest is in force the
+vehicle faces it instead of the leg (PX4's mission heading), and flies through waypoints as it
+would without one; takeoff and landing keep their heading, as in PX4.
+
+The Region of Interest is the navigator's (``nav.roi_ne``), as PX4's ``vehicle_roi`` is: a
+DO_SET_ROI_LOCATION / DO_SET_ROI_NONE *command* sets or clears it in any mode, and so does the
+mission, where its ROI items are (each item carries the ROI in force as ``roi_ned_m``): when the
+item being flown carries another ROI than the one before it, a ROI item lay between them and the
+mission sets that ROI. Starting (or resuming) at an item with a ROI sets it, as PX4 replays the
+mission's ROI items on resume; an item without one leaves a ROI a command set.
 """
 
 from __future__ import annotations
@@ -26,6 +33,11 @@ _POSITION_KINDS = {NAV_WAYPOINT, NAV_LOITER_TIME, NAV_TAKEOFF}
 # by default; mavfc's acceptance radius is one 3-D radius, so PX4's default is used here).
 FLY_THROUGH_MAX_CLIMB_M = 0.8
 ROI_MIN_DIST_M = 1.0  # closer to the Region of Interest than this its bearing is noise: keep the heading
+
+
+def _same_roi(a: Vec3, b: Vec3) -> bool:
+    """The same horizontal ROI, or none in both (NaN)."""
+    return (a[0] == b[0] and a[1] == b[1]) or (a[0] != a[0] and b[0] != b[0])
 
 
 class MissionMode(Mode):
@@ -46,6 +58,7 @@ class MissionMode(Mode):
         self.index = min(max(self.nav.start_index, 0), max(len(self.items) - 1, 0))
         self.reached = -1
         self.finished = False
+        self._item_roi: Vec3 | None = None  # the ROI the last item flown carried (None: none flown yet)
         self._load_run(pos)
 
     def _load_run(self, pos: Vec3) -> None:
@@ -71,6 +84,17 @@ class MissionMode(Mode):
         yaw_first = int(cfg["MPC_YAW_MODE"]) == YAW_FIRST
         self.traj.set_waypoints(wps, stops=[k for k, it in enumerate(self.items[self.run_start:i])
                                             if yaw_first or it.kind != NAV_WAYPOINT or math.isfinite(it.yaw_rad)])
+
+    def _track_roi(self, it: MissionItem) -> None:
+        """The mission's ROI items, as the item being flown carries them: a change from the last
+        item flown sets (or clears) the navigator's ROI; the first item flown sets only a ROI it has."""
+        r = it.roi_ned_m
+        last = self._item_roi
+        if last is not None and _same_roi(r, last):
+            return
+        if last is not None or math.isfinite(r[0]):
+            self.nav.roi_ne = (r[0], r[1]) if math.isfinite(r[0]) else None
+        self._item_roi = r
 
     def on_position_reset(self, delta: Vec3) -> bool:
         if self.land_xy is None:
@@ -99,8 +123,9 @@ class MissionMode(Mode):
         if 0 <= k and self.run_start + k < len(self.items):
             # PX4: a waypoint with a yaw (param4) is reached once the heading is there too
             it = self.items[self.run_start + k]
+            self._track_roi(it)
             # (a Region of Interest replaces the item's yaw, so there is no heading to wait for then)
-            yaw = it.yaw_rad if not math.isfinite(it.roi_ned_m[0]) else math.nan
+            yaw = it.yaw_rad if nav.roi_ne is None else math.nan
             self.traj.keep_holding(it.kind != NAV_TAKEOFF and not nav.heading_reached(yaw))
         target = self.traj.update(pos, t_s)
         k = self.traj.current_index
@@ -108,10 +133,10 @@ class MissionMode(Mode):
             it = self.items[self.run_start + k]
             if it.kind == NAV_TAKEOFF:
                 nav.yaw_target = it.yaw_rad  # a takeoff keeps its heading unless it gives one
-            elif math.isfinite(it.roi_ned_m[0]):
+            elif nav.roi_ne is not None:
                 # a Region of Interest is in force (DO_SET_ROI_LOCATION): face it, as PX4 does,
                 # whatever MPC_YAW_MODE or the item's yaw says; right over it, keep the heading
-                roi = (it.roi_ned_m[0], it.roi_ned_m[1])
+                roi = nav.roi_ne
                 if math.dist(roi, (pos[0], pos[1])) > ROI_MIN_DIST_M:
                     nav.yaw_target = bearing((pos[0], pos[1]), roi)
             else:

@@ -6,19 +6,20 @@ in :mod:`.nav_orbit`, Follow Me in :mod:`.nav_follow`. The navigator publishes
 ``trajectory_setpoint`` for the position controller, reports mission progress, and asks the
 commander for mode changes through ``vehicle_command`` (takeoff done -> Hold, mission item RTL ->
 Return) exactly as any other client would. It acts only on commands the commander accepted
-(``vehicle_command_accepted``: takeoff altitude, reposition, orbit, speed, mission current item),
-already validated, so it checks none of their arguments again.
+(``vehicle_command_accepted``: takeoff altitude, reposition, orbit, speed, mission current item,
+Region of Interest), already validated, so it checks none of their arguments again.
 
-Heading: the navigator owns the yaw setpoint of every AUTO mode. A leg (mission item, Goto, the
-return leg of RTL) faces where PX4 would face (:mod:`mavfc.lib.auto_yaw`: the item's explicit yaw,
-else ``MPC_YAW_MODE``, 0 = towards the waypoint); takeoff and landing keep the heading they start
-with, and a mode that asks for nothing holds the heading it started with (or finishes a turn its
-last leg began). The setpoint moves at ``MPC_YAWRAUTO_MAX`` / ``MPC_YAWRAUTO_ACC`` (PX4 limits the
-yaw setpoint's rate in autonomous modes), so a large yaw change neither saturates the mixer's
-small yaw authority nor overshoots by tens of degrees; with ``MPC_YAW_MODE`` 4 a leg waits until
-the setpoint is within ``MIS_YAW_ERR`` of its heading (turn first, then fly), and, as in PX4, a
-mission waypoint with a yaw is reached only once the vehicle's heading is within ``MIS_YAW_ERR``
-of it (unless ``MIS_YAW_TMT`` > 0).
+Heading: the navigator owns the yaw setpoint of every AUTO mode, and the Region of Interest a
+mission faces (``roi_ne``: set by DO_SET_ROI_LOCATION in any mode, as PX4's navigator keeps it). A
+leg (mission item, Goto, the return leg of RTL) faces where PX4 would face
+(:mod:`mavfc.lib.auto_yaw`: the item's explicit yaw, else ``MPC_YAW_MODE``, 0 = towards the
+waypoint); takeoff and landing keep the heading they start with, and a mode that asks for nothing
+holds the heading it started with (or finishes a turn its last leg began). The setpoint moves at
+``MPC_YAWRAUTO_MAX`` / ``MPC_YAWRAUTO_ACC`` (PX4 limits the yaw setpoint's rate in autonomous
+modes), so a large yaw change neither saturates the mixer's small yaw authority nor overshoots by
+tens of degrees; with ``MPC_YAW_MODE`` 4 a leg waits until the setpoint is within ``MIS_YAW_ERR``
+of its heading (turn first, then fly), and, as in PX4, a mission waypoint with a yaw is reached
+only once the vehicle's heading is within ``MIS_YAW_ERR`` of it (unless ``MIS_YAW_TMT`` > 0).
 
 The mission mode (:mod:`.nav_mission`) flies the paper's trajectory algorithm
 (:mod:`mavfc.lib.trajectory`) with its end-point bug fixed, acceptance radius per item and a hold
@@ -194,10 +195,15 @@ class NavigatorModule(Module):
         self._yaw_rate = 0.0
         self._last_t_s = math.nan
         self._goto: tuple[float, float] | None = None  # (speed, yaw) of the pending reposition
+        # the Region of Interest (north, east; None = none), PX4's vehicle_roi: set by a
+        # DO_SET_ROI_LOCATION command or a mission's ROI items, faced in missions, dropped at disarm
+        self.roi_ne: tuple[float, float] | None = None
+        self._armed = False
         self._on_accepted = {
             CommandId.CHANGE_SPEED: self._on_change_speed, CommandId.TAKEOFF: self._on_takeoff,
             CommandId.REPOSITION: self._on_reposition, CommandId.SET_MISSION_CURRENT: self._on_mission_current,
             CommandId.MISSION_START: self._on_mission_current, CommandId.ORBIT: self._on_orbit,
+            CommandId.ROI_LOCATION: self._on_roi, CommandId.ROI_NONE: self._on_roi,
         }
 
     def on_params(self) -> None:
@@ -314,6 +320,12 @@ class NavigatorModule(Module):
         if self._reposition is not None:
             self._goto = (self.cruise_speed, cmd.param4)
 
+    def _on_roi(self, cmd: VehicleCommandAccepted, pos: Vec3) -> None:
+        """DO_SET_ROI_LOCATION (param5/6 degrees, checked by the commander) or DO_SET_ROI_NONE."""
+        roi = self._global_to_local(cmd.param5, cmd.param6, math.nan, pos) \
+            if cmd.command == CommandId.ROI_LOCATION else None
+        self.roi_ne = (roi[0], roi[1]) if roi is not None else None
+
     def _on_orbit(self, cmd: VehicleCommandAccepted, pos: Vec3) -> None:
         self._modes[NavState.ORBIT].command(cmd, pos)  # type: ignore[attr-defined]
 
@@ -338,6 +350,9 @@ class NavigatorModule(Module):
                 self.start_index = m.start_index
             self.mission = m
         self._commands(pos)
+        if self._armed and not status.armed:
+            self.roi_ne = None  # the flight it was set for is over
+        self._armed = status.armed
         nav = status.nav_state
         mode = self._modes.get(nav) if status.armed else None
         if mode is None:

@@ -11,6 +11,7 @@ import time
 
 from pymavlink import mavutil
 
+from mavfc.frames import local_ned_to_global
 from mavfc.mavlink_dialect import mavlink as M
 from tests.e2e.conftest import Vehicle, wait_for, wait_ready_to_arm
 
@@ -151,3 +152,66 @@ def test_garbage_nan_and_out_of_range_while_flying(vehicle: Vehicle) -> None:
     st = vehicle.server.sil.bus.latest("vehicle_status")
     assert st.armed and st.nav_state != 10  # still flying, not in offboard
     assert math.dist(before, after) < 0.3  # and still holding where it was
+
+
+def _upload(conn, ref, items: list[tuple[int, int, float, float, float]]) -> None:  # type: ignore[no-untyped-def]
+    """A mission as QGroundControl uploads it: MISSION_COUNT, then each MISSION_ITEM_INT asked for;
+    items are (command, frame, north m, east m, altitude m above home) about ``ref``."""
+    conn.mav.mission_count_send(1, 1, len(items), 0)
+    sent = 0
+    while sent < len(items):
+        req = _recv(conn, ["MISSION_REQUEST_INT", "MISSION_REQUEST"])
+        cmd, frame, n, e, alt = items[req.seq]
+        lat, lon, _ = local_ned_to_global((n, e, 0.0), *ref)
+        conn.mav.mission_item_int_send(1, 1, req.seq, frame, cmd, 0, 1, 0, 0.5, 0, math.nan,
+                                       round(lat * 1e7), round(lon * 1e7), alt, 0)
+        sent = max(sent, req.seq + 1)
+    assert _recv(conn, "MISSION_ACK").type == M.MAV_MISSION_ACCEPTED
+
+
+def test_roi_from_the_fly_view_is_faced_by_the_mission_and_cancel_roi_gives_the_leg_back(vehicle: Vehicle) -> None:
+    """QGroundControl's Fly View 'ROI' on the map sends DO_SET_ROI_LOCATION as a COMMAND_INT, and
+    'Cancel ROI' DO_SET_ROI_NONE: the mission flying north turns to face the point, keeps facing it
+    as it passes, and faces its leg again once cancelled. A ROI kind we do not fly (the next
+    waypoint) is refused and changes nothing."""
+    conn = _gcs(vehicle)
+    rel = M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+    c = vehicle.server.sil.sim.config
+    ref = (c.home_lat_deg, c.home_lon_deg, c.home_alt_m)
+    _upload(conn, ref, [(22, rel, 0.0, 0.0, 3.0), (16, rel, 100.0, 0.0, 3.0)])
+    assert _command(conn, 400, 1)[0].result == M.MAV_RESULT_ACCEPTED
+    assert _command(conn, M.MAV_CMD_MISSION_START)[0].result == M.MAV_RESULT_ACCEPTED
+    roi = (30.0, 30.0)
+    st = vehicle.sim_state
+
+    def yaw() -> float:
+        w, x, y, z = st.q_wxyz
+        return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+    log: list[tuple[float, float, float]] = []
+
+    def north_of(d: float) -> bool:
+        _drain(conn)
+        n, e, _ = st.position_ned
+        log.append((n, e, yaw()))
+        return n > d
+
+    wait_for(lambda: north_of(5.0), 30, "on the leg north")
+    lat, lon, _ = local_ned_to_global((roi[0], roi[1], 0.0), *ref)
+    conn.mav.command_int_send(1, 1, M.MAV_FRAME_GLOBAL, M.MAV_CMD_DO_SET_ROI_LOCATION, 0, 0, 0, 0, 0, 0,
+                              round(lat * 1e7), round(lon * 1e7), 0.0)
+    ack = _recv(conn, "COMMAND_ACK", cond=lambda m: m.command == M.MAV_CMD_DO_SET_ROI_LOCATION)
+    assert ack.result == M.MAV_RESULT_ACCEPTED
+    wait_for(lambda: north_of(22.0), 30, "beside the ROI")
+    ack, _ = _command(conn, M.MAV_CMD_DO_SET_ROI, M.MAV_ROI_WPNEXT)
+    assert ack.result == M.MAV_RESULT_UNSUPPORTED
+    wait_for(lambda: north_of(35.0), 30, "past the ROI")
+    assert _command(conn, M.MAV_CMD_DO_SET_ROI_NONE)[0].result == M.MAV_RESULT_ACCEPTED
+    wait_for(lambda: north_of(95.0), 60, "near the last waypoint")
+    to_roi = [abs(math.remainder(h - math.atan2(roi[1] - e, roi[0] - n), math.tau)) for n, e, h in log
+              if 15.0 < n < 35.0]
+    along = [abs(math.remainder(h, math.tau)) for n, e, h in log if 55.0 < n < 95.0]
+    print(f"ROI command: heading within {math.degrees(max(to_roi)):.1f} deg of the ROI, then "
+          f"{math.degrees(max(along)):.1f} deg of the leg after Cancel ROI")
+    assert len(to_roi) > 10 and max(to_roi) < math.radians(10)
+    assert len(along) > 10 and max(along) < math.radians(10)

@@ -59,6 +59,17 @@ def test_locations_need_both_coordinates_in_range_and_within_reach():
     assert _v(CommandId.SET_HOME, 1.0) is None  # here
 
 
+def test_region_of_interest_needs_a_location_in_reach():
+    assert _v(CommandId.ROI_LOCATION, 0.0, NAN, NAN, NAN, 47.401, 8.5, NAN) is None  # altitude optional
+    assert _v(CommandId.ROI_LOCATION, 0.0, NAN, NAN, NAN, 47.401, 8.5, 495.0) is None
+    for lat, lon in ((NAN, NAN), (47.4, NAN), (91.0, 8.5), (48.5, 8.5)):
+        assert _v(CommandId.ROI_LOCATION, 0.0, NAN, NAN, NAN, lat, lon, 495.0).result == CommandResult.DENIED
+    no_origin = LIM._replace(origin=None)
+    v = check_arguments(VehicleCommand(0, 0, CommandId.ROI_LOCATION, 0.0, NAN, NAN, NAN, 47.4, 8.5), no_origin)
+    assert v.result == CommandResult.TEMPORARILY_REJECTED
+    assert _v(CommandId.ROI_NONE) is None
+
+
 def test_mission_items_speed_and_tests():
     assert _v(CommandId.SET_MISSION_CURRENT, 3.0) is None
     assert _v(CommandId.SET_MISSION_CURRENT, 4.0).result == CommandResult.DENIED

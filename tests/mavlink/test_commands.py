@@ -156,6 +156,30 @@ def test_orbit_altitude_is_amsl_whatever_the_frame(vehicle: Vehicle, gcs: Gcs) -
                for c in got)
 
 
+def test_region_of_interest_commands_old_and_new_forms(vehicle: Vehicle, gcs: Gcs) -> None:
+    """QGroundControl's 'ROI' (DO_SET_ROI_LOCATION, a COMMAND_INT) and 'Cancel ROI'
+    (DO_SET_ROI_NONE); the deprecated DO_SET_ROI and NAV_ROI say which by param1 (MAV_ROI), and
+    only a location or none is flown: the other kinds are refused here, handing nothing on."""
+    cmds = vehicle.bus.subscription("vehicle_command")
+    gcs.send(M.MAVLink_command_int_message(1, 1, M.MAV_FRAME_GLOBAL, M.MAV_CMD_DO_SET_ROI_LOCATION, 0, 0, 0, NAN,
+                                           NAN, NAN, 473977418, 85455939, 500.0))
+    gcs.command_long(M.MAV_CMD_DO_SET_ROI_NONE)
+    gcs.command_long(M.MAV_CMD_DO_SET_ROI, M.MAV_ROI_LOCATION, NAN, NAN, NAN, 47.4, 8.5, 490.0)
+    gcs.command_long(M.MAV_CMD_NAV_ROI, M.MAV_ROI_NONE)
+    vehicle.step()
+    got = cmds.drain()
+    assert [c.command for c in got] == [CommandId.ROI_LOCATION, CommandId.ROI_NONE, CommandId.ROI_LOCATION,
+                                        CommandId.ROI_NONE]
+    assert math.isclose(got[0].param5, 47.3977418, abs_tol=1e-9) and got[0].param7 == 500.0
+    assert math.isclose(got[2].param5, 47.4, abs_tol=1e-5) and (got[2].param6, got[2].param7) == (8.5, 490.0)  # float32
+    for kind in (M.MAV_ROI_WPNEXT, M.MAV_ROI_WPINDEX, M.MAV_ROI_TARGET, NAN):
+        gcs.command_long(M.MAV_CMD_DO_SET_ROI, kind, NAN, NAN, NAN, 47.4, 8.5, 490.0)
+        vehicle.step(3)
+    acks = of_type(gcs.collect(vehicle, 3), "COMMAND_ACK")
+    assert [(a.command, a.result) for a in acks] == [(M.MAV_CMD_DO_SET_ROI, M.MAV_RESULT_UNSUPPORTED)] * 4
+    assert cmds.drain() == []
+
+
 def test_set_mode_message_becomes_do_set_mode_without_ack(vehicle: Vehicle, gcs: Gcs) -> None:
     cmds = vehicle.bus.subscription("vehicle_command")
     # QGC echoes our base_mode (armed bit included) | 1 and sends the full custom_mode.

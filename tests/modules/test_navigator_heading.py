@@ -269,3 +269,67 @@ def test_a_region_of_interest_replaces_the_items_yaw_so_nothing_waits_for_it() -
     v.mission((MissionItem(CORNER[0], 0.5, yaw_rad=math.pi / 2, roi_ned_m=roi), MissionItem(CORNER[1], 0.5)))
     v.fly(40.0)
     assert math.dist(v.pos[:2], CORNER[1][:2]) < 0.6  # went on past the first item to the second
+
+
+def _roi_command(v: IdealVehicle, ned: tuple[float, float, float] | None) -> None:
+    """DO_SET_ROI_LOCATION at ``ned`` (None: DO_SET_ROI_NONE), as the commander hands it on."""
+    from mavfc.frames import local_ned_to_global
+    from mavfc.msgs import CommandId, VehicleCommandAccepted
+
+    if ned is None:
+        cmd = VehicleCommandAccepted(0, 0, CommandId.ROI_NONE)
+    else:
+        lat, lon, alt = local_ned_to_global(ned, 47.0, 8.0, 400.0)
+        cmd = VehicleCommandAccepted(0, 0, CommandId.ROI_LOCATION, 0.0, math.nan, math.nan, math.nan, lat, lon, alt)
+    v.bus.publication("vehicle_command_accepted").publish(cmd)
+
+
+def _faces(log, roi, since: int) -> list[float]:  # type: ignore[no-untyped-def]
+    """Heading error to ``roi`` (deg) of each setpoint after ``since`` steps."""
+    return [abs(_deg(sp.yaw_rad - math.atan2(roi[1] - p[1], roi[0] - p[0]))) for _, p, sp in log[since:]]
+
+
+def test_a_roi_command_is_faced_by_the_mission_and_roi_none_gives_the_legs_back() -> None:
+    """QGroundControl's 'ROI' (DO_SET_ROI_LOCATION as a command, in flight): the mission faces it on
+    every leg from then on, whatever MPC_YAW_MODE says, and DO_SET_ROI_NONE gives the heading back
+    to the legs (PX4's vehicle_roi in the mission's heading)."""
+    roi = (10.0, -30.0, 0.0)
+    v = IdealVehicle()
+    v.mission((MissionItem(CORNER[0], 0.5), MissionItem(CORNER[1], 0.5), MissionItem((40.0, 20.0, -5.0), 0.5)))
+    v.fly(1.0)
+    assert abs(_deg(v.log[-1][2].yaw_rad)) < 1.0  # north, along the first leg
+    _roi_command(v, roi)
+    n0 = len(v.log)
+    v.fly(8.0)
+    err = _faces(v.log, roi, n0 + 150)  # after the slew (at most 180 deg at 45 deg/s)
+    assert err and max(err) < 3.0
+    # it holds on the next leg too (east), where the leg alone would face east
+    v.fly(10.0)
+    assert v.pos[1] > 1.0 and _faces(v.log, roi, len(v.log) - 1)[0] < 3.0
+    _roi_command(v, None)
+    v.fly(6.0)
+    wp = (40.0, 20.0) if v.pos[1] > 19.0 else CORNER[1][:2]
+    assert abs(_deg(v.log[-1][2].yaw_rad - math.atan2(wp[1] - v.pos[1], wp[0] - v.pos[0]))) < 3.0
+
+
+def test_a_roi_set_in_hold_is_faced_by_the_mission_started_after_it_and_dropped_at_disarm() -> None:
+    """The ROI is the navigator's, not a mode's: set while holding (PX4 accepts it in any mode and
+    Hold does not turn to it), it is faced by the mission started later; a mission item's own ROI
+    replaces it once flown; disarming drops it."""
+    roi, item_roi = (10.0, -30.0, 0.0), (10.0, 50.0, 0.0)
+    v = IdealVehicle()
+    v.mode(NavState.AUTO_LOITER)
+    v.fly(0.5)
+    _roi_command(v, roi)
+    v.fly(3.0)
+    assert abs(_deg(v.log[-1][2].yaw_rad)) < 1.0  # Hold kept its heading
+    v.mission((MissionItem(CORNER[0], 0.5), MissionItem(CORNER[1], 0.5, roi_ned_m=item_roi)))
+    n0 = len(v.log)
+    v.fly(8.0)
+    first_leg = [e for e in v.log[n0 + 150:] if e[1][1] < 0.5]
+    assert len(first_leg) > 50 and max(_faces(first_leg, roi, 0)) < 3.0  # faces the command's ROI
+    v.fly(14.0)
+    assert v.pos[1] > 5.0 and _faces(v.log, item_roi, len(v.log) - 1)[0] < 3.0  # the item's ROI took over
+    v.bus.publication("vehicle_status").publish(VehicleStatus(0, 0, False, NavState.AUTO_LOITER))
+    v.fly(0.1)
+    assert v.ap.modules[0].roi_ne is None  # type: ignore[attr-defined]

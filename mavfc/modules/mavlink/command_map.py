@@ -15,6 +15,8 @@ Translation rules:
   AMSL by adding home's altitude, so the bus always carries degrees and AMSL metres. Except
   DO_ORBIT: its altitude is AMSL whatever the frame says, as PX4's orbit task reads it (MAVSDK
   4.1's ``action.do_orbit`` sends its *absolute* altitude with frame 3).
+* DO_SET_ROI and NAV_ROI (deprecated) become DO_SET_ROI_LOCATION or DO_SET_ROI_NONE by their
+  param1 (MAV_ROI); the other MAV_ROI kinds are UNSUPPORTED.
 * DO_SET_MISSION_CURRENT and MISSION_START carry MAVLink seqs; the mission store maps them to the
   navigator's local index (speed items fold, jumps unroll). A seq outside the stored mission
   becomes -1, which the commander refuses.
@@ -47,10 +49,15 @@ WIRE_TO_COMMAND: dict[int, CommandId] = {
     M.MAV_CMD_ACTUATOR_TEST: CommandId.ACTUATOR_TEST,
     M.MAV_CMD_PREFLIGHT_CALIBRATION: CommandId.PREFLIGHT_CALIBRATION,
     M.MAV_CMD_INJECT_FAILURE: CommandId.INJECT_FAILURE,
+    M.MAV_CMD_DO_SET_ROI_LOCATION: CommandId.ROI_LOCATION,
+    M.MAV_CMD_DO_SET_ROI_NONE: CommandId.ROI_NONE,
 }
+# The deprecated forms say with param1 (MAV_ROI) which ROI they set; PX4 still takes both.
+_ROI_BY_MODE = {M.MAV_CMD_DO_SET_ROI, M.MAV_CMD_NAV_ROI}
 
 # Commands whose param5..7 are a location (COMMAND_INT frames matter for these only).
-_LOCATED = {CommandId.TAKEOFF, CommandId.LAND, CommandId.REPOSITION, CommandId.SET_HOME, CommandId.ORBIT}
+_LOCATED = {CommandId.TAKEOFF, CommandId.LAND, CommandId.REPOSITION, CommandId.SET_HOME, CommandId.ORBIT,
+            CommandId.ROI_LOCATION}
 _AMSL_FRAMES = {M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT}
 _RELATIVE_FRAMES = {M.MAV_FRAME_GLOBAL_RELATIVE_ALT, M.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT}
 _SEQ_COMMANDS = {CommandId.SET_MISSION_CURRENT, CommandId.MISSION_START}
@@ -86,10 +93,25 @@ def _set_mode(p1: float, p2: float, p3: float) -> Translated | NavState | None:
     return nav
 
 
+def _roi_by_mode(p1: float) -> CommandId | Translated:
+    """DO_SET_ROI / NAV_ROI: MAV_ROI_LOCATION and MAV_ROI_NONE are the two we fly (the location
+    in param5..7 as DO_SET_ROI_LOCATION has it); the next waypoint, a mission index or a target
+    system are not implemented."""
+    if p1 == M.MAV_ROI_LOCATION:
+        return CommandId.ROI_LOCATION
+    if p1 == M.MAV_ROI_NONE:
+        return CommandId.ROI_NONE
+    return _refused(M.MAV_RESULT_UNSUPPORTED, "ROI: only a location or none")
+
+
 def translate(wire_command: int, params: tuple[float, ...], frame: int | None,
               home_alt_amsl_m: float, index_for_seq: Callable[[int], int] | None) -> Translated:
     """One COMMAND_LONG (``frame`` None) or COMMAND_INT (x/y already in degrees) -> typed."""
     command = WIRE_TO_COMMAND.get(wire_command)
+    if wire_command in _ROI_BY_MODE:
+        command = _roi_by_mode(params[0])
+        if isinstance(command, Translated):
+            return command
     if command is None:
         return _refused(M.MAV_RESULT_UNSUPPORTED, "")
     p = list(params)
