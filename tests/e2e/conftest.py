@@ -12,6 +12,7 @@ import pytest
 
 from mavfc.modules.mavlink.config import UdpLinkSpec
 from sim.sil_server import SilServer
+from tests.native_mavsdk import NativeSession
 
 SPEED = 4.0  # MAVSDK's timeouts are on the wall clock; the simulation runs 4x faster than that
 
@@ -77,6 +78,22 @@ def vehicle(tmp_path: Path) -> Iterator[Vehicle]:
     yield v
     v.stop()
     assert not v.errors, v.errors
+
+
+@pytest.fixture
+def native(vehicle: Vehicle) -> Iterator[NativeSession]:
+    """MAVSDK 4.1 (native) as a PX4 script uses it before arming: a ground station on the vehicle's
+    client port, connected to the autopilot, its Telemetry (``native.tel``) reporting "health all
+    ok". Make every further plugin with ``native.plugin(Cls)``: the teardown destroys them, then
+    the Mavsdk instance, also when the test failed (see tests/native_mavsdk.py for why), and
+    before the vehicle stops."""
+    pytest.importorskip("mavsdk")
+    from mavsdk.plugins.telemetry import Telemetry
+
+    with NativeSession(vehicle.client_port, 10.0) as s:
+        s.tel = s.plugin(Telemetry)
+        wait_for(s.tel.health_all_ok, 10, "health all ok")
+        yield s
 
 
 def wait_for(pred, timeout: float, what: str, poll: float = 0.05):  # type: ignore[no-untyped-def]

@@ -11,18 +11,17 @@ import threading
 import pytest
 
 from tests.e2e.conftest import Vehicle, wait_for
+from tests.native_mavsdk import NativeSession
 
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk.plugins.component_metadata import ComponentMetadata, MetadataType  # noqa: E402
 
-from tests.e2e.native_client import connect  # noqa: E402
-
 pytestmark = pytest.mark.e2e
 
 
-def test_parameter_metadata_is_fetched_and_describes_every_parameter(vehicle: Vehicle) -> None:
-    m, system, tel = connect(vehicle)
-    cm = ComponentMetadata(system)
+def test_parameter_metadata_is_fetched_and_describes_every_parameter(vehicle: Vehicle,
+                                                                     native: NativeSession) -> None:
+    cm = native.plugin(ComponentMetadata)
     done = threading.Event()
     updates: list[tuple[int, int]] = []
 
@@ -39,9 +38,9 @@ def test_parameter_metadata_is_fetched_and_describes_every_parameter(vehicle: Ve
     finally:
         # The plugin holds a callback subscription, so it is freed only by the cyclic garbage
         # collector, at any later moment; if the Mavsdk instance went first, that unsubscribe would
-        # abort the process (seen once, in a later test). Destroy both now, plugin first.
-        cm.destroy()
-        m.destroy()
+        # abort the process (seen once, in a later test). Destroy both now, plugin first (the
+        # native fixture's teardown would too, only later).
+        native.close()
     assert (1, int(MetadataType.PARAMETER)) in updates
     by_name = {p["name"]: p for p in doc["parameters"]}
     registry = vehicle.server.sil.ap.params

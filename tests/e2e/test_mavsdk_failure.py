@@ -10,42 +10,38 @@ import time
 import pytest
 
 from tests.e2e.conftest import Vehicle, wait_for
+from tests.native_mavsdk import NativeSession
 
 mavsdk = pytest.importorskip("mavsdk")
-from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.plugins.failure import Failure, FailureError, FailureResult, FailureType, FailureUnit  # noqa: E402
 from mavsdk.plugins.param import Param  # noqa: E402
 from mavsdk.plugins.telemetry import Telemetry  # noqa: E402
 
 
 def test_failure_plugin_gps_off_and_back(vehicle: Vehicle) -> None:
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    m.add_any_connection(f"udpin://127.0.0.1:{vehicle.client_port}")
-    system = m.first_autopilot(10.0)
-    assert system is not None
-    tel, param = Telemetry(system), Param(system)
-    wait_for(lambda: tel.health().is_global_position_ok, 15, "global position ok")
-    with pytest.raises(FailureError) as refused:
-        Failure(system).inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
-    # DENIED: the vehicle refused (SYS_FAILURE_EN = 0); DISABLED: MAVSDK read the parameter first
-    # and refused locally, as it does with PX4. Which one depends on which message arrives first.
-    assert refused.value.result in (FailureResult.DENIED, FailureResult.DISABLED)
-    param.set_param_int("SYS_FAILURE_EN", 1)
-    failure = Failure(system)
-    texts = vehicle.server.sil.bus.subscription("statustext")
-    deadline = time.monotonic() + 10.0
-    while True:  # until the plugin has read the new SYS_FAILURE_EN
-        try:
-            failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
-            break
-        except FailureError as exc:
-            if exc.result != FailureResult.DISABLED or time.monotonic() > deadline:
-                raise
-            time.sleep(0.2)
-    wait_for(lambda: not tel.health().is_global_position_ok, 15, "GPS unhealthy on SYS_STATUS")
-    wait_for(lambda: not vehicle.server.sil.bus.latest("vehicle_local_position").xy_valid, 15,
-             "the estimator gives the position up (5 s without GPS)")
-    assert any(t.text == "Failure injected: SENSOR_GPS OFF" for t in texts.drain())
-    failure.inject(FailureUnit.SENSOR_GPS, FailureType.OK, 0)
-    wait_for(lambda: tel.health().is_global_position_ok, 15, "global position back")
-    del m
+    with NativeSession(vehicle.client_port, 10.0) as native:
+        tel, param = native.plugin(Telemetry), native.plugin(Param)
+        wait_for(lambda: tel.health().is_global_position_ok, 15, "global position ok")
+        with pytest.raises(FailureError) as refused:
+            native.plugin(Failure).inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+        # DENIED: the vehicle refused (SYS_FAILURE_EN = 0); DISABLED: MAVSDK read the parameter first
+        # and refused locally, as it does with PX4. Which one depends on which message arrives first.
+        assert refused.value.result in (FailureResult.DENIED, FailureResult.DISABLED)
+        param.set_param_int("SYS_FAILURE_EN", 1)
+        failure = native.plugin(Failure)
+        texts = vehicle.server.sil.bus.subscription("statustext")
+        deadline = time.monotonic() + 10.0
+        while True:  # until the plugin has read the new SYS_FAILURE_EN
+            try:
+                failure.inject(FailureUnit.SENSOR_GPS, FailureType.OFF, 0)
+                break
+            except FailureError as exc:
+                if exc.result != FailureResult.DISABLED or time.monotonic() > deadline:
+                    raise
+                time.sleep(0.2)
+        wait_for(lambda: not tel.health().is_global_position_ok, 15, "GPS unhealthy on SYS_STATUS")
+        wait_for(lambda: not vehicle.server.sil.bus.latest("vehicle_local_position").xy_valid, 15,
+                 "the estimator gives the position up (5 s without GPS)")
+        assert any(t.text == "Failure injected: SENSOR_GPS OFF" for t in texts.drain())
+        failure.inject(FailureUnit.SENSOR_GPS, FailureType.OK, 0)
+        wait_for(lambda: tel.health().is_global_position_ok, 15, "global position back")

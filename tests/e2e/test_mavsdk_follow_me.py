@@ -11,14 +11,13 @@ import pytest
 
 from mavfc.frames import local_ned_to_global
 from tests.e2e.conftest import Vehicle, wait_for
+from tests.native_mavsdk import NativeSession
 
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk.plugins.action import Action  # noqa: E402
 from mavsdk.plugins.follow_me import Config, FollowMe, TargetLocation  # noqa: E402
 from mavsdk.plugins.param import Param  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode  # noqa: E402
-
-from tests.e2e.native_client import connect  # noqa: E402
 
 pytestmark = pytest.mark.e2e
 
@@ -32,9 +31,10 @@ def _yaw(v: Vehicle) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def test_follow_me_follows_behind_a_walking_target_facing_it_and_stops_behind_it(vehicle: Vehicle) -> None:
-    m, system, tel = connect(vehicle)
-    act, fm, par = Action(system), FollowMe(system), Param(system)
+def test_follow_me_follows_behind_a_walking_target_facing_it_and_stops_behind_it(vehicle: Vehicle,
+                                                                                  native: NativeSession) -> None:
+    tel = native.tel
+    act, fm, par = native.plugin(Action), native.plugin(FollowMe), native.plugin(Param)
     act.arm()
     act.takeoff()
     wait_for(lambda: tel.position().relative_altitude_m > 2.2, 15, "takeoff")
@@ -42,15 +42,9 @@ def test_follow_me_follows_behind_a_walking_target_facing_it_and_stops_behind_it
                          altitude_mode=Config.FollowAltitudeMode.CONSTANT, max_tangential_vel_m_s=5.0,
                          follow_angle_deg=180.0))
     assert par.get_param_float("FLW_TGT_DST") == DIST and par.get_param_float("FLW_TGT_HT") == HEIGHT
-
-    try:
-        _follow(vehicle, tel, fm, _Walk(vehicle, fm))
-    finally:
-        # FollowMe sends the last location from a timer: destroy the plugin before the Mavsdk
-        # instance, deterministically (a Mavsdk destroyed under a live plugin by the garbage
-        # collector, after a failed assertion kept them in a traceback, aborted the test process)
-        fm.destroy()
-        m.destroy()
+    # FollowMe sends the last location from a timer: the native fixture destroys it before the
+    # Mavsdk instance, also when an assertion in here fails (see tests/native_mavsdk.py)
+    _follow(vehicle, tel, fm, _Walk(vehicle, fm))
 
 
 class _Walk:

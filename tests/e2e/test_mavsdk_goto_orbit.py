@@ -9,16 +9,12 @@ import math
 import pytest
 
 from tests.e2e.conftest import Vehicle, wait_for
+from tests.native_mavsdk import NativeSession
 
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk.plugins.action import Action, OrbitYawBehavior  # noqa: E402
 
-from tests.e2e.native_client import connect  # noqa: E402
-
 pytestmark = pytest.mark.e2e
-
-
-_connect = connect
 
 
 def _yaw(v: Vehicle) -> float:
@@ -26,9 +22,10 @@ def _yaw(v: Vehicle) -> float:
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
-def test_goto_location_flies_to_the_point_at_cruise_speed_and_turns_to_yaw_deg(vehicle: Vehicle) -> None:
-    m, system, tel = _connect(vehicle)
-    act = Action(system)
+def test_goto_location_flies_to_the_point_at_cruise_speed_and_turns_to_yaw_deg(vehicle: Vehicle,
+                                                                               native: NativeSession) -> None:
+    tel = native.tel
+    act = native.plugin(Action)
     act.arm()
     act.takeoff()
     wait_for(lambda: tel.position().relative_altitude_m > 2.2, 15, "takeoff")
@@ -48,12 +45,11 @@ def test_goto_location_flies_to_the_point_at_cruise_speed_and_turns_to_yaw_deg(v
     wait_for(lambda: abs(math.remainder(_yaw(vehicle) - math.pi / 2, 2 * math.pi)) < math.radians(5), 10,
              "heading 90 deg (yaw_deg, sent in radians)")
     assert tel.flight_mode() == mavsdk.plugins.telemetry.FlightMode.HOLD
-    del m
 
 
-def test_do_orbit_circles_the_centre(vehicle: Vehicle) -> None:
-    m, system, tel = _connect(vehicle)
-    act = Action(system)
+def test_do_orbit_circles_the_centre(vehicle: Vehicle, native: NativeSession) -> None:
+    tel = native.tel
+    act = native.plugin(Action)
     act.arm()
     act.takeoff()
     wait_for(lambda: tel.position().relative_altitude_m > 2.2, 15, "takeoff")
@@ -76,4 +72,3 @@ def test_do_orbit_circles_the_centre(vehicle: Vehicle) -> None:
     to_centre = math.atan2(-e, 8.0 - n)
     assert abs(math.remainder(_yaw(vehicle) - to_centre, 2 * math.pi)) < math.radians(10)  # facing the centre
     assert vehicle.server.sil.bus.latest("vehicle_status").nav_state.name == "ORBIT"
-    del m

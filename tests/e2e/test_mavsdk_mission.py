@@ -8,6 +8,7 @@ import math
 import pytest
 
 from tests.e2e.conftest import Vehicle, free_tcp_port, wait_for
+from tests.native_mavsdk import NativeSession
 
 M_PER_DEG_LAT = 111_195.0
 
@@ -18,19 +19,13 @@ def _square(home_lat: float, home_lon: float) -> list[tuple[float, float]]:
     return [(home_lat + n / M_PER_DEG_LAT, home_lon + e / m_lon) for n, e in pts]
 
 
-def test_native_mission_upload_fly_progress_rtl(vehicle: Vehicle) -> None:
+def test_native_mission_upload_fly_progress_rtl(vehicle: Vehicle, native: NativeSession) -> None:
     mavsdk = pytest.importorskip("mavsdk")
-    from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
-    from mavsdk.plugins.telemetry import Telemetry
 
     assert mavsdk
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    m.add_any_connection(f"udpin://127.0.0.1:{vehicle.client_port}")
-    system = m.first_autopilot(10.0)
-    tel, act, mis = Telemetry(system), Action(system), Mission(system)
-    wait_for(tel.health_all_ok, 10, "health")
+    tel, act, mis = native.tel, native.plugin(Action), native.plugin(Mission)  # tel: health all ok
     home = tel.home()
     items = [MissionItem(latitude_deg=lat, longitude_deg=lon, relative_altitude_m=3.0, speed_m_s=2.0,
                          is_fly_through=False, gimbal_pitch_deg=math.nan, gimbal_yaw_deg=math.nan,
@@ -58,7 +53,6 @@ def test_native_mission_upload_fly_progress_rtl(vehicle: Vehicle) -> None:
     wait_for(lambda: not tel.armed(), 60, "return, land and disarm after the mission")
     x, y, _ = vehicle.sim_state.position_ned
     assert math.hypot(x, y) < 1.0
-    del m
 
 
 def test_grpc_mission_upload_and_start(vehicle: Vehicle) -> None:
@@ -94,7 +88,7 @@ def test_grpc_mission_upload_and_start(vehicle: Vehicle) -> None:
 
 
 @pytest.mark.parametrize("fly_through", [True, False])
-def test_native_mission_is_fly_through(vehicle: Vehicle, fly_through: bool) -> None:
+def test_native_mission_is_fly_through(vehicle: Vehicle, native: NativeSession, fly_through: bool) -> None:
     """MAVSDK's ``is_fly_through``: True sends hold time 0, and the vehicle passes the middle one of
     three waypoints in a line at the mission's speed, as PX4 does; False sends a 0.5 s hold, and it
     stops there."""
@@ -102,10 +96,8 @@ def test_native_mission_is_fly_through(vehicle: Vehicle, fly_through: bool) -> N
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
 
-    from tests.e2e.native_client import connect
-
-    m, system, tel = connect(vehicle)
-    act, mis = Action(system), Mission(system)
+    tel = native.tel
+    act, mis = native.plugin(Action), native.plugin(Mission)
     home = tel.home()
     items = [MissionItem(latitude_deg=home.latitude_deg + n / M_PER_DEG_LAT, longitude_deg=home.longitude_deg,
                          relative_altitude_m=3.0, speed_m_s=4.0, is_fly_through=fly_through,
@@ -134,17 +126,16 @@ def test_native_mission_is_fly_through(vehicle: Vehicle, fly_through: bool) -> N
         assert min(near_middle) < 1.5  # braked for it (accepted 1 m out, at 0.3-0.4 m/s), then held 0.5 s
 
 
-def test_native_mission_with_camera_and_gimbal_actions_is_accepted_and_flown(vehicle: Vehicle) -> None:
+def test_native_mission_with_camera_and_gimbal_actions_is_accepted_and_flown(vehicle: Vehicle,
+                                                                             native: NativeSession) -> None:
     """MAVSDK's camera_action and gimbal angles become camera and gimbal commands in the upload. PX4
     with no camera accepts them and flies the plan; so do we, and the upload says they do nothing."""
     pytest.importorskip("mavsdk")
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.mission import Mission, MissionItem, MissionPlan
 
-    from tests.e2e.native_client import connect
-
-    m, system, tel = connect(vehicle)
-    act, mis = Action(system), Mission(system)
+    tel = native.tel
+    act, mis = native.plugin(Action), native.plugin(Mission)
     home = tel.home()
     texts = vehicle.server.sil.bus.subscription("statustext")
     actions = (MissionItem.CameraAction.TAKE_PHOTO, MissionItem.CameraAction.START_VIDEO,
@@ -165,20 +156,17 @@ def test_native_mission_with_camera_and_gimbal_actions_is_accepted_and_flown(veh
     wait_for(mis.is_mission_finished, 60, "mission finished", poll=0.1)
     n, e, _ = vehicle.sim_state.position_ned
     assert math.hypot(n, e - 4.0) < 0.6  # at the third waypoint, (0, 4) m: the plan was flown
-    del m
 
 
-def test_native_mission_raw_with_a_region_of_interest_faces_it(vehicle: Vehicle) -> None:
+def test_native_mission_raw_with_a_region_of_interest_faces_it(vehicle: Vehicle, native: NativeSession) -> None:
     """QGroundControl's ROI item (DO_SET_ROI_LOCATION), uploaded as it does with MAVSDK's MissionRaw:
     the vehicle takes off and flies the legs facing the ROI, as PX4 does, until DO_SET_ROI_NONE."""
     pytest.importorskip("mavsdk")
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.mission_raw import MissionItem, MissionRaw
 
-    from tests.e2e.native_client import connect
-
-    m, system, tel = connect(vehicle)
-    act, raw = Action(system), MissionRaw(system)
+    tel = native.tel
+    act, raw = native.plugin(Action), native.plugin(MissionRaw)
     home = tel.home()
     m_lon = M_PER_DEG_LAT * math.cos(math.radians(home.latitude_deg))
 
@@ -218,4 +206,3 @@ def test_native_mission_raw_with_a_region_of_interest_faces_it(vehicle: Vehicle)
           f"{math.degrees(max(after)):.1f} deg of the leg after DO_SET_ROI_NONE")
     assert to_roi and max(to_roi) < math.radians(10)  # facing the ROI on the first leg
     assert after and max(after) < math.radians(10)  # facing north, along the leg, after ROI none
-    del m

@@ -7,18 +7,15 @@ import math
 import pytest
 
 from tests.e2e.conftest import Vehicle, wait_for
+from tests.native_mavsdk import NativeSession
 
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk.plugins.action import Action  # noqa: E402
 
-from tests.e2e.native_client import connect  # noqa: E402
 
-_connect = connect
-
-
-def test_takeoff_goto_rtl_land_disarm(vehicle: Vehicle) -> None:
-    m, system, tel = _connect(vehicle)
-    act = Action(system)
+def test_takeoff_goto_rtl_land_disarm(vehicle: Vehicle, native: NativeSession) -> None:
+    tel = native.tel
+    act = native.plugin(Action)
     alt = act.get_takeoff_altitude()
     assert alt == pytest.approx(vehicle.server.sil.ap.params.get("MIS_TAKEOFF_ALT"))
     act.arm()
@@ -40,14 +37,13 @@ def test_takeoff_goto_rtl_land_disarm(vehicle: Vehicle) -> None:
     w, qx, qy, qz = vehicle.sim_state.q_wxyz
     yaw = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
     assert abs(math.degrees(math.remainder(yaw - home_yaw, math.tau))) < 5.0
-    del m
 
 
-def test_offboard_position_then_velocity(vehicle: Vehicle) -> None:
+def test_offboard_position_then_velocity(vehicle: Vehicle, native: NativeSession) -> None:
     from mavsdk.plugins.offboard import Offboard, PositionNedYaw, VelocityNedYaw
 
-    m, system, tel = _connect(vehicle)
-    act, off = Action(system), Offboard(system)
+    tel = native.tel
+    act, off = native.plugin(Action), native.plugin(Offboard)
     act.arm()
     act.takeoff()
     wait_for(lambda: tel.position().relative_altitude_m > 2.0, 15, "takeoff")
@@ -77,18 +73,18 @@ def test_offboard_position_then_velocity(vehicle: Vehicle) -> None:
     off.stop()
     act.land()
     wait_for(lambda: not tel.armed(), 40, "landed and disarmed")
-    del m
 
 
-def test_offboard_attitude_and_body_rates_the_papers_angle_and_rate_commands(vehicle: Vehicle) -> None:
+def test_offboard_attitude_and_body_rates_the_papers_angle_and_rate_commands(vehicle: Vehicle,
+                                                                             native: NativeSession) -> None:
     import time
 
     from mavsdk.plugins.offboard import Attitude, AttitudeRate, Offboard
 
     from mavfc.frames import euler_from_q
 
-    m, system, tel = _connect(vehicle)
-    act, off = Action(system), Offboard(system)
+    tel = native.tel
+    act, off = native.plugin(Action), native.plugin(Offboard)
     act.arm()
     act.takeoff()
     wait_for(lambda: tel.position().relative_altitude_m > 2.3, 15, "takeoff")
@@ -112,4 +108,3 @@ def test_offboard_attitude_and_body_rates_the_papers_angle_and_rate_commands(veh
     off.stop()  # back to Hold
     act.land()
     wait_for(lambda: not tel.armed(), 40, "landed and disarmed")
-    del m

@@ -10,12 +10,11 @@ import pytest
 
 from mavfc.frames import local_ned_to_global
 from tests.e2e.conftest import Vehicle, wait_for
+from tests.native_mavsdk import NativeSession
 
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk.plugins.action import Action  # noqa: E402
 from mavsdk.plugins.telemetry import FixType  # noqa: E402
-
-from tests.e2e.test_mavsdk_native import _connect  # noqa: E402
 
 
 def _got(x: float) -> bool:
@@ -29,8 +28,8 @@ def _truth_global(v: Vehicle) -> tuple[float, float, float]:
     return local_ned_to_global(sim.state.position_ned, c.home_lat_deg, c.home_lon_deg, c.home_alt_m)
 
 
-def test_gps_position_home_altitude_battery_and_ground_truth(vehicle: Vehicle) -> None:
-    m, system, tel = _connect(vehicle)
+def test_gps_position_home_altitude_battery_and_ground_truth(vehicle: Vehicle, native: NativeSession) -> None:
+    tel = native.tel
     cfg = vehicle.server.sil.sim.config
     gps_p = vehicle.server.sil.sim.params.gps
 
@@ -77,7 +76,7 @@ def test_gps_position_home_altitude_battery_and_ground_truth(vehicle: Vehicle) -
     assert gt.absolute_altitude_m == pytest.approx(alt_t, abs=0.01)
 
     # flying north: speed, course and its accuracy, and truth against the estimate
-    act = Action(system)
+    act = native.plugin(Action)
     act.arm()
     act.takeoff()
     wait_for(lambda: tel.position().relative_altitude_m > 2.0, 20, "takeoff")
@@ -91,13 +90,12 @@ def test_gps_position_home_altitude_battery_and_ground_truth(vehicle: Vehicle) -
     assert abs(dn) < 3.0 and abs(gt.absolute_altitude_m - pos.absolute_altitude_m) < 1.0
     odo = tel.odometry()
     assert math.isfinite(odo.position_body.x_m) and odo.q.w != 0.0
-    del m
 
 
-def test_scaled_imu_pressure_and_actuator_outputs(vehicle: Vehicle) -> None:
+def test_scaled_imu_pressure_and_actuator_outputs(vehicle: Vehicle, native: NativeSession) -> None:
     """MAVSDK's scaled_imu and actuator_output_status once their rates are set (PX4 accepts both),
     and scaled_pressure, which has no rate setter and is streamed on the API link."""
-    m, system, tel = _connect(vehicle)
+    tel = native.tel
     p = wait_for(lambda: (s := tel.scaled_pressure()).absolute_pressure_hpa > 0.0 and s, 5, "SCALED_PRESSURE")
     assert 900.0 < p.absolute_pressure_hpa < 1050.0 and p.differential_pressure_hpa == 0.0
     tel.set_rate_scaled_imu(20.0)
@@ -107,4 +105,3 @@ def test_scaled_imu_pressure_and_actuator_outputs(vehicle: Vehicle) -> None:
     assert abs(imu.angular_velocity_frd.down_rad_s) < 0.05 and math.isfinite(imu.magnetic_field_frd.forward_gauss)
     out = wait_for(lambda: (o := tel.actuator_output_status()).actuator and o, 5, "ACTUATOR_OUTPUT_STATUS")
     assert out.active == 0b1111 and out.actuator[:4] == [1000.0] * 4  # disarmed: the minimum pulse
-    del m

@@ -9,18 +9,10 @@ import pytest
 from pymavlink import mavutil
 
 from tests.e2e.conftest import Vehicle, free_udp_port, wait_for
+from tests.native_mavsdk import NativeSession
 
 mavsdk = pytest.importorskip("mavsdk")
-from mavsdk import ComponentType, Configuration, Mavsdk  # noqa: E402
 from mavsdk.plugins.param import Param, ParamError  # noqa: E402
-
-
-def _param_client(v: Vehicle):  # type: ignore[no-untyped-def]
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    m.add_any_connection(f"udpin://127.0.0.1:{v.client_port}")
-    system = m.first_autopilot(10.0)
-    assert system is not None
-    return m, Param(system)
 
 
 def test_params_survive_restart(tmp_path) -> None:  # type: ignore[no-untyped-def]
@@ -28,12 +20,12 @@ def test_params_survive_restart(tmp_path) -> None:  # type: ignore[no-untyped-de
     port = free_udp_port()
     v = Vehicle(state, port)
     try:
-        m, param = _param_client(v)
-        param.set_param_float("MPC_XY_VEL_P", 3.25)
-        param.set_param_int("COM_ACRO_ALTH", 1)
-        with pytest.raises(ParamError):  # out of range: refused, old value kept
-            param.set_param_float("MPC_TILTMAX_AIR", 500.0)
-        del m
+        with NativeSession(v.client_port, 10.0) as native:
+            param = native.plugin(Param)
+            param.set_param_float("MPC_XY_VEL_P", 3.25)
+            param.set_param_int("COM_ACRO_ALTH", 1)
+            with pytest.raises(ParamError):  # out of range: refused, old value kept
+                param.set_param_float("MPC_TILTMAX_AIR", 500.0)
     finally:
         v.stop()
     assert (state / "params.txt").exists()
@@ -43,10 +35,10 @@ def test_params_survive_restart(tmp_path) -> None:  # type: ignore[no-untyped-de
         assert p.get("MPC_XY_VEL_P") == pytest.approx(3.25)
         assert p.get("COM_ACRO_ALTH") == 1
         assert p.get("MPC_TILTMAX_AIR") == pytest.approx(45.0)  # the default (PX4's): the refused 500 not saved
-        m, param = _param_client(v2)
-        assert param.get_param_float("MPC_XY_VEL_P") == pytest.approx(3.25)
-        assert param.get_param_int("COM_ACRO_ALTH") == 1
-        del m
+        with NativeSession(v2.client_port, 10.0) as native:
+            param = native.plugin(Param)
+            assert param.get_param_float("MPC_XY_VEL_P") == pytest.approx(3.25)
+            assert param.get_param_int("COM_ACRO_ALTH") == 1
     finally:
         v2.stop()
 

@@ -4,6 +4,7 @@ upload, compare by CRC and remove files of the served roots; a path outside them
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import socket
@@ -18,6 +19,7 @@ from mavfc.hal.base import Hal
 from mavfc.loop import Autopilot
 from mavfc.modules.mavlink import MavlinkConfig, UdpLinkSpec, make_mavlink_module
 from mavfc.modules.mavlink.ftp import FtpConfig, px4_crc32
+from tests.native_mavsdk import NativeSession
 
 SIZE = 300_007
 
@@ -68,18 +70,13 @@ def roots(tmp_path: Path) -> tuple[Path, Path, FtpConfig]:
 
 def test_mavsdk_ftp(roots: tuple[Path, Path, FtpConfig], tmp_path: Path) -> None:
     pytest.importorskip("mavsdk")
-    from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.ftp import FilesystemEntry, Ftp, FtpError, FtpResult
 
     logs, state, cfg = roots
     port = _free_udp_port()
-    v = _Vehicle(0, ("127.0.0.1", port), cfg)
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    try:
-        m.add_any_connection(f"udpin://127.0.0.1:{port}")
-        system = m.first_autopilot(5.0)
-        assert system is not None
-        ftp = Ftp(system)
+    # the session closes first (its plugins, then the Mavsdk instance), then the vehicle
+    with contextlib.closing(_Vehicle(0, ("127.0.0.1", port), cfg)), NativeSession(port, 5.0) as native:
+        ftp = native.plugin(Ftp)
         listing = ftp.list_directory("/fs/microsd/log/2026-12-15")
         assert [(e.name, e.size_bytes, e.entry_type) for e in listing.entries] == [
             ("19_42_07.ulg", SIZE, FilesystemEntry.EntryType.FILE)]
@@ -128,9 +125,6 @@ def test_mavsdk_ftp(roots: tuple[Path, Path, FtpConfig], tmp_path: Path) -> None
             ftp.remove_file("/state/../secret.txt")
         assert e.value.result == FtpResult.FILE_PROTECTED
         assert (tmp_path / "secret.txt").exists()
-    finally:
-        del m
-        v.close()
 
 
 def test_pymavlink_mavftp(roots: tuple[Path, Path, FtpConfig], tmp_path: Path) -> None:

@@ -18,6 +18,7 @@ from mavfc.hal.base import Hal
 from mavfc.log.store import LogStore
 from mavfc.loop import Autopilot
 from mavfc.modules.mavlink import MavlinkConfig, UdpLinkSpec, make_mavlink_module
+from tests.native_mavsdk import NativeSession
 
 SIZE = 3_000_017
 
@@ -67,16 +68,11 @@ def setup(tmp_path: Path) -> Iterator[tuple[int, Path]]:
 
 def test_mavsdk_log_files_download_and_erase(setup: tuple[int, Path], tmp_path: Path) -> None:
     pytest.importorskip("mavsdk")
-    from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.log_files import LogFiles, LogFilesResult
 
     port, log_dir = setup
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    try:
-        m.add_any_connection(f"udpin://127.0.0.1:{port}")
-        system = m.first_autopilot(5.0)
-        assert system is not None
-        lf = LogFiles(system)
+    with NativeSession(port, 5.0) as native:
+        lf = native.plugin(LogFiles)
         entries = lf.get_entries()
         assert [(e.id, e.size_bytes) for e in entries] == [(0, 5000), (1, SIZE)]
         assert entries[1].date.startswith("2026-12-15T19:42:07")
@@ -101,5 +97,3 @@ def test_mavsdk_log_files_download_and_erase(setup: tuple[int, Path], tmp_path: 
         while list(log_dir.rglob("*.ulg")) and time.monotonic() < deadline:
             time.sleep(0.05)
         assert list(log_dir.rglob("*.ulg")) == []
-    finally:
-        del m

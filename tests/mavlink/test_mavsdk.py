@@ -35,6 +35,7 @@ from mavfc.msgs import (
     VehicleLocalPosition,
     VehicleStatus,
 )
+from tests.native_mavsdk import NativeSession
 
 REF = (47.397742, 8.545594, 488.0)
 
@@ -108,7 +109,6 @@ def rt() -> Iterator[tuple[RealtimeVehicle, int]]:
 
 def test_mavsdk_native_41(rt: tuple[RealtimeVehicle, int]) -> None:
     mavsdk = pytest.importorskip("mavsdk")
-    from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.info import Info
     from mavsdk.plugins.param import Param
@@ -116,12 +116,9 @@ def test_mavsdk_native_41(rt: tuple[RealtimeVehicle, int]) -> None:
 
     assert mavsdk.__version__.startswith("4.")
     v, port = rt
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    try:
-        m.add_any_connection(f"udpin://127.0.0.1:{port}")
-        system = m.first_autopilot(5.0)
-        assert system is not None and system.is_connected()
-        tel, info, param, action = Telemetry(system), Info(system), Param(system), Action(system)
+    with NativeSession(port, 5.0) as native:
+        tel, info, param, action = (native.plugin(Telemetry), native.plugin(Info), native.plugin(Param),
+                                    native.plugin(Action))
         deadline = time.monotonic() + 5.0
         while not tel.health_all_ok() and time.monotonic() < deadline:
             time.sleep(0.1)
@@ -143,8 +140,6 @@ def test_mavsdk_native_41(rt: tuple[RealtimeVehicle, int]) -> None:
         while not tel.armed() and time.monotonic() < deadline:
             time.sleep(0.05)
         assert tel.armed()
-    finally:
-        del m
 
 
 def test_mavsdk_grpc_405(rt: tuple[RealtimeVehicle, int]) -> None:

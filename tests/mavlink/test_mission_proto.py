@@ -38,6 +38,7 @@ from mavfc.msgs import (
     VehicleStatus,
 )
 from mavfc.params import Param, ParamRegistry
+from tests.native_mavsdk import NativeSession
 
 NAN = math.nan
 REF = (47.397742, 8.545594, 488.0)
@@ -839,7 +840,6 @@ def _lat_lon(north: float, east: float) -> tuple[float, float]:
 
 def test_mavsdk_native_41_mission_fence_rally(rt: tuple[_RealtimeVehicle, int]) -> None:
     pytest.importorskip("mavsdk")
-    from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.mission import Mission as MavsdkMission
     from mavsdk.plugins.mission import MissionItem as MavsdkItem
     from mavsdk.plugins.mission import MissionPlan
@@ -847,12 +847,8 @@ def test_mavsdk_native_41_mission_fence_rally(rt: tuple[_RealtimeVehicle, int]) 
     from mavsdk.plugins.mission_raw import MissionRaw
 
     v, port = rt
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    try:
-        m.add_any_connection(f"udpin://127.0.0.1:{port}")
-        system = m.first_autopilot(5.0)
-        assert system is not None
-        mission, raw = MavsdkMission(system), MissionRaw(system)
+    with NativeSession(port, 5.0) as native:
+        mission, raw = native.plugin(MavsdkMission), native.plugin(MissionRaw)
         time.sleep(0.5)  # AUTOPILOT_VERSION (MISSION_INT capability) first
         plan = [MavsdkItem(*_lat_lon(10.0 * i, 0.0), 5.0, 2.0 if i == 2 else None, True,
                            acceptance_radius_m=1.5) for i in range(1, 4)]
@@ -883,8 +879,6 @@ def test_mavsdk_native_41_mission_fence_rally(rt: tuple[_RealtimeVehicle, int]) 
         assert (rp.command, rp.frame, rp.z) == (5100, 6, 20.0)
         mission.clear_mission()
         assert v.mission().items == ()
-    finally:
-        del m
 
 
 def test_mavsdk_grpc_405_mission(rt: tuple[_RealtimeVehicle, int]) -> None:

@@ -16,6 +16,7 @@ from mavfc.hal.base import Hal
 from mavfc.loop import Autopilot
 from mavfc.modules.mavlink import MavlinkConfig, UdpLinkSpec, make_mavlink_module
 from mavfc.msgs import VehicleAttitude
+from tests.native_mavsdk import NativeSession
 
 
 class _Vehicle:
@@ -56,16 +57,11 @@ def vehicle() -> Iterator[tuple[_Vehicle, int]]:
 
 def test_mavsdk_shell(vehicle: tuple[_Vehicle, int]) -> None:
     pytest.importorskip("mavsdk")
-    from mavsdk import ComponentType, Configuration, Mavsdk
     from mavsdk.plugins.shell import Device, Shell
 
     v, port = vehicle
-    m = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    try:
-        m.add_any_connection(f"udpin://127.0.0.1:{port}")
-        system = m.first_autopilot(5.0)
-        assert system is not None
-        shell = Shell(system)
+    with NativeSession(port, 5.0) as native:
+        shell = native.plugin(Shell)
         got: list[str] = []
         lock = threading.Lock()
 
@@ -97,5 +93,3 @@ def test_mavsdk_shell(vehicle: tuple[_Vehicle, int]) -> None:
         ask("param set SYS_AUTOSTART 4010", "4010")
         assert v.ap.params.get("SYS_AUTOSTART") == 4010
         assert out
-    finally:
-        del m
