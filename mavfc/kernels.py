@@ -47,7 +47,7 @@ from types import ModuleType
 from typing import Any
 
 #: mavfc's kernels (module names): the frames maths and the bus, the inner loop's laws, the position
-#: loop, the ESKF.
+#: loop, the ESKF, the IMU vibration metrics (fed every sample).
 KERNELS: tuple[str, ...] = (
     "mavfc.frames",
     "mavfc.bus",
@@ -65,6 +65,7 @@ KERNELS: tuple[str, ...] = (
     "mavfc.lib.eskf_range",
     "mavfc.lib.eskf_aids",
     "mavfc.lib.eskf",
+    "mavfc.lib.vibration",
 )
 #: written by the build next to the package's ``__init__.py``: ``{"modules": {name: sha256}}``
 MANIFEST = "_kernels.json"

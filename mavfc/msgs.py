@@ -158,6 +158,20 @@ class SensorImu(NamedTuple):
     temperature_c: float = NAN
 
 
+class VehicleImuStatus(NamedTuple):
+    """PX4's vibration metrics of the IMU (vehicle_imu_status), which VIBRATION reports: each a
+    low-pass (0.99 / 0.01 per sample) of the change between consecutive samples, so steady motion
+    reads ~0 and vibration above the control bandwidth reads high."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    accel_vibration_m_s2: float  # filtered |a[k] - a[k-1]|
+    gyro_vibration_rad_s: float  # filtered |w[k] - w[k-1]|
+    gyro_coning_rad2_s2: float  # filtered |w[k] x w[k-1]|
+    accel_clipping: tuple[int, int, int]  # samples at the accelerometer's full scale since boot, per axis
+    samples: int  # IMU samples seen since boot
+
+
 class SensorMag(NamedTuple):
     timestamp_us: int
     timestamp_sample_us: int
@@ -712,6 +726,7 @@ class StatusText(NamedTuple):
 
 TOPICS: dict[str, type] = {
     "sensor_imu": SensorImu,
+    "vehicle_imu_status": VehicleImuStatus,
     "sensor_mag": SensorMag,
     "sensor_baro": SensorBaro,
     "sensor_gps": SensorGps,
@@ -759,7 +774,10 @@ TOPICS: dict[str, type] = {
 }
 
 # Topics whose every message matters (commands, acks, text): the bus keeps a queue for them.
+# sensor_imu too: the vibration module reads every sample in batches (64 holds 50 ms at 1 kHz, its
+# 25 Hz period with room for jitter), so the inner loop pays one append instead of the metrics.
 QUEUED_TOPICS: dict[str, int] = {
+    "sensor_imu": 64,
     "vehicle_command": 16,
     "vehicle_command_ack": 16,
     "vehicle_command_accepted": 16,

@@ -31,6 +31,7 @@ from mavfc.modules.rate_control import RateControlModule
 from mavfc.modules.sensor_monitor import SensorMonitorModule
 from mavfc.modules.sensors import SensorsModule
 from mavfc.modules.truth_estimator import TruthEstimatorModule
+from mavfc.modules.vibration import VibrationModule
 
 FEEDBACKS = ("truth", "sensors", "estimator", "madgwick", "eskf")
 # The no-truth estimation strategies: "madgwick" = AHRS (Madgwick) + position Kalman filter, "eskf" =
@@ -63,9 +64,10 @@ def flight_modules(feedback: str = "sensors") -> list[type[Module]]:
     mods += [FlightModeManagerModule, NavigatorModule, PosControlModule, AttControlModule, RateControlModule,
              MixerModule, PwmOutModule]  # the output last: it writes this tick's actuator_motors
     # 50 Hz, idle until the commander accepts a PREFLIGHT_CALIBRATION (it acts only on the commander's
-    # verdicts on vehicle_command_accepted); wherever real sensors feed the loop.
+    # verdicts on vehicle_command_accepted); and the IMU's vibration metrics (25 Hz, every sample in a
+    # batch): wherever real sensors feed the loop.
     if feedback in ("sensors", *NO_TRUTH):
-        mods += [CalibrationModule]
+        mods += [CalibrationModule, VibrationModule]
     return mods
 
 

@@ -283,6 +283,11 @@ TABLE: tuple[LoggedTopic, ...] = (
                 "uint64_t timestamp;uint64_t timestamp_sample;float baro_alt_meter;float baro_temp_celcius;"
                 "float baro_pressure_pa",
                 None, expr="m.timestamp_us, m.timestamp_sample_us, m.altitude_amsl_m, m.temperature_c, m.pressure_pa"),
+    LoggedTopic("vehicle_imu_status", "vehicle_imu_status",  # Flight Review's vibration metrics plot
+                "uint64_t timestamp;uint32_t[3] accel_clipping;float accel_vibration_metric;"
+                "float gyro_vibration_metric;float gyro_coning_vibration",
+                None, expr="m.timestamp_us, *m.accel_clipping, m.accel_vibration_m_s2, m.gyro_vibration_rad_s, "
+                           "m.gyro_coning_rad2_s2"),
     LoggedTopic("sensor_mag", "vehicle_magnetometer",
                 "uint64_t timestamp;uint64_t timestamp_sample;float[3] magnetometer_ga",
                 None, expr="m.timestamp_us, m.timestamp_sample_us, *m.field_frd_gauss"),

@@ -39,7 +39,8 @@ def _sample(cls: type, seed: int) -> Any:
             args = typing.get_args(h)
             n = len(args) if Ellipsis not in args else len(cls._field_defaults.get(name, (0.0,) * 3))  # type: ignore[attr-defined]
             inner = args[0] if args else float
-            values.append(tuple(rng.randrange(-5, 5) if inner is int else rng.uniform(-1.0, 1.0) for _ in range(n)))
+            lo = 0 if name.endswith("_clipping") else -5  # counts are unsigned, saturation flags signed
+            values.append(tuple(rng.randrange(lo, 5) if inner is int else rng.uniform(-1.0, 1.0) for _ in range(n)))
     return cls(*values)
 
 

@@ -370,6 +370,24 @@ def test_ground_truth_on_request_from_a_simulator_hal() -> None:
         v.close()
 
 
+def test_vibration_as_px4_fills_it(vehicle: Vehicle, gcs: Gcs) -> None:
+    """VIBRATION (QGroundControl's vibration gauge): PX4's order (x = gyro coning, y = gyro
+    vibration, z = accelerometer vibration) and the first IMU's clipping over all axes; in the
+    GCS profile at PX4's 0.1 Hz, faster once asked."""
+    from mavfc.msgs import VehicleImuStatus
+
+    t = vehicle.now()
+    vehicle.publish("vehicle_imu_status", VehicleImuStatus(t, t - 500, 0.75, 0.03, 0.002, (3, 0, 4), 1000))
+    gcs.command_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_VIBRATION, 100_000)
+    vib = _last(gcs.collect(vehicle, 60), "VIBRATION")
+    assert (vib.vibration_x, vib.vibration_y, vib.vibration_z) == pytest.approx((0.002, 0.03, 0.75))
+    assert (vib.clipping_0, vib.clipping_1, vib.clipping_2) == (7, 0, 0) and vib.time_usec == t - 500
+    from mavfc.modules.mavlink.scheduler import PROFILES
+
+    assert PROFILES["normal"][M.MAVLINK_MSG_ID_VIBRATION] == 0.1
+    assert PROFILES["onboard"][M.MAVLINK_MSG_ID_VIBRATION] == 0.5
+
+
 def test_scaled_imu_pressure_and_actuator_outputs_on_request(vehicle: Vehicle, gcs: Gcs) -> None:
     """What MAVSDK's set_rate_scaled_imu / scaled_pressure / set_rate_actuator_output_status ask PX4
     for: off by default, sent once asked (SET_MESSAGE_INTERVAL), in MAVLink's units."""

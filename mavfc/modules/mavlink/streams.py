@@ -66,6 +66,7 @@ from mavfc.modules.mavlink.streams_status import (
     ProtocolVersion,
     SysStatus,
     SystemTime,
+    Vibration,
 )
 from mavfc.modules.mavlink.streams_truth import HilStateQuaternion
 
@@ -77,14 +78,14 @@ __all__ = [
     "HighresImu", "HilStateQuaternion", "HomePosition", "LocalPositionNed", "MissionCurrent", "Odometry",
     "OrbitExecutionStatus",
     "PositionTargetLocalNed", "ProtocolVersion", "ServoOutputRaw", "SysStatus", "SystemTime", "VfrHud",
-    "ActuatorOutputStatus", "ScaledImu", "ScaledPressure",
+    "ActuatorOutputStatus", "ScaledImu", "ScaledPressure", "Vibration",
 ]
 
 ENCODERS: tuple[type[Encoder], ...] = (
     Heartbeat, SysStatus, ExtendedSysState, Attitude, AttitudeQuaternion, GlobalPositionInt,
     LocalPositionNed, GpsRawInt, VfrHud, HomePosition, BatteryStatus, Altitude, MissionCurrent,
     SystemTime, Odometry, EstimatorStatus, HighresImu, AttitudeTarget, PositionTargetLocalNed, ServoOutputRaw,
-    DistanceSensor, AutopilotVersion, ProtocolVersion, OrbitExecutionStatus,
+    DistanceSensor, AutopilotVersion, ProtocolVersion, OrbitExecutionStatus, Vibration,
     ScaledImu, ScaledPressure, ActuatorOutputStatus,  # in no profile: on request (MAVSDK's set_rate_*)
 )
 """In priority order: when a link is over budget, later entries are skipped first."""

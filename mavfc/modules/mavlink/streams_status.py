@@ -1,5 +1,5 @@
 """Identity and health telemetry: HEARTBEAT, AUTOPILOT_VERSION, PROTOCOL_VERSION, SYSTEM_TIME,
-SYS_STATUS, EXTENDED_SYS_STATE and BATTERY_STATUS."""
+SYS_STATUS, EXTENDED_SYS_STATE, BATTERY_STATUS and VIBRATION."""
 
 from __future__ import annotations
 
@@ -237,3 +237,20 @@ class BatteryStatus(Encoder):
             0, M.MAV_BATTERY_FUNCTION_ALL, M.MAV_BATTERY_TYPE_LIPO, 0x7FFF, volts,
             clamp_int(b.current_a * 100.0, -1, 0x7FFF, -1), clamp_int(b.discharged_mah, 0, 2**31 - 1, -1),
             -1, rem, 0, charge, [0] * 4, 0, 0)
+
+
+class Vibration(Encoder):
+    """VIBRATION (241) as PX4 fills it from vehicle_imu_status: x = gyro coning (rad^2/s^2),
+    y = gyro vibration (rad/s), z = accelerometer vibration (m/s^2), clipping_0 = the first IMU's
+    clipped samples on all axes since boot (there is no second or third IMU to report)."""
+
+    MSG_ID = M.MAVLINK_MSG_ID_VIBRATION
+    TOPICS = ("vehicle_imu_status",)
+
+    def build(self) -> Any:
+        st = self.ctx.latest("vehicle_imu_status")
+        if st is None:
+            return None
+        clipped = clamp_int(sum(st.accel_clipping), 0, 2**32 - 1)
+        return M.MAVLink_vibration_message(st.timestamp_sample_us, st.gyro_coning_rad2_s2, st.gyro_vibration_rad_s,
+                                           st.accel_vibration_m_s2, clipped, 0, 0)
