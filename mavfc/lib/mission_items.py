@@ -33,6 +33,9 @@ PX4 does: an _INT message says 5/6, a float message 0/3 (:func:`wire_frame`), be
 * DO_SET_ROI_LOCATION (and the older DO_SET_ROI with MAV_ROI_LOCATION) sets the Region of Interest
   for every following navigation item, until DO_SET_ROI_NONE (or DO_SET_ROI with MAV_ROI_NONE):
   each carries it as ``roi_ned_m`` (NaN = none), and the navigator faces it, as PX4 does.
+* NAV_LOITER_UNLIM holds at its position for ever (``hold_time_s`` infinite), facing its param4
+  yaw if given: the mission goes on only when a client sets another current item or mode, as
+  in PX4 (which never reports the item reached).
 * Relative-altitude frames are measured from the home altitude (the ``home_position`` AMSL
   altitude, or the local origin's if there is no home yet); absolute frames from the local origin.
   Takeoff with NaN altitude climbs to ``takeoff_alt_m`` above home; land, RTL and takeoff without
@@ -74,6 +77,7 @@ _TO_INT_FRAME = {FRAME_GLOBAL: FRAME_GLOBAL_INT, FRAME_GLOBAL_RELATIVE_ALT: FRAM
 _TO_FLOAT_FRAME = {FRAME_GLOBAL_INT: FRAME_GLOBAL, FRAME_GLOBAL_RELATIVE_ALT_INT: FRAME_GLOBAL_RELATIVE_ALT}
 
 NAV_WAYPOINT = 16
+NAV_LOITER_UNLIM = 17
 NAV_LOITER_TIME = 19
 NAV_RETURN_TO_LAUNCH = 20
 NAV_LAND = 21
@@ -242,7 +246,8 @@ class Expanded(NamedTuple):
     roi: RawItem | None = None  # the Region of Interest in force while it is flown (None: none)
 
 
-_NAV_KINDS = frozenset({NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RETURN_TO_LAUNCH, NAV_LAND, NAV_TAKEOFF})
+_NAV_KINDS = frozenset({NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME, NAV_RETURN_TO_LAUNCH, NAV_LAND,
+                        NAV_TAKEOFF})
 _HOLDABLE = frozenset({NAV_WAYPOINT, NAV_LOITER_TIME, NAV_TAKEOFF})
 
 
@@ -367,6 +372,9 @@ def convert(items: Sequence[RawItem], ref_lat: float, ref_lon: float, ref_alt_am
             yaw = _yaw(it.param4)
         elif c == NAV_LOITER_TIME:
             hold = it.param1
+        elif c == NAV_LOITER_UNLIM:
+            hold = math.inf  # held until the mission is told otherwise (another item, another mode)
+            yaw = _yaw(it.param4)
         elif c in (NAV_TAKEOFF, NAV_LAND):
             yaw = _yaw(it.param4)
         if c in _HOLDABLE:

@@ -40,6 +40,7 @@ from mavfc.lib.mission_items import (
     NAV_FENCE_RETURN_POINT,
     NAV_LAND,
     NAV_LOITER_TIME,
+    NAV_LOITER_UNLIM,
     NAV_RALLY_POINT,
     NAV_RETURN_TO_LAUNCH,
     NAV_TAKEOFF,
@@ -154,6 +155,11 @@ def _loiter_time(it: RawItem) -> Result:
     return _first_error(_req_range(it.param1, 0.0, MAX_TIME_S, _R.INVALID_PARAM1), _check_position(it))
 
 
+def _loiter_unlim(it: RawItem) -> Result:
+    """param3 (radius) and param2 are for fixed-wing and ignored; param4 the yaw (NaN = keep)."""
+    return _first_error(_opt_range(it.param4, -1e6, 1e6, _R.INVALID_PARAM4), _check_position(it))
+
+
 def _rtl(it: RawItem) -> Result:
     return _R.ACCEPTED
 
@@ -266,6 +272,7 @@ _SPECS: dict[int, dict[int, tuple[frozenset[int], _Check]]] = {
     MISSION: {
         NAV_WAYPOINT: (_ALL_NAV_FRAMES, _waypoint),
         NAV_LOITER_TIME: (_ALL_NAV_FRAMES, _loiter_time),
+        NAV_LOITER_UNLIM: (_ALL_NAV_FRAMES, _loiter_unlim),
         NAV_RETURN_TO_LAUNCH: (_NAV_OR_MISSION, _rtl),
         NAV_LAND: (_NAV_OR_MISSION, _land),
         NAV_TAKEOFF: (_ALL_NAV_FRAMES, _takeoff),

@@ -4,8 +4,9 @@
 The consecutive position items (waypoint, takeoff, loiter) are one run of legs for the line
 follower (:mod:`mavfc.lib.trajectory`), which flies through the waypoints PX4 would
 (``MPC_XY_TRAJ_P``) and stops where PX4 stops: a hold time, an item's yaw (which it waits for,
-``MIS_YAW_ERR``), ``MPC_YAW_MODE`` 4, a takeoff, a loiter, the run's last item. A LAND item lands
-where it says, an RTL item asks for Return, an unknown kind is skipped. A DO_CHANGE_SPEED folded
+``MIS_YAW_ERR``), ``MPC_YAW_MODE`` 4, a takeoff, a loiter (an unlimited one, NAV_LOITER_UNLIM,
+for ever), the run's last item. A LAND item lands where it says, an RTL item asks for Return, an
+unknown kind is skipped. A DO_CHANGE_SPEED folded
 into an item applies from the start of the leg to it. While a Region of Interest is in force the
 vehicle faces it instead of the leg (PX4's mission heading), and flies through waypoints as it
 would without one; takeoff and landing keep their heading, as in PX4.
@@ -27,8 +28,8 @@ from mavfc.lib.heading import bearing
 from mavfc.modules.nav_mode import NAN3, Mode, leg_follower
 from mavfc.msgs import MissionItem, NavState, Vec3
 
-NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
-_POSITION_KINDS = {NAV_WAYPOINT, NAV_LOITER_TIME, NAV_TAKEOFF}
+NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 17, 19, 20, 21, 22
+_POSITION_KINDS = {NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LOITER_TIME, NAV_TAKEOFF}
 # PX4 flies through a waypoint only if the next one is at its altitude, within NAV_MC_ALT_RAD (0.8 m
 # by default; mavfc's acceptance radius is one 3-D radius, so PX4's default is used here).
 FLY_THROUGH_MAX_CLIMB_M = 0.8
@@ -145,7 +146,8 @@ class MissionMode(Mode):
         self.index = self.run_start + min(self.traj.current_index, self.run_end - self.run_start - 1) \
             if self.run_end > self.run_start else self.index
         last = self.traj.reached_index
-        if last >= 0:
+        if last >= 0 and self.items[self.run_start + last].kind != NAV_LOITER_UNLIM:
+            # (PX4 never reports an unlimited loiter reached: it is never done)
             self.reached = self.run_start + last
         if self.traj.finished or self.run_end == self.run_start:
             nxt = self.run_end

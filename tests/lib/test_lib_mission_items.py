@@ -133,6 +133,10 @@ CASES = [
     (RawItem(2000, 2, 0, math.inf, 1), mi.MISSION, Result.INVALID_PARAM2),  # but no infinity
     (RawItem(2000, 2, 0, 0, 1), mi.FENCE, Result.UNSUPPORTED),  # missions only
     (RawItem(19, 3, 10, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.ACCEPTED),
+    (RawItem(17, 3, 0, 0, 20, NAN, LAT, LON, 5), mi.MISSION, Result.ACCEPTED),  # loiter unlimited (radius: FW)
+    (RawItem(17, 3, 0, 0, 0, math.inf, LAT, LON, 5), mi.MISSION, Result.INVALID_PARAM4),
+    (RawItem(17, 3, 0, 0, 0, 0, LAT, LON, NAN), mi.MISSION, Result.INVALID_PARAM7),
+    (RawItem(17, 2, 0, 0, 0, 0, 0, 0, 5), mi.MISSION, Result.UNSUPPORTED_FRAME),
     (RawItem(19, 3, NAN, 0, 0, 0, LAT, LON, 5), mi.MISSION, Result.INVALID_PARAM1),  # loiter needs a time
     (RawItem(20, 2), mi.MISSION, Result.ACCEPTED),
     (RawItem(20, 3, NAN, NAN, NAN, NAN, 0, 0, 0), mi.MISSION, Result.ACCEPTED),
@@ -350,3 +354,13 @@ def test_index_for_seq() -> None:
     assert mi.index_for_seq(seqs, 4) == 6
     assert mi.index_for_seq(seqs, 6) == -1
     assert mi.index_for_seq((), 0) == -1
+
+
+def test_loiter_unlimited_holds_for_ever_facing_its_yaw() -> None:
+    conv = mi.convert([wp(10, 0, 5), wp(20, 0, 6, command=mi.NAV_LOITER_UNLIM, yaw_deg=90.0),
+                       RawItem(mi.NAV_DELAY, mi.FRAME_MISSION, 5.0), wp(30, 0, 5)], *REF)
+    first, loiter, after = conv.items
+    assert loiter.kind == mi.NAV_LOITER_UNLIM and loiter.hold_time_s == math.inf
+    assert loiter.yaw_rad == pytest.approx(math.pi / 2)
+    assert _close(loiter.position_ned_m, (20.0, 0.0, -6.0), 0.01) and after.kind == mi.NAV_WAYPOINT
+    assert conv.seqs == (0, 1, 3)

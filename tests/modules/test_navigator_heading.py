@@ -333,3 +333,22 @@ def test_a_roi_set_in_hold_is_faced_by_the_mission_started_after_it_and_dropped_
     v.bus.publication("vehicle_status").publish(VehicleStatus(0, 0, False, NavState.AUTO_LOITER))
     v.fly(0.1)
     assert v.ap.modules[0].roi_ne is None  # type: ignore[attr-defined]
+
+
+def test_an_unlimited_loiter_holds_for_ever_at_its_yaw_until_a_new_current_item() -> None:
+    """NAV_LOITER_UNLIM (PX4): flown to and held, facing its yaw, never reported reached and never
+    left by itself; the mission goes on when a client sets the next item current."""
+    from mavfc.lib.mission_items import NAV_LOITER_UNLIM
+    from mavfc.msgs import CommandId, VehicleCommandAccepted
+
+    v = IdealVehicle()
+    v.mission((MissionItem((10.0, 0.0, -5.0), 0.5), MissionItem(CORNER[0], 0.5, math.inf, math.pi / 2,
+                                                                 NAV_LOITER_UNLIM), MissionItem(CORNER[1], 0.5)))
+    v.fly(120.0)
+    assert math.dist(v.pos, CORNER[0]) < 0.01 and _deg(v.log[-1][2].yaw_rad) == pytest.approx(90.0, abs=0.1)
+    prog = v.bus.latest("mission_progress")
+    assert (prog.current_index, prog.reached_index, prog.finished) == (1, 0, False)
+    v.bus.publication("vehicle_command_accepted").publish(
+        VehicleCommandAccepted(0, 0, CommandId.SET_MISSION_CURRENT, 2.0))
+    v.fly(10.0)
+    assert math.dist(v.pos, CORNER[1]) < 0.6

@@ -72,13 +72,16 @@ class Upload:
         return ""
 
 
+_FIRST_WP_KINDS = frozenset({mi.NAV_WAYPOINT, mi.NAV_LOITER_TIME, mi.NAV_LOITER_UNLIM, mi.NAV_TAKEOFF})
+
+
 def first_waypoint_too_far(items: list[RawItem], home: Any, limit_m: float) -> str:
     """PX4's feasibility check MIS_DIST_1WP, at upload: the first item with a position must lie
     within ``limit_m`` of home (no home yet: not checked, the vehicle has no reference). '' = fine."""
     if limit_m <= 0 or home is None or not home.valid or not math.isfinite(home.lat_deg):
         return ""
     for it in items:
-        if it.command in (mi.NAV_WAYPOINT, mi.NAV_LOITER_TIME, mi.NAV_TAKEOFF) and it.frame in _GLOBAL_FRAMES \
+        if it.command in _FIRST_WP_KINDS and it.frame in _GLOBAL_FRAMES \
                 and math.isfinite(it.x) and math.isfinite(it.y) and not mi.xy_unset(it):  # 0/0: "where it is"
             n, e, _ = global_to_local_ned(it.x, it.y, home.alt_amsl_m, home.lat_deg, home.lon_deg, home.alt_amsl_m)
             dist = math.hypot(n, e)
