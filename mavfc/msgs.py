@@ -98,6 +98,7 @@ class CommandId(IntEnum):
     WAYPOINT = 17
     ROI_LOCATION = 18  # DO_SET_ROI_LOCATION (and DO_SET_ROI with MAV_ROI_LOCATION): param5..7 the location
     ROI_NONE = 19  # DO_SET_ROI_NONE (and DO_SET_ROI with MAV_ROI_NONE)
+    SET_GLOBAL_ORIGIN = 20  # SET_GPS_GLOBAL_ORIGIN (a message): param5..7 the local origin's lat, lon, AMSL alt
 
 
 class CommandResult(IntEnum):

@@ -30,6 +30,7 @@ ORBIT_RADIUS_MAX_M = 1000.0  # PX4 MC_ORBIT_RAD_MAX's default
 ORBIT_YAW_RC_CONTROLLED = 4  # ORBIT_YAW_BEHAVIOUR_RC_CONTROLLED: no sticks in this mode
 ORBIT_YAW_BEHAVIOURS = 5  # 0..5 (5 = unchanged)
 QUAD_MOTORS = 4
+ORIGIN_ALT_MIN_M, ORIGIN_ALT_MAX_M = -500.0, 10_000.0  # AMSL: the Dead Sea shore to well above any airfield
 
 # What the failure injectors implement (the rest is UNSUPPORTED, as PX4 SITL answers it).
 INJECTABLE: dict[FailureUnit, frozenset[FailureType]] = {
@@ -178,6 +179,15 @@ def _roi_location(c: VehicleCommand, lim: Limits) -> Verdict | None:
     return _location("ROI", c.param5, c.param6, c.param7, lim, required=True)
 
 
+def _global_origin(c: VehicleCommand, lim: Limits) -> Verdict | None:
+    """A complete location: the origin is not checked against the current one (it replaces it)."""
+    if _unset(c.param5) or _unset(c.param6) or abs(c.param5) > 90.0 or abs(c.param6) > 180.0:
+        return _deny("Global origin: invalid location")
+    if _unset(c.param7) or not ORIGIN_ALT_MIN_M <= c.param7 <= ORIGIN_ALT_MAX_M:
+        return _deny("Global origin: invalid altitude")
+    return None
+
+
 def _set_home(c: VehicleCommand, lim: Limits) -> Verdict | None:
     if not _unset(c.param1) and c.param1 not in (0.0, 1.0):
         return _deny("Set home: param1 must be 0 or 1")
@@ -294,6 +304,7 @@ CHECKS: dict[CommandId, Check] = {
     CommandId.INJECT_FAILURE: _inject_failure,
     CommandId.ROI_LOCATION: _roi_location,
     CommandId.ROI_NONE: _no_args,
+    CommandId.SET_GLOBAL_ORIGIN: _global_origin,
 }
 
 

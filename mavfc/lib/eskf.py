@@ -217,6 +217,11 @@ class Eskf(EskfAids):
     def ref_alt_amsl_m(self) -> float:
         return self._ref_alt
 
+    def set_origin_alt(self, alt_amsl_m: float) -> None:
+        """The local origin's altitude given from outside (SET_GPS_GLOBAL_ORIGIN, flight without
+        GPS): ``z = 0`` is at ``alt_amsl_m``; a GPS altitude fused later is referred to it."""
+        self._ref_alt = alt_amsl_m
+
     @property
     def xy_valid(self) -> bool:
         return self._h_init and self._t_us - self._h_aid_us <= self._noaid_us

@@ -207,6 +207,12 @@ class PositionKfState:
         """Altitude AMSL of the local origin (``z = 0``); NaN until the first GPS fix."""
         return self._ref_alt
 
+    def set_origin_alt(self, alt_amsl_m: float) -> None:
+        """The local origin's altitude given from outside (SET_GPS_GLOBAL_ORIGIN, flight without
+        GPS): ``z = 0`` is at ``alt_amsl_m``; a GPS altitude fused later is referred to it."""
+        self._ref_alt = alt_amsl_m
+        self._gps_ref_set = True
+
     @property
     def time_us(self) -> int:
         return self._t_us

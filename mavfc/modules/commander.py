@@ -54,6 +54,7 @@ _POSITION_MODES = {NavState.POSCTL, NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER,
 # Members read on every 50 Hz step, looked up once (an enum attribute costs about 0.1 us each time).
 _AUTO_DESCEND, _AUTO_TAKEOFF, _OFFBOARD = NavState.AUTO_DESCEND, NavState.AUTO_TAKEOFF, NavState.OFFBOARD
 _OB_VELOCITY = OffboardLevel.VELOCITY
+GPS_IN_USE_US = 1_000_000  # a 3-D fix this recent: the estimator fuses GPS, whose origin stays
 _IN_FLIGHT_ONLY = {NavState.ORBIT: "Orbit", NavState.AUTO_FOLLOW_TARGET: "Follow Me"}  # no arming in them
 _FLAGS: dict[tuple[NavState, bool, OffboardLevel], tuple[bool, bool, bool, bool]] = {}  # control_flags' answers
 
@@ -92,7 +93,7 @@ class CommanderModule(Module):
     RATE_HZ = 50.0
     SUBSCRIBES = ("vehicle_command", "vehicle_attitude", "vehicle_local_position", "vehicle_land_detected",
                   "offboard_setpoint", "mission", "battery_status", "telemetry_status", "sensor_health",
-                  "manual_control_setpoint", "geofence", "sensors_status")
+                  "manual_control_setpoint", "geofence", "sensors_status", "sensor_gps")
     PUBLISHES = ("vehicle_status", "vehicle_control_mode", "vehicle_command_ack", "vehicle_command_accepted",
                  "home_position", "statustext")
     PARAMS = (
@@ -125,6 +126,7 @@ class CommanderModule(Module):
         self._rc_sub = self.sub("manual_control_setpoint")
         self._fence_sub = self.sub("geofence")
         self._sensors_sub = self.sub("sensors_status")
+        self._gps_sub = self.sub("sensor_gps")
         # Last values read as attributes (Subscription.live, read-only) on the 50 Hz path, where
         # latest() was called about 16 times a step: ``self._x_t.last`` is ``self._x_sub.latest()``.
         self._lpos_t, self._land_t, self._att_t = self._lpos_sub.live, self._land_sub.live, self._att_sub.live
@@ -360,6 +362,19 @@ class CommanderModule(Module):
             return Verdict(CommandResult.DENIED, "Orbit: arm first")
         return self._refuse(self.set_nav(NavState.ORBIT))
 
+    def _cmd_global_origin(self, cmd: VehicleCommand) -> Verdict | None:
+        """SET_GPS_GLOBAL_ORIGIN, for flight without GPS: as PX4's EKF2, only while GPS is not in use
+        (no 3-D fix in the last second). In flight an origin may be given, not moved: home, the
+        fence and the mission were placed with the one in force (a home set before any origin gets
+        its geodetic position when one appears, :mod:`mavfc.lib.home`)."""
+        gps = self._gps_sub.latest()
+        if gps is not None and gps.fix_type >= 3 and self.clock.now_us() - gps.timestamp_us < GPS_IN_USE_US:
+            return Verdict(CommandResult.DENIED, "Global origin: GPS in use")
+        lpos = self._lpos_t.last
+        if self.armed and lpos is not None and math.isfinite(lpos.ref_lat_deg):
+            return Verdict(CommandResult.DENIED, "Global origin: cannot move it in flight")
+        return None
+
     def _cmd_reboot(self, cmd: VehicleCommand) -> Verdict | None:
         return Verdict(CommandResult.DENIED, "Reboot refused: armed") if self.armed else None
 
@@ -402,6 +417,7 @@ class CommanderModule(Module):
             # a Region of Interest is accepted in any state, as PX4's navigator does: a mission faces it
             CommandId.ROI_LOCATION: self._cmd_accept,
             CommandId.ROI_NONE: self._cmd_accept,
+            CommandId.SET_GLOBAL_ORIGIN: self._cmd_global_origin,
         }
 
     def decide(self, cmd: VehicleCommand) -> CommandResult:

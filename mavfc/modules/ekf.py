@@ -61,6 +61,7 @@ from mavfc.modules.truth_estimator import EST_POS_RATE
 from mavfc.msgs import (
     ROTATION_DOWNWARD_FACING,
     VISION_VELOCITY_BODY_FRD,
+    CommandId,
     DistanceSensor,
     SensorGps,
     VehicleAngularVelocity,
@@ -92,7 +93,7 @@ class EkfModule(Module):
     NAME = "ekf"
     TRIGGER = "sensor_imu"
     SUBSCRIBES = ("sensor_mag", "sensor_baro", "sensor_gps", "vehicle_visual_odometry", "vehicle_status",
-                  "sensors_status", "distance_sensor")
+                  "sensors_status", "distance_sensor", "vehicle_command_accepted")
     PUBLISHES = ("vehicle_attitude", "vehicle_angular_velocity", "vehicle_local_position")
     PARAMS = (
         EST_POS_RATE,
@@ -166,6 +167,7 @@ class EkfModule(Module):
         self._sensors_sub = self.sub("sensors_status")
         self._sensors_t = self._sensors_sub.live  # read every IMU sample: an attribute, not a call
         self._rng_sub = self.sub("distance_sensor")
+        self._cmd_sub = self.sub("vehicle_command_accepted")  # SET_GPS_GLOBAL_ORIGIN
         self._next_zupt_us = 0
         self._att_pub = self.pub("vehicle_attitude")
         self._rates_pub = self.pub("vehicle_angular_velocity")
@@ -249,6 +251,8 @@ class EkfModule(Module):
             return
         est = self.est
         t = imu.timestamp_sample_us
+        if self._cmd_sub.updated():
+            self._commands()
         failed = self._sensors_t.last
         mag_msg = self._mag_sub.update() if self._use_mag else None
         if failed is not None and failed.mag_present and not failed.mag_healthy:
@@ -372,6 +376,15 @@ class EkfModule(Module):
             self._ref_lat, self._ref_lon, est.ref_alt_amsl_m if has_ref else math.nan, est.eph_m, est.epv_m,
             est.dist_bottom_m, est.dist_bottom_valid, est.xy_reset_counter, est.xy_reset_delta, est.z_reset_counter,
             est.z_reset_delta))
+
+    def _commands(self) -> None:
+        """SET_GPS_GLOBAL_ORIGIN as the commander accepted it (GPS not in use, disarmed): the local
+        frame's origin from outside, so global positions exist without GPS (PX4's EKF2
+        setEkfGlobalOrigin). The local position does not move; a GPS fixed later is referred to it."""
+        for c in self._cmd_sub.drain():
+            if c.command == CommandId.SET_GLOBAL_ORIGIN:
+                self._ref_lat, self._ref_lon = c.param5, c.param6
+                self.est.set_origin_alt(c.param7)
 
     def _fuse_range(self, r: DistanceSensor) -> None:
         """One distance_sensor record: validity, the on-ground rule and the conditional mode."""

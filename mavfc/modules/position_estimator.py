@@ -37,7 +37,7 @@ from mavfc.lib.position_estimator import POSITION_ESTIMATORS, PositionKF
 from mavfc.lib.position_kf_state import PositionKfConfig
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.modules.truth_estimator import EST_POS_RATE
-from mavfc.msgs import SensorGps, VehicleLocalPosition
+from mavfc.msgs import CommandId, SensorGps, VehicleLocalPosition
 from mavfc.params import Param
 
 _ALGOS = tuple(POSITION_ESTIMATORS)
@@ -48,7 +48,7 @@ _isfinite = math.isfinite
 class PositionEstimatorModule(Module):
     NAME = "position_estimator"
     TRIGGER = "sensor_imu"
-    SUBSCRIBES = ("sensor_gps", "sensor_baro", "vehicle_attitude")
+    SUBSCRIBES = ("sensor_gps", "sensor_baro", "vehicle_attitude", "vehicle_command_accepted")
     PUBLISHES = ("vehicle_local_position",)
     PARAMS = (
         EST_POS_RATE,
@@ -89,6 +89,7 @@ class PositionEstimatorModule(Module):
         self._gps_sub = self.sub("sensor_gps")
         self._baro_sub = self.sub("sensor_baro")
         self._att_sub = self.sub("vehicle_attitude")
+        self._cmd_sub = self.sub("vehicle_command_accepted")  # SET_GPS_GLOBAL_ORIGIN
         self._lpos_pub = self.pub("vehicle_local_position")
         self._algo = 0
         self.est: PositionKF = POSITION_ESTIMATORS[_ALGOS[0]]()  # public: tests and logs read its counters
@@ -116,6 +117,15 @@ class PositionEstimatorModule(Module):
         self._req_eph = p("EKF_REQ_EPH")
         self._req_nsats = int(p("EKF_REQ_NSATS"))
 
+    def _commands(self) -> None:
+        """SET_GPS_GLOBAL_ORIGIN as the commander accepted it (GPS not in use, disarmed): the local
+        frame's origin from outside, so global positions exist without GPS (PX4's EKF2
+        setEkfGlobalOrigin). The local position does not move; a GPS fixed later is referred to it."""
+        for c in self._cmd_sub.drain():
+            if c.command == CommandId.SET_GLOBAL_ORIGIN:
+                self._ref_lat, self._ref_lon = c.param5, c.param6
+                self.est.set_origin_alt(c.param7)
+
     def _gps_good(self, g: SensorGps) -> bool:
         if g.fix_type < 3 or g.satellites < self._req_nsats or not (g.eph_m <= self._req_eph):
             return False
@@ -136,6 +146,8 @@ class PositionEstimatorModule(Module):
             return  # no attitude yet: the accelerometer cannot be put in NED
         est = self.est
         t = imu.timestamp_sample_us
+        if self._cmd_sub.updated():
+            self._commands()
         fx, fy, fz = q_rotate(q, imu.accel_frd_m_s2)
         est.predict(t, (fx, fy, fz + _G))
         baro = self._baro_sub.update()

@@ -13,6 +13,7 @@ from tests.e2e.conftest import Vehicle, wait_for
 from tests.native_mavsdk import NativeSession
 
 mavsdk = pytest.importorskip("mavsdk")
+from mavsdk.plugins.action import Action, ActionError  # noqa: E402
 from mavsdk.plugins.failure import Failure, FailureError, FailureResult, FailureType, FailureUnit  # noqa: E402
 from mavsdk.plugins.param import Param  # noqa: E402
 from mavsdk.plugins.telemetry import Telemetry  # noqa: E402
@@ -43,5 +44,15 @@ def test_failure_plugin_gps_off_and_back(vehicle: Vehicle) -> None:
         wait_for(lambda: not vehicle.server.sil.bus.latest("vehicle_local_position").xy_valid, 15,
                  "the estimator gives the position up (5 s without GPS)")
         assert any(t.text == "Failure injected: SENSOR_GPS OFF" for t in texts.drain())
+        # with GPS out, MAVSDK's set_gps_global_origin (SET_GPS_GLOBAL_ORIGIN) moves the origin: it
+        # returns once GPS_GLOBAL_ORIGIN carries the new one, and get_gps_global_origin reads it back
+        act = native.plugin(Action)
+        act.set_gps_global_origin(52.52, 13.405, 34.5)
+        o = tel.get_gps_global_origin()
+        assert (o.latitude_deg, o.longitude_deg, o.altitude_m) == pytest.approx((52.52, 13.405, 34.5), abs=1e-6)
         failure.inject(FailureUnit.SENSOR_GPS, FailureType.OK, 0)
         wait_for(lambda: tel.health().is_global_position_ok, 15, "global position back")
+        # GPS in use again: refused (a STATUSTEXT; MAVSDK times out waiting for the origin it set)
+        with pytest.raises(ActionError):
+            act.set_gps_global_origin(47.0, 8.0, 400.0)
+        assert vehicle.server.sil.bus.latest("vehicle_local_position").ref_lat_deg == pytest.approx(52.52)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import pytest
 from mavlink_harness import GCS_COMPID, GCS_SYSID, Gcs, Vehicle, of_type
 
 from mavfc.mavlink_dialect import mavlink as M
@@ -193,6 +194,36 @@ def test_set_mode_message_becomes_do_set_mode_without_ack(vehicle: Vehicle, gcs:
     gcs.send(M.MAVLink_set_mode_message(2, 1, 0x00060000))  # not for us
     vehicle.step()
     assert cmds.drain() == []
+
+
+def test_set_gps_global_origin_becomes_a_command_without_ack_and_the_origin_goes_out(vehicle: Vehicle,
+                                                                                  gcs: Gcs) -> None:
+    """SET_GPS_GLOBAL_ORIGIN (MAVSDK's action.set_gps_global_origin): degE7 / mm on the wire,
+    degrees / AMSL metres on the bus, no COMMAND_ACK (a message); GPS_GLOBAL_ORIGIN goes out at
+    once when the estimate's origin appears, and answers REQUEST_MESSAGE."""
+    from mavfc.msgs import VehicleLocalPosition
+
+    cmds = vehicle.bus.subscription("vehicle_command")
+    gcs.send(M.MAVLink_set_gps_global_origin_message(1, 473977418, 85455939, 488_250, 0))
+    gcs.send(M.MAVLink_set_gps_global_origin_message(7, 1, 2, 3, 0))  # another system's
+    vehicle.step()
+    got = cmds.drain()
+    assert [c.command for c in got] == [CommandId.SET_GLOBAL_ORIGIN]
+    c = got[0]
+    assert math.isclose(c.param5, 47.3977418, abs_tol=1e-9) and math.isclose(c.param6, 8.5455939, abs_tol=1e-9)
+    assert c.param7 == pytest.approx(488.25) and (c.source_system, c.link_id) == (GCS_SYSID, 0)
+    _ack(vehicle, c)
+    msgs = gcs.collect(vehicle, 10)
+    assert not of_type(msgs, "COMMAND_ACK") and not of_type(msgs, "GPS_GLOBAL_ORIGIN")  # no origin yet
+    t = vehicle.now()
+    vehicle.publish("vehicle_local_position", VehicleLocalPosition(t, t, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
+                                                                   ref_lat_deg=47.3977418, ref_lon_deg=8.5455939,
+                                                                   ref_alt_amsl_m=488.25))
+    o = of_type(gcs.collect(vehicle, 3), "GPS_GLOBAL_ORIGIN")
+    assert len(o) == 1 and (o[0].latitude, o[0].longitude, o[0].altitude) == (473977418, 85455939, 488250)
+    gcs.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN)
+    msgs = gcs.collect(vehicle, 5)
+    assert of_type(msgs, "COMMAND_ACK")[-1].result == M.MAV_RESULT_ACCEPTED and of_type(msgs, "GPS_GLOBAL_ORIGIN")
 
 
 def test_unanswered_commands_expire(vehicle: Vehicle, gcs: Gcs) -> None:

@@ -121,3 +121,51 @@ def test_home_records_the_heading_at_arming_and_do_set_home_param4() -> None:
     assert ap.bus.latest("home_position").yaw_rad == pytest.approx(-math.pi / 2)
     assert _set_home(ap, 1.0, 0, 0, math.nan) == CommandResult.ACCEPTED
     assert ap.bus.latest("home_position").yaw_rad == pytest.approx(-2.0)
+
+
+def _origin(ap, lat: float = 47.4, lon: float = 8.5, alt: float = 500.0):  # type: ignore[no-untyped-def]
+    """SET_GPS_GLOBAL_ORIGIN as the MAVLink module hands it on; the commander's answer."""
+    t = ap.clock.now_us()
+    ap.bus.publication("vehicle_command").publish(
+        VehicleCommand(t, t, CommandId.SET_GLOBAL_ORIGIN, param5=lat, param6=lon, param7=alt))
+    _tick(ap)
+    return ap.bus.subscription("vehicle_command_ack").latest()
+
+
+def test_a_global_origin_is_accepted_without_gps_and_refused_while_gps_is_in_use() -> None:
+    from mavfc.msgs import SensorGps
+
+    ap = Autopilot(Hal(), LockstepClock(), [CommanderModule])
+    ap.bus.publication("vehicle_attitude").publish(VehicleAttitude(0, 0, (1.0, 0.0, 0.0, 0.0)))
+    accepted = ap.bus.subscription("vehicle_command_accepted")
+    _lpos(ap, (0.0, 0.0, 0.0))
+    _tick(ap)
+    ack = _origin(ap)
+    assert ack.command == CommandId.SET_GLOBAL_ORIGIN and ack.result == CommandResult.ACCEPTED
+    got = accepted.drain()[-1]
+    assert (got.param5, got.param6, got.param7) == (47.4, 8.5, 500.0)
+    t = ap.clock.now_us()
+    ap.bus.publication("sensor_gps").publish(SensorGps(t, t, *REF, (0.0, 0.0, 0.0), 3, 10, 0.5, 0.8))
+    ack = _origin(ap)
+    assert ack.result == CommandResult.DENIED and ack.reason == "Global origin: GPS in use"
+    assert not accepted.drain()  # refused: nothing for the estimator
+    _tick(ap, 60)  # the fix is more than a second old: GPS no longer in use
+    assert _origin(ap).result == CommandResult.ACCEPTED
+    for bad in ((math.nan, 8.5, 500.0), (91.0, 8.5, 500.0), (47.4, 8.5, math.nan), (47.4, 8.5, 20_000.0)):
+        assert _origin(ap, *bad).result == CommandResult.DENIED, bad
+
+
+def test_in_flight_an_origin_may_be_given_but_not_moved() -> None:
+    ap = Autopilot(Hal(), LockstepClock(), [CommanderModule])
+    ap.bus.publication("vehicle_attitude").publish(VehicleAttitude(0, 0, (1.0, 0.0, 0.0, 0.0)))
+    _lpos(ap, (0.0, 0.0, 0.0))
+    _tick(ap)
+    t = ap.clock.now_us()
+    ap.bus.publication("vehicle_command").publish(VehicleCommand(t, t, CommandId.ARM_DISARM, 1.0))
+    _tick(ap)
+    assert ap.bus.latest("vehicle_status").armed
+    assert _origin(ap).result == CommandResult.ACCEPTED  # none yet: given
+    _lpos(ap, (0.0, 0.0, 0.0), REF)  # the estimator took it
+    _tick(ap)
+    ack = _origin(ap, 47.5)
+    assert ack.result == CommandResult.DENIED and ack.reason == "Global origin: cannot move it in flight"

@@ -71,7 +71,8 @@ def _finite(m) -> bool:  # type: ignore[no-untyped-def]
 
 def test_declarations_and_the_shared_rate_parameter():
     assert PositionEstimatorModule.TRIGGER == "sensor_imu"
-    assert set(PositionEstimatorModule.SUBSCRIBES) == {"sensor_gps", "sensor_baro", "vehicle_attitude"}
+    assert set(PositionEstimatorModule.SUBSCRIBES) == {"sensor_gps", "sensor_baro", "vehicle_attitude",
+                                                       "vehicle_command_accepted"}  # SET_GPS_GLOBAL_ORIGIN
     assert PositionEstimatorModule.PUBLISHES == ("vehicle_local_position",)
     names = [p.name for p in PositionEstimatorModule.PARAMS]
     assert all(len(n) <= 16 and (n.startswith("EKF_") or n == "EST_POS_RATE_HZ") for n in names)
@@ -94,6 +95,28 @@ def test_publishes_nothing_until_attitude_and_a_first_aid():
     assert m.position_ned_m[:2] == (0.0, 0.0) and m.velocity_ned_m_s[:2] == (0.0, 0.0)
     assert math.isnan(m.ref_lat_deg) and math.isnan(m.ref_lon_deg) and math.isnan(m.ref_alt_amsl_m)
     assert abs(m.position_ned_m[2]) < 1e-6
+
+
+def test_an_accepted_global_origin_is_the_frame_s_and_a_later_gps_fix_is_referred_to_it():
+    """SET_GPS_GLOBAL_ORIGIN (accepted by the commander) with no GPS: the published origin is the
+    one given, the local position does not move; GPS appearing later does not replace it, it is
+    placed in that frame (a fix 5 m north of the origin reads 5 m north)."""
+    from mavfc.msgs import CommandId, VehicleCommandAccepted
+
+    b = Bench()
+    b.att(LEVEL)
+    b.fly(0.5, gps=False)
+    assert math.isnan(b.msgs[-1].ref_lat_deg)
+    b.bus.publication("vehicle_command_accepted").publish(
+        VehicleCommandAccepted(b.t, b.t, CommandId.SET_GLOBAL_ORIGIN, param5=LAT, param6=LON, param7=ALT))
+    b.fly(0.2, gps=False)
+    m = b.msgs[-1]
+    assert (m.ref_lat_deg, m.ref_lon_deg, m.ref_alt_amsl_m) == (LAT, LON, ALT)
+    assert abs(m.position_ned_m[2]) < 1e-3
+    b.fly(10.0, north_m=5.0)
+    m = b.msgs[-1]
+    assert (m.ref_lat_deg, m.ref_lon_deg) == (LAT, LON) and m.xy_valid
+    assert abs(m.position_ned_m[0] - 5.0) < 0.05 and abs(m.position_ned_m[1]) < 0.05
 
 
 def test_first_good_fix_is_the_origin_and_poor_fixes_are_not_used():

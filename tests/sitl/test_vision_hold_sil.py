@@ -13,6 +13,9 @@ import struct
 from pathlib import Path
 from typing import Any
 
+import pytest
+
+from mavfc.frames import local_ned_to_global
 from mavfc.mavlink_dialect import mavlink as M
 from mavfc.modules.mavlink.config import UdpLinkSpec
 from sim.sil_server import SilServer
@@ -43,6 +46,7 @@ class Mocap:
         self.acks: dict[int, int] = {}
         self.sys_status: Any = None
         self.home_seen = False
+        self.last: dict[str, Any] = {}  # the last message of each type
 
     def send(self, msg: Any) -> None:
         self.sock.sendto(msg.pack(self.mav), self.addr)
@@ -83,6 +87,7 @@ class Mocap:
                 return
             for m in self.parser.parse_buffer(data) or []:
                 kind = m.get_type()
+                self.last[kind] = m
                 if kind == "COMMAND_ACK":
                     self.acks[m.command] = m.result
                 elif kind == "SYS_STATUS":
@@ -98,19 +103,25 @@ class Mocap:
         raise AssertionError(f"no {what} within {max_s} s")
 
 
-def test_vision_only_hold(tmp_path: Path, seed: int = 5) -> None:
+def _indoor(tmp_path: Path, seed: int) -> Mocap:
+    """A vehicle whose GPS is failed off before its first fix (about 0.2 s after boot), as indoors."""
     server = SilServer(instance=0, speed=math.inf, state_dir=tmp_path / "state", seed=seed, feedback="estimator",
                        links=(UdpLinkSpec(0, None, "127.0.0.1", profile="onboard"),))
     mocap = Mocap(server)
+    mocap.send(M.MAVLink_heartbeat_message(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
+    mocap.set_int_param("SYS_FAILURE_EN", 1)
+    mocap.server.step()
+    mocap.server.step()
+    mocap.command(M.MAV_CMD_INJECT_FAILURE, M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_OFF, 0)
+    mocap.run_until(lambda: M.MAV_CMD_INJECT_FAILURE in mocap.acks, 0.15, "INJECT_FAILURE ack")
+    assert mocap.acks[M.MAV_CMD_INJECT_FAILURE] == M.MAV_RESULT_ACCEPTED
+    return mocap
+
+
+def test_vision_only_hold(tmp_path: Path, seed: int = 5) -> None:
+    mocap = _indoor(tmp_path, seed)
+    server = mocap.server
     try:
-        # GPS off before its first fix (about 0.2 s after boot), as on an indoor vehicle
-        mocap.send(M.MAVLink_heartbeat_message(M.MAV_TYPE_GCS, M.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3))
-        mocap.set_int_param("SYS_FAILURE_EN", 1)
-        mocap.server.step()
-        mocap.server.step()
-        mocap.command(M.MAV_CMD_INJECT_FAILURE, M.FAILURE_UNIT_SENSOR_GPS, M.FAILURE_TYPE_OFF, 0)
-        mocap.run_until(lambda: M.MAV_CMD_INJECT_FAILURE in mocap.acks, 0.15, "INJECT_FAILURE ack")
-        assert mocap.acks[M.MAV_CMD_INJECT_FAILURE] == M.MAV_RESULT_ACCEPTED
         bus = server.bus
         gps_sub, lpos_sub = bus.subscription("sensor_gps"), bus.subscription("vehicle_local_position")
         prearm = M.MAV_SYS_STATUS_PREARM_CHECK
@@ -152,6 +163,43 @@ def test_vision_only_hold(tmp_path: Path, seed: int = 5) -> None:
         assert lp.xy_valid and lp.z_valid and math.isnan(lp.ref_lat_deg)
         assert not mocap.home_seen
         assert server.ap.module("commander").armed
+    finally:
+        mocap.sock.close()
+        server.close()
+
+
+def test_a_global_origin_set_indoors_gives_a_global_position_and_home(tmp_path: Path) -> None:
+    """SET_GPS_GLOBAL_ORIGIN with no GPS (MAVSDK's action.set_gps_global_origin, as indoor PX4 users
+    do): the estimate gets that origin (GPS_GLOBAL_ORIGIN echoes it), GLOBAL_POSITION_INT is the
+    vision position placed there, and home gets it at arming. In flight it cannot be moved."""
+    mocap = _indoor(tmp_path, 3)
+    server = mocap.server
+    try:
+        prearm = M.MAV_SYS_STATUS_PREARM_CHECK
+        mocap.run_until(lambda: mocap.sys_status is not None and mocap.sys_status.onboard_control_sensors_health
+                        & prearm, 10.0, "pre-arm checks healthy on vision")
+        assert "GPS_GLOBAL_ORIGIN" not in mocap.last and "GLOBAL_POSITION_INT" not in mocap.last
+        lat, lon, alt = 52.5200066, 13.4049540, 34.5
+        mocap.send(M.MAVLink_set_gps_global_origin_message(1, round(lat * 1e7), round(lon * 1e7), round(alt * 1e3), 0))
+        mocap.run_until(lambda: "GPS_GLOBAL_ORIGIN" in mocap.last and "GLOBAL_POSITION_INT" in mocap.last, 1.0,
+                        "the origin echoed and a global position")
+        o = mocap.last["GPS_GLOBAL_ORIGIN"]
+        assert (o.latitude, o.longitude, o.altitude) == (round(lat * 1e7), round(lon * 1e7), round(alt * 1e3))
+        lp = server.bus.latest("vehicle_local_position")
+        assert (lp.ref_lat_deg, lp.ref_alt_amsl_m) == (pytest.approx(lat, abs=1e-7), alt)
+        gp = mocap.last["GLOBAL_POSITION_INT"]
+        x, y, z = lp.position_ned_m
+        glat, glon, galt = local_ned_to_global((x, y, z), lat, lon, alt)
+        assert abs(gp.lat - glat * 1e7) <= 2 and abs(gp.lon - glon * 1e7) <= 2 and abs(gp.alt - galt * 1e3) <= 60
+        mocap.command(M.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        mocap.run_until(lambda: mocap.home_seen, 1.0, "HOME_POSITION")
+        home = server.bus.latest("home_position")
+        assert home.valid and math.dist((home.lat_deg, home.lon_deg), (glat, glon)) < 1e-6
+        texts = server.bus.subscription("statustext")
+        mocap.send(M.MAVLink_set_gps_global_origin_message(1, round(lat * 1e7) + 1000, round(lon * 1e7), 0, 0))
+        mocap.step(10)
+        assert "Global origin: cannot move it in flight" in [t.text for t in texts.drain()]
+        assert server.bus.latest("vehicle_local_position").ref_lat_deg == pytest.approx(lat, abs=1e-7)  # unchanged
     finally:
         mocap.sock.close()
         server.close()

@@ -107,6 +107,7 @@ class Incoming:
             M.MAVLINK_MSG_ID_COMMAND_LONG: self.on_command_long,
             M.MAVLINK_MSG_ID_COMMAND_INT: self.on_command_int,
             M.MAVLINK_MSG_ID_SET_MODE: self.on_set_mode,
+            M.MAVLINK_MSG_ID_SET_GPS_GLOBAL_ORIGIN: self.on_set_gps_global_origin,
             M.MAVLINK_MSG_ID_MANUAL_CONTROL: self.on_manual_control,
             M.MAVLINK_MSG_ID_RC_CHANNELS_OVERRIDE: self.on_rc_channels_override,
             M.MAVLINK_MSG_ID_SET_POSITION_TARGET_LOCAL_NED: self.on_set_position_target_local_ned,
@@ -241,6 +242,22 @@ class Incoming:
                              source_component=msg.get_srcComponent(), link_id=link.link_id, nav_state=nav)
         wire = (float(msg.custom_mode), float(msg.base_mode & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED))
         self.h.tracker.submit(M.MAVLINK_MSG_ID_SET_MODE << 16, wire, cmd, self.h.wall_us(), silent=True)
+
+    def on_set_gps_global_origin(self, link: Link, msg: Any) -> None:
+        """SET_GPS_GLOBAL_ORIGIN (MAVSDK's ``action.set_gps_global_origin``, MAVROS): the local
+        frame's origin for flight without GPS (motion capture, vision), so the vehicle has a global
+        position (QGroundControl's map, global missions) indoors. A message without an ACK, so the
+        commander's answer is consumed silently as for SET_MODE (a refusal is said in a
+        STATUSTEXT); the new origin goes out in GPS_GLOBAL_ORIGIN."""
+        if not self._for_us(msg.target_system):
+            return
+        now = self.h.now_us()
+        cmd = VehicleCommand(now, now, CommandId.SET_GLOBAL_ORIGIN, param5=msg.latitude * 1e-7,
+                             param6=msg.longitude * 1e-7, param7=msg.altitude * 1e-3,
+                             source_system=msg.get_srcSystem(), source_component=msg.get_srcComponent(),
+                             link_id=link.link_id)
+        wire = (float(msg.latitude), float(msg.longitude), float(msg.altitude))
+        self.h.tracker.submit(M.MAVLINK_MSG_ID_SET_GPS_GLOBAL_ORIGIN << 16, wire, cmd, self.h.wall_us(), silent=True)
 
     # 511
     def cmd_set_message_interval(self, link: Link, cmd: _LocalCommand) -> int:

@@ -46,7 +46,7 @@ from mavfc.modules.mavlink.params_proto import ParamProtocol
 from mavfc.modules.mavlink.scheduler import PROFILES, StreamScheduler
 from mavfc.modules.mavlink.shell import Shell
 from mavfc.modules.mavlink.signing import KeyStore, VehicleSigning
-from mavfc.msgs import StatusText, TelemetryStatus
+from mavfc.msgs import CommandId, CommandResult, StatusText, TelemetryStatus
 from mavfc.params import Param
 
 # --------------------------------------------------------------------------- configuration
@@ -229,6 +229,11 @@ class MavlinkModule(Module):
         # 2. the commander's answers
         for ack in self._ack_sub.drain():
             self.tracker.on_ack(ack, wall)
+            if ack.command == CommandId.SET_GLOBAL_ORIGIN and ack.result != CommandResult.ACCEPTED:
+                # the spec: GPS_GLOBAL_ORIGIN answers SET_GPS_GLOBAL_ORIGIN "irrespective of whether
+                # the origin is changed" (MAVSDK waits for it); an accepted one goes out on the change
+                for s in self.schedulers:
+                    s.force(M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, wall)
         self.tracker.expire(wall)
         # 3. text for the ground station
         for text in self._text_sub.drain():

@@ -38,6 +38,7 @@ from mavfc.modules.mavlink.streams_position import (
     DistanceSensor,
     EstimatorStatus,
     GlobalPositionInt,
+    GpsGlobalOrigin,
     GpsRawInt,
     HighresImu,
     HomePosition,
@@ -78,14 +79,14 @@ __all__ = [
     "HighresImu", "HilStateQuaternion", "HomePosition", "LocalPositionNed", "MissionCurrent", "Odometry",
     "OrbitExecutionStatus",
     "PositionTargetLocalNed", "ProtocolVersion", "ServoOutputRaw", "SysStatus", "SystemTime", "VfrHud",
-    "ActuatorOutputStatus", "ScaledImu", "ScaledPressure", "Vibration",
+    "ActuatorOutputStatus", "ScaledImu", "ScaledPressure", "Vibration", "GpsGlobalOrigin",
 ]
 
 ENCODERS: tuple[type[Encoder], ...] = (
     Heartbeat, SysStatus, ExtendedSysState, Attitude, AttitudeQuaternion, GlobalPositionInt,
     LocalPositionNed, GpsRawInt, VfrHud, HomePosition, BatteryStatus, Altitude, MissionCurrent,
     SystemTime, Odometry, EstimatorStatus, HighresImu, AttitudeTarget, PositionTargetLocalNed, ServoOutputRaw,
-    DistanceSensor, AutopilotVersion, ProtocolVersion, OrbitExecutionStatus, Vibration,
+    DistanceSensor, AutopilotVersion, ProtocolVersion, OrbitExecutionStatus, Vibration, GpsGlobalOrigin,
     ScaledImu, ScaledPressure, ActuatorOutputStatus,  # in no profile: on request (MAVSDK's set_rate_*)
 )
 """In priority order: when a link is over budget, later entries are skipped first."""

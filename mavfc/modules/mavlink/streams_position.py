@@ -351,3 +351,31 @@ class EstimatorStatus(Encoder):
                 if math.isfinite(lp.ref_alt_amsl_m):
                     flags |= M.ESTIMATOR_POS_VERT_ABS
         return M.MAVLink_estimator_status_message(t, flags, NAN, NAN, NAN, NAN, NAN, NAN, eph, epv)
+
+
+class GpsGlobalOrigin(Encoder):
+    """GPS_GLOBAL_ORIGIN (49): the local frame's origin (the first good GPS fix, or what
+    SET_GPS_GLOBAL_ORIGIN set), sent at once when it appears or changes; MAVSDK's
+    ``telemetry.get_gps_global_origin`` asks for it with REQUEST_MESSAGE."""
+
+    MSG_ID = M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN
+    TOPICS = ("vehicle_local_position",)
+
+    def _origin(self) -> tuple[float, float, float] | None:
+        lp = self.ctx.latest("vehicle_local_position")
+        if lp is None or not (math.isfinite(lp.ref_lat_deg) and math.isfinite(lp.ref_lon_deg)
+                              and math.isfinite(lp.ref_alt_amsl_m)):
+            return None
+        return lp.ref_lat_deg, lp.ref_lon_deg, lp.ref_alt_amsl_m
+
+    def build(self) -> Any:
+        o = self._origin()
+        if o is None:
+            return None
+        return M.MAVLink_gps_global_origin_message(clamp_int(o[0] * 1e7, -900_000_000, 900_000_000),
+                                                   clamp_int(o[1] * 1e7, -1_800_000_000, 1_800_000_000),
+                                                   clamp_int(o[2] * 1000.0, -INT32_MAX, INT32_MAX),
+                                                   self.ctx.clock.now_us())
+
+    def change_key(self) -> Any:
+        return self._origin()
