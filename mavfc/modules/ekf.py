@@ -57,13 +57,12 @@ from mavfc.lib.eskf_math import _rot
 from mavfc.lib.sensor_checks import ACCEL
 from mavfc.modules.ahrs import AhrsModule
 from mavfc.modules.base import Module, ModuleContext
+from mavfc.modules.estimator_origin import accepted_origin, gps_good
 from mavfc.modules.truth_estimator import EST_POS_RATE
 from mavfc.msgs import (
     ROTATION_DOWNWARD_FACING,
     VISION_VELOCITY_BODY_FRD,
-    CommandId,
     DistanceSensor,
-    SensorGps,
     VehicleAngularVelocity,
     VehicleAttitude,
     VehicleLocalPosition,
@@ -239,12 +238,6 @@ class EkfModule(Module):
         self._rng_hmax = p("EKF2_RNG_A_HMAX")
         self._rng_vmax = p("EKF2_RNG_A_VMAX")
 
-    def _gps_good(self, g: SensorGps) -> bool:
-        if g.fix_type < 3 or g.satellites < self._req_nsats or not (g.eph_m <= self._req_eph):
-            return False
-        v = g.vel_ned_m_s
-        return _isfinite(g.lat_deg + g.lon_deg + g.alt_amsl_m + v[0] + v[1] + v[2]) and abs(g.lat_deg) <= 90.0
-
     def run(self) -> None:
         imu = self._imu_sub.update()
         if imu is None:
@@ -252,7 +245,9 @@ class EkfModule(Module):
         est = self.est
         t = imu.timestamp_sample_us
         if self._cmd_sub.updated():
-            self._commands()
+            origin = accepted_origin(self._cmd_sub, est)
+            if origin is not None:
+                self._ref_lat, self._ref_lon = origin
         failed = self._sensors_t.last
         mag_msg = self._mag_sub.update() if self._use_mag else None
         if failed is not None and failed.mag_present and not failed.mag_healthy:
@@ -326,7 +321,7 @@ class EkfModule(Module):
             est.fuse_baro(baro.timestamp_sample_us, baro.altitude_amsl_m)
         gps = self._gps_sub.update()
         if gps is not None:
-            if not self._gps_good(gps):
+            if not gps_good(gps, self._req_nsats, self._req_eph):
                 self.gps_poor += 1
             else:
                 if not _isfinite(self._ref_lat):  # the origin: the first good fix
@@ -376,15 +371,6 @@ class EkfModule(Module):
             self._ref_lat, self._ref_lon, est.ref_alt_amsl_m if has_ref else math.nan, est.eph_m, est.epv_m,
             est.dist_bottom_m, est.dist_bottom_valid, est.xy_reset_counter, est.xy_reset_delta, est.z_reset_counter,
             est.z_reset_delta))
-
-    def _commands(self) -> None:
-        """SET_GPS_GLOBAL_ORIGIN as the commander accepted it (GPS not in use, disarmed): the local
-        frame's origin from outside, so global positions exist without GPS (PX4's EKF2
-        setEkfGlobalOrigin). The local position does not move; a GPS fixed later is referred to it."""
-        for c in self._cmd_sub.drain():
-            if c.command == CommandId.SET_GLOBAL_ORIGIN:
-                self._ref_lat, self._ref_lon = c.param5, c.param6
-                self.est.set_origin_alt(c.param7)
 
     def _fuse_range(self, r: DistanceSensor) -> None:
         """One distance_sensor record: validity, the on-ground rule and the conditional mode."""

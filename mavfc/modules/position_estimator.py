@@ -36,8 +36,9 @@ from mavfc.frames import GRAVITY_M_S2, euler_from_q, global_to_local_ned, q_rota
 from mavfc.lib.position_estimator import POSITION_ESTIMATORS, PositionKF
 from mavfc.lib.position_kf_state import PositionKfConfig
 from mavfc.modules.base import Module, ModuleContext
+from mavfc.modules.estimator_origin import accepted_origin, gps_good
 from mavfc.modules.truth_estimator import EST_POS_RATE
-from mavfc.msgs import CommandId, SensorGps, VehicleLocalPosition
+from mavfc.msgs import VehicleLocalPosition
 from mavfc.params import Param
 
 _ALGOS = tuple(POSITION_ESTIMATORS)
@@ -117,21 +118,6 @@ class PositionEstimatorModule(Module):
         self._req_eph = p("EKF_REQ_EPH")
         self._req_nsats = int(p("EKF_REQ_NSATS"))
 
-    def _commands(self) -> None:
-        """SET_GPS_GLOBAL_ORIGIN as the commander accepted it (GPS not in use, disarmed): the local
-        frame's origin from outside, so global positions exist without GPS (PX4's EKF2
-        setEkfGlobalOrigin). The local position does not move; a GPS fixed later is referred to it."""
-        for c in self._cmd_sub.drain():
-            if c.command == CommandId.SET_GLOBAL_ORIGIN:
-                self._ref_lat, self._ref_lon = c.param5, c.param6
-                self.est.set_origin_alt(c.param7)
-
-    def _gps_good(self, g: SensorGps) -> bool:
-        if g.fix_type < 3 or g.satellites < self._req_nsats or not (g.eph_m <= self._req_eph):
-            return False
-        v = g.vel_ned_m_s
-        return _isfinite(g.lat_deg + g.lon_deg + g.alt_amsl_m + v[0] + v[1] + v[2]) and abs(g.lat_deg) <= 90.0
-
     def run(self) -> None:
         imu = self._imu_sub.update()
         if imu is None:
@@ -147,7 +133,9 @@ class PositionEstimatorModule(Module):
         est = self.est
         t = imu.timestamp_sample_us
         if self._cmd_sub.updated():
-            self._commands()
+            origin = accepted_origin(self._cmd_sub, est)
+            if origin is not None:
+                self._ref_lat, self._ref_lon = origin
         fx, fy, fz = q_rotate(q, imu.accel_frd_m_s2)
         est.predict(t, (fx, fy, fz + _G))
         baro = self._baro_sub.update()
@@ -155,7 +143,7 @@ class PositionEstimatorModule(Module):
             est.fuse_baro(baro.timestamp_sample_us, baro.altitude_amsl_m)
         gps = self._gps_sub.update()
         if gps is not None:
-            if not self._gps_good(gps):
+            if not gps_good(gps, self._req_nsats, self._req_eph):
                 self.gps_poor += 1
             else:
                 if not _isfinite(self._ref_lat):  # the origin: the first good fix
