@@ -24,8 +24,10 @@ MOCAP_PERIOD_US = 25_000  # 40 Hz
 POS_SIGMA_M = 0.005
 YAW_SIGMA_RAD = 0.005
 HOLD_S = 20.0
-HOLD_BOUND_XY_M = 0.05  # measured 0.013 m (seed 5); README states the bound
-HOLD_BOUND_Z_M = 0.05  # measured 0.024 m
+# measured (seed 5) 0.013-0.020 m horizontal, 0.014-0.024 m vertical: the runs differ, the mocap's
+# datagrams reach the vehicle's socket on the wall clock, not in lockstep; README states the bound
+HOLD_BOUND_XY_M = 0.05
+HOLD_BOUND_Z_M = 0.05
 
 
 class Mocap:
