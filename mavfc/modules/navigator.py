@@ -207,9 +207,14 @@ class NavigatorModule(Module):
         }
 
     def on_params(self) -> None:
-        self.cfg = self.copy_params()
-        self.cruise_speed = self.cfg["MPC_XY_CRUISE"]
-        self.takeoff_alt_m = self.cfg["MIS_TAKEOFF_ALT"]
+        old, self.cfg = self.cfg, self.copy_params()
+        # a speed or takeoff altitude a command set (DO_CHANGE_SPEED, a Goto's speed, TAKEOFF's
+        # altitude) stays until its own parameter changes: any parameter set (QGroundControl's
+        # editor, a script) calls this, and must not undo them (PX4 keeps the override too)
+        if old.get("MPC_XY_CRUISE") != self.cfg["MPC_XY_CRUISE"]:
+            self.cruise_speed = self.cfg["MPC_XY_CRUISE"]
+        if old.get("MIS_TAKEOFF_ALT") != self.cfg["MIS_TAKEOFF_ALT"]:
+            self.takeoff_alt_m = self.cfg["MIS_TAKEOFF_ALT"]
         now = self.clock.now_us()  # the mission store converts uploads with these (it owns neither)
         self._defaults_pub.publish(NavigatorDefaults(now, now, self.takeoff_alt_m, self.cruise_speed))
 

@@ -352,3 +352,22 @@ def test_an_unlimited_loiter_holds_for_ever_at_its_yaw_until_a_new_current_item(
         VehicleCommandAccepted(0, 0, CommandId.SET_MISSION_CURRENT, 2.0))
     v.fly(10.0)
     assert math.dist(v.pos, CORNER[1]) < 0.6
+
+
+def test_a_commanded_speed_survives_an_unrelated_parameter_change() -> None:
+    """DO_CHANGE_SPEED (MAVSDK's set_current_speed) sets the cruise speed; a parameter set for
+    something else (QGroundControl's editor) must not put MPC_XY_CRUISE back. Changing
+    MPC_XY_CRUISE itself does."""
+    from mavfc.msgs import CommandId, VehicleCommandAccepted
+
+    v = IdealVehicle()
+    nav = v.ap.modules[0]
+    v.bus.publication("vehicle_command_accepted").publish(
+        VehicleCommandAccepted(0, 0, CommandId.CHANGE_SPEED, 1.0, 8.0))
+    v.mode(NavState.AUTO_LOITER)
+    v.fly(0.1)
+    assert nav.cruise_speed == 8.0  # type: ignore[attr-defined]
+    v.ap.params.set("MPC_YAW_MODE", 3)
+    assert nav.cruise_speed == 8.0  # type: ignore[attr-defined]
+    v.ap.params.set("MPC_XY_CRUISE", 3.0)
+    assert nav.cruise_speed == 3.0  # type: ignore[attr-defined]
