@@ -304,6 +304,8 @@ class VehicleStatus(NamedTuple):
     prearm_ok: bool = True
     geofence_enabled: bool = False  # GF_ACTION acts on a limit or a stored fence (SYS_STATUS "enabled")
     geofence_breached: bool = False  # outside a stored fence or GF_MAX_HOR_DIST / GF_MAX_VER_DIST now
+    takeoff_time_us: int = 0  # when this flight left the ground (0: armed and not yet, or disarmed)
+    flight_uuid: int = 0  # COM_FLIGHT_UUID: the number of the flight (counted up at every arming)
 
 
 class VehicleControlMode(NamedTuple):

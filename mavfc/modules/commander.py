@@ -107,6 +107,8 @@ class CommanderModule(Module):
               "and landed)"),
         Param("SYS_FAILURE_EN", 0, 0, 1, "int", "", "Allow MAV_CMD_INJECT_FAILURE (simulated failures, "
               "for testing failsafes)"),
+        Param("COM_FLIGHT_UUID", 0, 0, 16_777_215, "int", "", "Flight number: counted up at every arming and "
+              "kept across reboots (FLIGHT_INFORMATION's flight_uuid, as PX4)"),
         *FAILSAFE_PARAMS,
         *SENSOR_FAILSAFE_PARAMS,
         *FAILURE_DETECTOR_PARAMS,
@@ -144,6 +146,7 @@ class CommanderModule(Module):
         self.nav = NavState.POSCTL
         self.failsafe = False
         self._arm_time_us = 0
+        self._takeoff_time_us = 0
         self._landed_since_us = -1
         self._took_off = False
         self._offboard_level = OffboardLevel.NONE
@@ -243,9 +246,13 @@ class CommanderModule(Module):
             return
         self.armed = armed
         now = self.clock.now_us()
+        self._takeoff_time_us = 0
         if armed:
             self._arm_time_us = now
             self._took_off = False
+            # the flight's number (PX4: COM_FLIGHT_UUID + 1 at arming, saved): a parameter change, so
+            # saved and every module's on_params runs (none resets flight state on an unrelated one)
+            self.params.set("COM_FLIGHT_UUID", (int(self.cfg["COM_FLIGHT_UUID"]) + 1) % 16_777_216)
             self.failsafe = False
             self._update_home(arming=True)  # as PX4: home again where the vehicle arms
         self.say(6, ("Armed" if armed else "Disarmed") + (f" by {reason}" if reason else ""))
@@ -471,6 +478,8 @@ class CommanderModule(Module):
             self._landed_since_us = -1
             return
         if not land.landed:
+            if not self._took_off:
+                self._takeoff_time_us = now
             self._took_off = True
             self._landed_since_us = -1
             return
@@ -489,6 +498,7 @@ class CommanderModule(Module):
         fence = self._failsafes.geofence
         self._status_pub.publish(VehicleStatus(now, now, armed, nav, alt_hold, self.failsafe,
                                                self._arm_time_us, not self.prearm_failure(),
-                                               fence.enabled, fence.breached))
+                                               fence.enabled, fence.breached, self._takeoff_time_us,
+                                               int(self.cfg["COM_FLIGHT_UUID"])))
         self._mode_pub.publish(VehicleControlMode(now, now, armed, rates, att, alt, pos,
                                                   nav == _OFFBOARD and level == _OB_VELOCITY))

@@ -5,6 +5,7 @@ gps_info (GPS_RAW_INT), position, home, altitude, battery, odometry, and ground_
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import pytest
 
@@ -14,6 +15,7 @@ from tests.native_mavsdk import NativeSession
 
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk.plugins.action import Action  # noqa: E402
+from mavsdk.plugins.info import Info  # noqa: E402
 from mavsdk.plugins.telemetry import FixType  # noqa: E402
 
 
@@ -75,11 +77,21 @@ def test_gps_position_home_altitude_battery_and_ground_truth(vehicle: Vehicle, n
     assert gt.latitude_deg == pytest.approx(lat, abs=1e-6) and gt.longitude_deg == pytest.approx(lon, abs=1e-6)
     assert gt.absolute_altitude_m == pytest.approx(alt_t, abs=0.01)
 
+    # FLIGHT_INFORMATION (MAVSDK's info.subscribe_flight_information): the flight number counted up
+    # at arming, the time since arming and since takeoff
+    flights: list[Any] = []
+    info = native.plugin(Info)
+    info.subscribe_flight_information(lambda fi, _ud: flights.append(fi))
+    wait_for(lambda: flights, 5, "FLIGHT_INFORMATION")
+    assert flights[-1].flight_uid == 0 and flights[-1].duration_since_arming_ms == 0  # never armed
+
     # flying north: speed, course and its accuracy, and truth against the estimate
     act = native.plugin(Action)
     act.arm()
     act.takeoff()
     wait_for(lambda: tel.position().relative_altitude_m > 2.0, 20, "takeoff")
+    fi = wait_for(lambda: flights[-1].duration_since_takeoff_ms > 0 and flights[-1], 5, "in the air")
+    assert fi.flight_uid == 1 and fi.duration_since_arming_ms >= fi.duration_since_takeoff_ms
     act.goto_location(home.latitude_deg + 30.0 / 111_195.0, home.longitude_deg, home.absolute_altitude_m + 2.5,
                       math.nan)
     raw = wait_for(lambda: (r := tel.raw_gps()).velocity_m_s > 0.7 and r, 20, "moving north")

@@ -388,6 +388,27 @@ def test_vibration_as_px4_fills_it(vehicle: Vehicle, gcs: Gcs) -> None:
     assert PROFILES["onboard"][M.MAVLINK_MSG_ID_VIBRATION] == 0.5
 
 
+def test_flight_information_on_request(vehicle: Vehicle, gcs: Gcs) -> None:
+    """FLIGHT_INFORMATION as PX4 fills it (MAVSDK's info.subscribe_flight_information asks for it):
+    arming and takeoff times on the boot clock (0 while disarmed), the flight number."""
+    from mavfc.msgs import VehicleStatus
+
+    assert not of_type(gcs.collect(vehicle, 100), "FLIGHT_INFORMATION")  # in no profile
+    t = vehicle.now()
+    vehicle.publish("vehicle_status", VehicleStatus(t, t, True, NavState.POSCTL, arming_time_us=2_000_000,
+                                                    takeoff_time_us=3_500_000, flight_uuid=42))
+    gcs.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_FLIGHT_INFORMATION)
+    fi = _last(gcs.collect(vehicle, 5), "FLIGHT_INFORMATION")
+    assert (fi.arming_time_utc, fi.takeoff_time_utc, fi.flight_uuid) == (2_000_000, 3_500_000, 42)
+    assert fi.time_boot_ms == pytest.approx(vehicle.now() / 1000, abs=100)
+    t = vehicle.now()
+    vehicle.publish("vehicle_status", VehicleStatus(t, t, False, NavState.POSCTL, arming_time_us=2_000_000,
+                                                    flight_uuid=42))
+    gcs.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_FLIGHT_INFORMATION)
+    fi = _last(gcs.collect(vehicle, 5), "FLIGHT_INFORMATION")
+    assert (fi.arming_time_utc, fi.takeoff_time_utc, fi.flight_uuid) == (0, 0, 42)
+
+
 def test_scaled_imu_pressure_and_actuator_outputs_on_request(vehicle: Vehicle, gcs: Gcs) -> None:
     """What MAVSDK's set_rate_scaled_imu / scaled_pressure / set_rate_actuator_output_status ask PX4
     for: off by default, sent once asked (SET_MESSAGE_INTERVAL), in MAVLink's units."""

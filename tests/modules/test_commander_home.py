@@ -169,3 +169,35 @@ def test_in_flight_an_origin_may_be_given_but_not_moved() -> None:
     _tick(ap)
     ack = _origin(ap, 47.5)
     assert ack.result == CommandResult.DENIED and ack.reason == "Global origin: cannot move it in flight"
+
+
+def test_the_flight_number_counts_up_at_arming_and_the_takeoff_time_is_kept() -> None:
+    """COM_FLIGHT_UUID + 1 at every arming (saved with the parameters, as PX4), and the times
+    FLIGHT_INFORMATION reports: arming, and the first liftoff of the flight (0 until then)."""
+    ap = Autopilot(Hal(), LockstepClock(), [CommanderModule], param_overrides={"COM_DISARM_PRFLT": -1})
+    ap.bus.publication("vehicle_attitude").publish(VehicleAttitude(0, 0, (1.0, 0.0, 0.0, 0.0)))
+    _lpos(ap, (0.0, 0.0, 0.0), REF)
+    land = ap.bus.publication("vehicle_land_detected")
+
+    def arm(on: bool) -> None:
+        t = ap.clock.now_us()
+        ap.bus.publication("vehicle_command").publish(VehicleCommand(t, t, CommandId.ARM_DISARM, 1.0 if on else 0.0))
+        _tick(ap)
+
+    _tick(ap)
+    assert ap.bus.latest("vehicle_status").flight_uuid == 0
+    for flight in (1, 2):
+        land.publish(VehicleLandDetected(ap.clock.now_us(), 0, True))
+        arm(True)
+        st = ap.bus.latest("vehicle_status")
+        assert st.armed and st.flight_uuid == flight and ap.params.get("COM_FLIGHT_UUID") == flight
+        assert st.takeoff_time_us == 0
+        _tick(ap, 5)
+        t_off = ap.clock.now_us()
+        land.publish(VehicleLandDetected(t_off, t_off, False))
+        _tick(ap, 5)
+        assert ap.bus.latest("vehicle_status").takeoff_time_us == t_off + 20_000  # the commander's next step
+        land.publish(VehicleLandDetected(ap.clock.now_us(), 0, True))
+        _tick(ap, 2)
+        arm(False)
+        assert ap.bus.latest("vehicle_status").takeoff_time_us == 0

@@ -63,6 +63,7 @@ from mavfc.modules.mavlink.streams_status import (
     AutopilotVersion,
     BatteryStatus,
     ExtendedSysState,
+    FlightInformation,
     Heartbeat,
     ProtocolVersion,
     SysStatus,
@@ -80,6 +81,7 @@ __all__ = [
     "OrbitExecutionStatus",
     "PositionTargetLocalNed", "ProtocolVersion", "ServoOutputRaw", "SysStatus", "SystemTime", "VfrHud",
     "ActuatorOutputStatus", "ScaledImu", "ScaledPressure", "Vibration", "GpsGlobalOrigin",
+    "FlightInformation",
 ]
 
 ENCODERS: tuple[type[Encoder], ...] = (
@@ -87,7 +89,8 @@ ENCODERS: tuple[type[Encoder], ...] = (
     LocalPositionNed, GpsRawInt, VfrHud, HomePosition, BatteryStatus, Altitude, MissionCurrent,
     SystemTime, Odometry, EstimatorStatus, HighresImu, AttitudeTarget, PositionTargetLocalNed, ServoOutputRaw,
     DistanceSensor, AutopilotVersion, ProtocolVersion, OrbitExecutionStatus, Vibration, GpsGlobalOrigin,
-    ScaledImu, ScaledPressure, ActuatorOutputStatus,  # in no profile: on request (MAVSDK's set_rate_*)
+    # in no profile: on request (MAVSDK's set_rate_*, info.subscribe_flight_information)
+    ScaledImu, ScaledPressure, ActuatorOutputStatus, FlightInformation,
 )
 """In priority order: when a link is over budget, later entries are skipped first."""
 

@@ -1,5 +1,5 @@
 """Identity and health telemetry: HEARTBEAT, AUTOPILOT_VERSION, PROTOCOL_VERSION, SYSTEM_TIME,
-SYS_STATUS, EXTENDED_SYS_STATE, BATTERY_STATUS and VIBRATION."""
+SYS_STATUS, EXTENDED_SYS_STATE, BATTERY_STATUS, VIBRATION and FLIGHT_INFORMATION."""
 
 from __future__ import annotations
 
@@ -254,3 +254,22 @@ class Vibration(Encoder):
         clipped = clamp_int(sum(st.accel_clipping), 0, 2**32 - 1)
         return M.MAVLink_vibration_message(st.timestamp_sample_us, st.gyro_coning_rad2_s2, st.gyro_vibration_rad_s,
                                            st.accel_vibration_m_s2, clipped, 0, 0)
+
+
+class FlightInformation(Encoder):
+    """FLIGHT_INFORMATION (264), on request (MAVSDK's ``info.subscribe_flight_information`` asks
+    for it), as PX4 fills it: the arming and takeoff times on the boot clock in microseconds
+    (PX4 sends ``vehicle_status.armed_time`` / ``takeoff_time`` in the ``*_utc`` fields; 0 = not
+    armed / not yet in the air) and the flight number (``COM_FLIGHT_UUID``, the commander's, in
+    ``vehicle_status``)."""
+
+    MSG_ID = M.MAVLINK_MSG_ID_FLIGHT_INFORMATION
+    TOPICS = ("vehicle_status",)
+
+    def build(self) -> Any:
+        st = self.ctx.latest("vehicle_status")
+        if st is None:
+            return None
+        armed_us = st.arming_time_us if st.armed else 0
+        takeoff_us = st.takeoff_time_us if st.armed else 0
+        return M.MAVLink_flight_information_message(self.ctx.boot_ms(), armed_us, takeoff_us, max(st.flight_uuid, 0))
