@@ -255,11 +255,11 @@ TABLE: tuple[LoggedTopic, ...] = (
                 expr="m.timestamp_us, *m.position_ned_m, *m.velocity_ned_m_s, *m.acceleration_ned_m_s2, m.yaw_rad, "
                      "m.yaw_rate_rad_s"),
     LoggedTopic("vehicle_status", "vehicle_status",
-                "uint64_t timestamp;uint64_t armed_time;uint8_t nav_state;uint8_t arming_state;"
-                "uint8_t vehicle_type;bool is_vtol;bool failsafe;uint8_t mavfc_nav_state;bool alt_hold;"
-                "bool prearm_ok", None,
-                expr="m.timestamp_us, m.arming_time_us, PX4_NAV_STATE.get(m.nav_state, 0), 2 if m.armed else 1, 1, "
-                     "False, m.failsafe, int(m.nav_state), m.alt_hold, m.prearm_ok"),
+                "uint64_t timestamp;uint64_t armed_time;uint64_t takeoff_time;uint8_t nav_state;"
+                "uint8_t arming_state;uint8_t vehicle_type;bool is_vtol;bool failsafe;uint8_t mavfc_nav_state;"
+                "bool alt_hold;bool prearm_ok", None,
+                expr="m.timestamp_us, m.arming_time_us, m.takeoff_time_us, PX4_NAV_STATE.get(m.nav_state, 0), "
+                     "2 if m.armed else 1, 1, False, m.failsafe, int(m.nav_state), m.alt_hold, m.prearm_ok"),
     LoggedTopic("battery_status", "battery_status",
                 "uint64_t timestamp;float voltage_v;float current_a;float discharged_mah;float remaining;"
                 "uint8_t cell_count;bool connected",
