@@ -22,14 +22,13 @@ from __future__ import annotations
 import math
 
 from mavfc.frames import global_to_local_ned, local_ned_to_global, wrap_pi
-from mavfc.lib.command_checks import Limits, Verdict, check_arguments
 from mavfc.lib.home import update_home
 from mavfc.lib.preflight import preflight_failure
 from mavfc.modules.base import Module, ModuleContext
+from mavfc.modules.commander_commands import CommandGate
 from mavfc.modules.commander_failsafes import FAILSAFE_PARAMS, Failsafes
 from mavfc.modules.commander_failure_detector import FAILURE_DETECTOR_PARAMS, FailureDetectorFailsafe
 from mavfc.modules.commander_sensor_failsafes import SENSOR_FAILSAFE_PARAMS, SensorFailsafes, sensors_prearm_failure
-from mavfc.modules.navigator import CRUISE_SPEED_PARAM, TAKEOFF_ALT_PARAM
 from mavfc.msgs import (
     CommandId,
     CommandResult,
@@ -46,15 +45,12 @@ from mavfc.msgs import (
 from mavfc.params import Param
 
 SENSOR_HEALTH_STALE_US = 2_000_000
-FORCE_MAGIC = 21196.0  # param2 of ARM_DISARM: force (MAVSDK kill / arm_force)
-FORCE_ARM_QGC = 2989.0  # QGC's force-arm param2
 
 _POSITION_MODES = {NavState.POSCTL, NavState.AUTO_TAKEOFF, NavState.AUTO_LOITER, NavState.AUTO_MISSION,
                    NavState.AUTO_RTL, NavState.AUTO_LAND, NavState.ORBIT, NavState.AUTO_FOLLOW_TARGET}
 # Members read on every 50 Hz step, looked up once (an enum attribute costs about 0.1 us each time).
 _AUTO_DESCEND, _AUTO_TAKEOFF, _OFFBOARD = NavState.AUTO_DESCEND, NavState.AUTO_TAKEOFF, NavState.OFFBOARD
 _OB_VELOCITY = OffboardLevel.VELOCITY
-GPS_IN_USE_US = 1_000_000  # a 3-D fix this recent: the estimator fuses GPS, whose origin stays
 _IN_FLIGHT_ONLY = {NavState.ORBIT: "Orbit", NavState.AUTO_FOLLOW_TARGET: "Follow Me"}  # no arming in them
 _FLAGS: dict[tuple[NavState, bool, OffboardLevel], tuple[bool, bool, bool, bool]] = {}  # control_flags' answers
 
@@ -155,7 +151,7 @@ class CommanderModule(Module):
         self._home: HomePosition | None = None
         self._pf_devices: tuple[DeviceHealth, ...] | None = None  # what _pf_why was worked out for
         self._pf_why = ""
-        self._handler_table = self._handlers()
+        self.gate = CommandGate(self)  # the command handlers (:mod:`.commander_commands`)
         self._failsafes = Failsafes(self)
         self.sensor_failsafes = SensorFailsafes(self)
         self.failure_detector = FailureDetectorFailsafe(self)
@@ -300,151 +296,15 @@ class CommanderModule(Module):
             self.failsafe = False
         return ""
 
-    # ------------------------------------------------------------------ command handlers
-    # Each returns None (accepted: the change is made) or the refusal, having changed nothing.
-    def _limits(self) -> Limits:
-        lpos = self._lpos_t.last
-        origin = None
-        if lpos is not None and lpos.xy_valid and math.isfinite(lpos.ref_lat_deg):
-            origin = (lpos.ref_lat_deg, lpos.ref_lon_deg, lpos.ref_alt_amsl_m)
-        home_alt = self._home.alt_amsl_m if self._home is not None else math.nan
-        m = self._mission_t.last
-        return Limits(CRUISE_SPEED_PARAM.min, CRUISE_SPEED_PARAM.max, TAKEOFF_ALT_PARAM.min,
-                      TAKEOFF_ALT_PARAM.max, home_alt, origin, len(m.items) if m is not None else 0)
-
-    @staticmethod
-    def _refuse(why: str) -> Verdict | None:
-        return Verdict(CommandResult.DENIED, why) if why else None
-
     def _in_air(self) -> bool:
         land = self._land_t.last
         return land is not None and not land.landed
-
-    def _cmd_arm(self, cmd: VehicleCommand) -> Verdict | None:
-        force = cmd.param2 == FORCE_MAGIC or (cmd.param1 == 1.0 and cmd.param2 == FORCE_ARM_QGC)
-        if cmd.param1 == 1.0:
-            if not self.armed and not force and self.cfg["COM_ARM_CHK"]:
-                why = self.prearm_failure()
-                if why:
-                    return Verdict(CommandResult.DENIED, why)
-            self.set_armed(True, "command")
-        else:
-            if self.armed and not force and self._in_air():
-                return Verdict(CommandResult.DENIED, "Disarm refused: vehicle in air")
-            self.set_armed(False, "command")
-        return None
-
-    def _cmd_set_mode(self, cmd: VehicleCommand) -> Verdict | None:
-        assert cmd.nav_state is not None  # the argument check refuses a missing mode
-        if cmd.from_nav_state is not None and cmd.from_nav_state != self.nav:
-            # a mode's own request that a newer mode change overtook (a client switched to Follow Me
-            # while takeoff was finishing): stale, refused without a word (nobody waits for it)
-            return Verdict(CommandResult.DENIED, "")
-        return self._refuse(self.set_nav(cmd.nav_state))
-
-    def _cmd_nav(self, nav: NavState, need_armed: bool):  # type: ignore[no-untyped-def]
-        def handler(cmd: VehicleCommand) -> Verdict | None:
-            if need_armed and not self.armed:
-                return Verdict(CommandResult.DENIED, f"{nav.name}: arm first")
-            return self._refuse(self.set_nav(nav))
-        return handler
-
-    def _cmd_accept(self, cmd: VehicleCommand) -> Verdict | None:
-        return None
-
-    def _cmd_set_home(self, cmd: VehicleCommand) -> Verdict | None:
-        if cmd.param1 == 1.0:
-            self._set_home(yaw_deg=cmd.param4)
-        else:
-            self._set_home(cmd.param5, cmd.param6, cmd.param7, cmd.param4)
-        return None
-
-    def _cmd_reposition(self, cmd: VehicleCommand) -> Verdict | None:
-        if not self.armed:
-            return Verdict(CommandResult.DENIED, "Reposition: arm first")
-        return self._refuse(self.set_nav(NavState.AUTO_LOITER))
-
-    def _cmd_orbit(self, cmd: VehicleCommand) -> Verdict | None:
-        if not self.armed:
-            return Verdict(CommandResult.DENIED, "Orbit: arm first")
-        return self._refuse(self.set_nav(NavState.ORBIT))
-
-    def _cmd_global_origin(self, cmd: VehicleCommand) -> Verdict | None:
-        """SET_GPS_GLOBAL_ORIGIN, for flight without GPS: as PX4's EKF2, only while GPS is not in use
-        (no 3-D fix in the last second). In flight an origin may be given, not moved: home, the
-        fence and the mission were placed with the one in force (a home set before any origin gets
-        its geodetic position when one appears, :mod:`mavfc.lib.home`)."""
-        gps = self._gps_sub.latest()
-        if gps is not None and gps.fix_type >= 3 and self.clock.now_us() - gps.timestamp_us < GPS_IN_USE_US:
-            return Verdict(CommandResult.DENIED, "Global origin: GPS in use")
-        lpos = self._lpos_t.last
-        if self.armed and lpos is not None and math.isfinite(lpos.ref_lat_deg):
-            return Verdict(CommandResult.DENIED, "Global origin: cannot move it in flight")
-        return None
-
-    def _cmd_reboot(self, cmd: VehicleCommand) -> Verdict | None:
-        return Verdict(CommandResult.DENIED, "Reboot refused: armed") if self.armed else None
-
-    def _cmd_actuator_test(self, cmd: VehicleCommand) -> Verdict | None:
-        what = "Motor test" if cmd.command == CommandId.MOTOR_TEST else "Actuator test"
-        if self.armed or self._in_air():
-            return Verdict(CommandResult.DENIED, f"{what} refused: {'armed' if self.armed else 'in flight'}")
-        if not self.cfg["COM_MOT_TEST_EN"]:
-            return Verdict(CommandResult.DENIED, f"{what} disabled (COM_MOT_TEST_EN)")
-        return None
-
-    def _cmd_calibration(self, cmd: VehicleCommand) -> Verdict | None:
-        if self.armed or self._in_air():  # PX4: TEMPORARILY_REJECTED while armed
-            return Verdict(CommandResult.TEMPORARILY_REJECTED, "Calibration refused: armed")
-        return None
-
-    def _cmd_inject_failure(self, cmd: VehicleCommand) -> Verdict | None:
-        if not self.cfg["SYS_FAILURE_EN"]:
-            return Verdict(CommandResult.DENIED, "Failure injection disabled (SYS_FAILURE_EN = 0)")
-        return None
-
-    def _handlers(self):  # type: ignore[no-untyped-def]
-        return {
-            CommandId.ARM_DISARM: self._cmd_arm,
-            CommandId.SET_MODE: self._cmd_set_mode,
-            CommandId.TAKEOFF: self._cmd_nav(NavState.AUTO_TAKEOFF, True),
-            CommandId.LAND: self._cmd_nav(NavState.AUTO_LAND, True),
-            CommandId.RETURN: self._cmd_nav(NavState.AUTO_RTL, True),
-            CommandId.MISSION_START: self._cmd_nav(NavState.AUTO_MISSION, False),
-            CommandId.REPOSITION: self._cmd_reposition,
-            CommandId.ORBIT: self._cmd_orbit,
-            CommandId.CHANGE_SPEED: self._cmd_accept,
-            CommandId.SET_HOME: self._cmd_set_home,
-            CommandId.SET_MISSION_CURRENT: self._cmd_accept,
-            CommandId.REBOOT_SHUTDOWN: self._cmd_reboot,
-            CommandId.MOTOR_TEST: self._cmd_actuator_test,
-            CommandId.ACTUATOR_TEST: self._cmd_actuator_test,
-            CommandId.PREFLIGHT_CALIBRATION: self._cmd_calibration,
-            CommandId.INJECT_FAILURE: self._cmd_inject_failure,
-            # a Region of Interest is accepted in any state, as PX4's navigator does: a mission faces it
-            CommandId.ROI_LOCATION: self._cmd_accept,
-            CommandId.ROI_NONE: self._cmd_accept,
-            CommandId.SET_GLOBAL_ORIGIN: self._cmd_global_origin,
-        }
-
-    def decide(self, cmd: VehicleCommand) -> CommandResult:
-        """Answer one command (exactly one ack); publish it as accepted only if it was."""
-        handler = self._handler_table.get(cmd.command)
-        verdict = check_arguments(cmd, self._limits()) if handler is not None else \
-            Verdict(CommandResult.UNSUPPORTED, "")
-        if verdict is None:
-            verdict = handler(cmd)
-        if verdict is None:
-            self._ack(cmd, CommandResult.ACCEPTED)
-            return CommandResult.ACCEPTED
-        self._ack(cmd, verdict.result, verdict.reason)
-        return verdict.result
 
     # ------------------------------------------------------------------ run
     def run(self) -> None:
         self._note_offboard()  # before commands: a setpoint sent just before "start offboard" counts
         for cmd in self._cmd_sub.drain():
-            self.decide(cmd)
+            self.gate.decide(cmd)
         self._update_home(arming=False)  # first valid position; the geodetic part once the origin exists
         self._track_offboard()
         self._failsafes.step()
