@@ -16,7 +16,8 @@ DO_SET_ROI_LOCATION / DO_SET_ROI_NONE *command* sets or clears it in any mode, a
 mission, where its ROI items are (each item carries the ROI in force as ``roi_ned_m``): when the
 item being flown carries another ROI than the one before it, a ROI item lay between them and the
 mission sets that ROI. Starting (or resuming) at an item with a ROI sets it, as PX4 replays the
-mission's ROI items on resume; an item without one leaves a ROI a command set.
+mission's ROI items on resume; an item without one leaves a ROI a command set. A ROI that another
+mission's item set is dropped when a new mission starts.
 """
 
 from __future__ import annotations
@@ -55,6 +56,8 @@ class MissionMode(Mode):
         if m is None:
             return
         self.mission_id = m.mission_id
+        if self.nav.roi_mission not in (-1, m.mission_id):
+            self.nav.roi_ne, self.nav.roi_mission = None, -1  # another mission's ROI item set it: not ours
         self.items = list(m.items)
         self.index = min(max(self.nav.start_index, 0), max(len(self.items) - 1, 0))
         self.reached = -1
@@ -95,6 +98,7 @@ class MissionMode(Mode):
             return
         if last is not None or math.isfinite(r[0]):
             self.nav.roi_ne = (r[0], r[1]) if math.isfinite(r[0]) else None
+            self.nav.roi_mission = self.mission_id
         self._item_roi = r
 
     def on_position_reset(self, delta: Vec3) -> bool:

@@ -198,6 +198,7 @@ class NavigatorModule(Module):
         # the Region of Interest (north, east; None = none), PX4's vehicle_roi: set by a
         # DO_SET_ROI_LOCATION command or a mission's ROI items, faced in missions, dropped at disarm
         self.roi_ne: tuple[float, float] | None = None
+        self.roi_mission = -1  # the mission_id whose ROI item set it (-1: a command, or none)
         self._armed = False
         self._on_accepted = {
             CommandId.CHANGE_SPEED: self._on_change_speed, CommandId.TAKEOFF: self._on_takeoff,
@@ -330,6 +331,7 @@ class NavigatorModule(Module):
         roi = self._global_to_local(cmd.param5, cmd.param6, math.nan, pos) \
             if cmd.command == CommandId.ROI_LOCATION else None
         self.roi_ne = (roi[0], roi[1]) if roi is not None else None
+        self.roi_mission = -1
 
     def _on_orbit(self, cmd: VehicleCommandAccepted, pos: Vec3) -> None:
         self._modes[NavState.ORBIT].command(cmd, pos)  # type: ignore[attr-defined]

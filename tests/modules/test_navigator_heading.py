@@ -371,3 +371,20 @@ def test_a_commanded_speed_survives_an_unrelated_parameter_change() -> None:
     assert nav.cruise_speed == 8.0  # type: ignore[attr-defined]
     v.ap.params.set("MPC_XY_CRUISE", 3.0)
     assert nav.cruise_speed == 3.0  # type: ignore[attr-defined]
+
+
+def test_a_roi_from_an_earlier_missions_item_is_not_faced_by_the_next_mission() -> None:
+    """Mission 1's ROI item set the ROI; mission 2 (uploaded while still armed) has none: it flies
+    its legs as MPC_YAW_MODE says, not facing mission 1's point. A command's ROI would be kept."""
+    roi = (10.0, -30.0, 0.0)
+    v = IdealVehicle()
+    v.mission((MissionItem(CORNER[0], 0.5, roi_ned_m=roi),))
+    v.fly(12.0)
+    assert v.ap.modules[0].roi_ne is not None  # type: ignore[attr-defined]
+    v.bus.publication("mission").publish(Mission(0, 0, (MissionItem((20.0, 30.0, -5.0), 0.5),), mission_id=2))
+    v.mode(NavState.AUTO_LOITER)
+    v.fly(0.5)
+    v.mode(NavState.AUTO_MISSION)
+    v.fly(5.0)
+    assert v.ap.modules[0].roi_ne is None  # type: ignore[attr-defined]
+    assert abs(_deg(v.log[-1][2].yaw_rad) - 90.0) < 2.0  # east, along the new leg (not -103 deg, the old ROI)
