@@ -246,12 +246,20 @@ class CommanderModule(Module):
         if armed:
             self._arm_time_us = now
             self._took_off = False
-            # the flight's number (PX4: COM_FLIGHT_UUID + 1 at arming, saved): a parameter change, so
-            # saved and every module's on_params runs (none resets flight state on an unrelated one)
-            self.params.set("COM_FLIGHT_UUID", (int(self.cfg["COM_FLIGHT_UUID"]) + 1) % 16_777_216)
             self.failsafe = False
             self._update_home(arming=True)  # as PX4: home again where the vehicle arms
         self.say(6, ("Armed" if armed else "Disarmed") + (f" by {reason}" if reason else ""))
+        if armed:
+            self._count_flight()
+
+    def _count_flight(self) -> None:
+        """The flight's number, PX4's COM_FLIGHT_UUID + 1 at arming, saved: a parameter change, so
+        every module's on_params runs (none resets flight state on an unrelated one). Last, and a
+        failed save (a read-only card) only costs the number's persistence, never the arming."""
+        try:
+            self.params.set("COM_FLIGHT_UUID", (int(self.cfg["COM_FLIGHT_UUID"]) + 1) % 16_777_216)
+        except OSError as exc:
+            self.say(4, f"Flight number not saved: {exc.strerror or exc}"[:50])
 
     def _set_home(self, lat: float = math.nan, lon: float = math.nan, alt: float = math.nan,
                   yaw_deg: float = math.nan) -> None:

@@ -201,3 +201,19 @@ def test_the_flight_number_counts_up_at_arming_and_the_takeoff_time_is_kept() ->
         _tick(ap, 2)
         arm(False)
         assert ap.bus.latest("vehicle_status").takeoff_time_us == 0
+
+
+def test_arming_does_not_fail_when_the_flight_number_cannot_be_saved(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A read-only or missing parameter store: the flight number is not saved, the vehicle arms."""
+    ap = Autopilot(Hal(), LockstepClock(), [CommanderModule])
+    (tmp_path / "blocker").write_text("")  # a file where the store's directory should be
+    ap.params.autosave_path = tmp_path / "blocker" / "params.txt"
+    ap.bus.publication("vehicle_attitude").publish(VehicleAttitude(0, 0, (1.0, 0.0, 0.0, 0.0)))
+    _lpos(ap, (0.0, 0.0, 0.0), REF)
+    texts = ap.bus.subscription("statustext")
+    _tick(ap)
+    t = ap.clock.now_us()
+    ap.bus.publication("vehicle_command").publish(VehicleCommand(t, t, CommandId.ARM_DISARM, 1.0))
+    _tick(ap)
+    assert ap.bus.latest("vehicle_status").armed and ap.bus.latest("vehicle_command_ack").result == 0
+    assert any(m.text.startswith("Flight number not saved") for m in texts.drain())
