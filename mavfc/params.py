@@ -32,6 +32,7 @@ class SetResult:
     ok: bool
     value: float
     reason: str = ""
+    unsaved: bool = False  # refused because the store could not be written (not for the value itself)
 
 
 Listener = Callable[[str, float], None]
@@ -106,22 +107,38 @@ class ParamRegistry:
         return SetResult(True, v)
 
     def set(self, name: str, value: float, notify: bool = True) -> SetResult:
-        """Validate and store. On refusal the old value is kept and returned in the result."""
+        """Validate, store and (with ``autosave_path``) save. On refusal the old value is kept and
+        returned in the result; a value that cannot be saved (a read-only or full card) is refused
+        too, and nothing changes: the caller's PARAM_VALUE must not promise what a reboot loses."""
         r = self.validate(name, value)
         if not r.ok:
             return r
-        if self._values[name] != r.value:
+        old = self._values[name]
+        if old != r.value:
             self._values[name] = r.value
             self.instance += 1
             if notify:
-                self._notify(name, r.value)
+                why = self._persist()
+                if why:
+                    self._values[name] = old
+                    self.instance += 1
+                    return SetResult(False, old, f"{name}: not saved ({why})", unsaved=True)
+                self._tell(name, r.value)
         return r
 
     def set_many(self, values: Mapping[str, float]) -> list[SetResult]:
-        """Set several values and notify once (used by profiles and file loads)."""
+        """Set several values, save and notify once (used by profiles, file loads, calibration);
+        if the save fails, none of them changes."""
+        before = dict(self._values)
         results = [self.set(n, v, notify=False) for n, v in values.items()]
         if any(r.ok for r in results):
-            self._notify("", math.nan)
+            why = self._persist()
+            if why:
+                self._values = before
+                self.instance += 1
+                return [SetResult(False, before[n], f"{n}: not saved ({why})", unsaved=True) if r.ok else r
+                        for n, r in zip(values, results, strict=True)]
+            self._tell("", math.nan)
         return results
 
     def reset_defaults(self) -> None:
@@ -130,9 +147,17 @@ class ParamRegistry:
     def on_change(self, listener: Listener) -> None:
         self._listeners.append(listener)
 
-    def _notify(self, name: str, value: float) -> None:
-        if self.autosave_path is not None:
+    def _persist(self) -> str:
+        """Save to ``autosave_path`` if set; '' when done (or nothing to do), else why not."""
+        if self.autosave_path is None:
+            return ""
+        try:
             self.save(self.autosave_path)
+        except OSError as exc:
+            return exc.strerror or str(exc)
+        return ""
+
+    def _tell(self, name: str, value: float) -> None:
         for cb in self._listeners:
             cb(name, value)
 

@@ -255,11 +255,10 @@ class CommanderModule(Module):
     def _count_flight(self) -> None:
         """The flight's number, PX4's COM_FLIGHT_UUID + 1 at arming, saved: a parameter change, so
         every module's on_params runs (none resets flight state on an unrelated one). Last, and a
-        failed save (a read-only card) only costs the number's persistence, never the arming."""
-        try:
-            self.params.set("COM_FLIGHT_UUID", (int(self.cfg["COM_FLIGHT_UUID"]) + 1) % 16_777_216)
-        except OSError as exc:
-            self.say(4, f"Flight number not saved: {exc.strerror or exc}"[:50])
+        failed save (a read-only card) only costs the number, never the arming."""
+        r = self.params.set("COM_FLIGHT_UUID", (int(self.cfg["COM_FLIGHT_UUID"]) + 1) % 16_777_216)
+        if not r.ok:
+            self.say(4, f"Flight number not saved: {r.reason}"[:50])
 
     def _set_home(self, lat: float = math.nan, lon: float = math.nan, alt: float = math.nan,
                   yaw_deg: float = math.nan) -> None:

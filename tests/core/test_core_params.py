@@ -45,6 +45,24 @@ def test_change_notifies_once_and_persists_atomically(tmp_path):
     assert r2.get("B_GAIN") == 2.5
 
 
+def test_a_value_that_cannot_be_saved_is_refused_and_nothing_changes(tmp_path):
+    """A read-only or full card: the change is refused (the reason says why), the old value stays,
+    nobody is notified, so no PARAM_VALUE promises what a reboot would lose. The same for a batch."""
+    r = _reg()
+    seen = []
+    r.on_change(lambda n, v: seen.append((n, v)))
+    (tmp_path / "blocker").write_text("")
+    r.autosave_path = tmp_path / "blocker" / "params.txt"  # its directory is a file: the save fails
+    res = r.set("B_GAIN", 2.5)
+    assert not res.ok and res.value == 1.0 and "not saved" in res.reason
+    assert r.get("B_GAIN") == 1.0 and seen == []
+    many = r.set_many({"B_GAIN": 3.0, "A_MODE": 1, "NOPE": 1.0})
+    assert [m.ok for m in many] == [False, False, False] and "not saved" in many[0].reason
+    assert (r.get("B_GAIN"), r.get("A_MODE")) == (1.0, 2) and seen == []
+    r.autosave_path = tmp_path / "params.txt"  # writable again
+    assert r.set("B_GAIN", 2.5).ok and seen == [("B_GAIN", 2.5)]
+
+
 def test_load_skips_garbage_lines(tmp_path):
     p = tmp_path / "p.txt"
     p.write_text("B_GAIN 9\nA_MODE 1\nJUNK\nUNKNOWN 3\n")

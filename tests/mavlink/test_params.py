@@ -148,6 +148,20 @@ def test_refused_set_echoes_old_value(v: Vehicle, g: Gcs, name: str, wire: float
     assert of_type(msgs, "STATUSTEXT")
 
 
+def test_a_set_that_cannot_be_saved_is_refused_and_changes_nothing(v: Vehicle, g: Gcs, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A read-only card: QGroundControl's edit is answered PARAM_ERROR (permission denied) and the
+    old value, said in a STATUSTEXT; the vehicle keeps flying with the old value."""
+    (tmp_path / "blocker").write_text("")
+    v.ap.params.autosave_path = tmp_path / "blocker" / "params.txt"
+    old = v.ap.params.get("MC_ROLLRATE_P")
+    g.send(M.MAVLink_param_set_message(1, 1, b"MC_ROLLRATE_P", old + 0.01, M.MAV_PARAM_TYPE_REAL32))
+    msgs = g.collect(v, 3)
+    assert of_type(msgs, "PARAM_ERROR")[0].error == M.MAV_PARAM_ERROR_PERMISSION_DENIED
+    assert of_type(msgs, "PARAM_VALUE")[0].param_value == pytest.approx(old)
+    assert v.ap.params.get("MC_ROLLRATE_P") == old
+    assert any("not saved" in m.text for m in of_type(msgs, "STATUSTEXT"))
+
+
 def test_change_is_broadcast_on_other_links() -> None:
     v = Vehicle(links=[UdpLinkSpec(0, None, "127.0.0.1"), UdpLinkSpec(0, None, "127.0.0.1")],
                 extra_modules=[_Gains])

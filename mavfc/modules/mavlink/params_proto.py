@@ -155,13 +155,16 @@ class ParamProtocol:
         finally:
             self._own_set, self._own_link = None, -1
         if not r.ok:
-            self._refuse(link, msg, name, r.reason)
+            # a store that cannot be written (read-only card) is no fault of the value
+            self._refuse(link, msg, name, r.reason,
+                         M.MAV_PARAM_ERROR_PERMISSION_DENIED if r.unsaved else M.MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE)
             return
         link.send(self.value_message(name))
 
-    def _refuse(self, link: Link, msg: Any, name: str, reason: str) -> None:
+    def _refuse(self, link: Link, msg: Any, name: str, reason: str,
+                error: int = M.MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE) -> None:
         self.refused += 1
-        self._error(link, msg, name, self.params.index(name), M.MAV_PARAM_ERROR_VALUE_OUT_OF_RANGE)
+        self._error(link, msg, name, self.params.index(name), error)
         link.send(self.value_message(name))
         self._statustext(4, f"param refused: {reason}"[:100])
 
