@@ -122,3 +122,22 @@ def test_setup_signing_only_from_a_secure_source_and_signed_once_keyed() -> None
     finally:
         g.close()
         v.close()
+
+
+def test_a_key_that_cannot_be_stored_is_not_taken(tmp_path: Path) -> None:
+    """A read-only or full card: SETUP_SIGNING is refused (said in a STATUSTEXT) and the vehicle
+    neither signs nor requires the key it could not keep across a reboot."""
+    (tmp_path / "blocker").write_text("")
+    v = Vehicle(param_overrides={"MAV_SIGN_CFG": 2}, signing_key_path=str(tmp_path / "blocker" / "signing.key"))
+    g = Gcs(v.port)
+    try:
+        texts = v.bus.subscription("statustext")
+        _setup(v, g)
+        assert v.mod.signing.key is None
+        assert any("SETUP_SIGNING refused: key not saved" in t.text for t in texts.drain())
+        assert _commands(v, g, lambda: g.command_long(M.MAV_CMD_NAV_LAND)) == 1  # still unsigned, still heard
+        later = of_type(g.collect(v, 120), "HEARTBEAT")
+        assert later and not any(m.get_signed() for m in later)
+    finally:
+        g.close()
+        v.close()

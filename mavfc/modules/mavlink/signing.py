@@ -139,19 +139,25 @@ class VehicleSigning:
         if self.key is not None and not msg.get_signed():
             self.refused += 1
             return "SETUP_SIGNING refused: must be signed with the current key"
-        key = bytes(msg.secret_key)
-        if not any(key) and msg.initial_timestamp == 0:
-            self.key = None
+        key: bytes | None = bytes(msg.secret_key)
+        if not any(key) and msg.initial_timestamp == 0:  # type: ignore[arg-type]
+            key, timestamp = None, self._timestamp
             text = "Signing disabled"
         else:
-            self.key = key
-            self._timestamp = max(self._timestamp, int(msg.initial_timestamp), self._clock_ts())
+            timestamp = max(self._timestamp, int(msg.initial_timestamp), self._clock_ts())
             text = "Signing key set" + ("" if self.mode else " (MAV_SIGN_CFG = 0: not enforced)")
+        # stored first: a key that a reboot would lose (read-only or full card) is not taken at all,
+        # or the vehicle would sign with one key now and another (or none) after the next boot
+        try:
+            self.store.save(key, timestamp)
+        except OSError as exc:
+            self.refused += 1
+            return f"SETUP_SIGNING refused: key not saved ({exc.strerror or exc})"
+        self.key, self._timestamp = key, timestamp
         for link in self._links:
             link.signing.stream_timestamps.clear()  # a new key starts new streams
             link.signing.timestamp = self._timestamp
         self.apply()
-        self.store.save(self.key, self._timestamp)
         self._saved_us = self._now() if self._now is not None else 0
         return text
 
