@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any, Protocol, TextIO
 
 from mavfc import kernels
+from mavfc.app.board_id import board_uid
 from mavfc.clock import Clock, LockstepClock, MonotonicClock, WallClock
 from mavfc.drivers.base import DriverError
 from mavfc.hal.base import Hal
@@ -194,7 +195,9 @@ class VehicleRun:
                                             **cfg.params},
                             name="mavfc run",
                             board="RPI-EMULATED" if self.emu is not None else
-                            "RPI-HIL" if self.hil is not None else "RPI")
+                            "RPI-HIL" if self.hil is not None else "RPI",
+                            # a real board says who it is; the emulated one keeps the fixed id (as SIL)
+                            hardware_uid=(board_uid() or b"") if self.emu is None else b"")
         try:
             # a reboot keeps the HIL link (no hal_factory: the simulator's HAL stays, as in SIL)
             self.app = VehicleApp(app_cfg, hal, clock, peer_clock=None if not desk else peer, wall=peer,

@@ -36,6 +36,7 @@ from mavfc.modules.mavlink.ftp import FtpConfig
 from mavfc.modules.mavlink.links import Link
 from mavfc.modules.mavlink.mission_proto import MissionProtocol
 from mavfc.modules.mavlink.module import make_mavlink_module
+from mavfc.modules.mavlink.streams_base import Identity
 from mavfc.msgs import CommandId
 from mavfc.params import ParamRegistry
 from mavfc.stack import feedback_overrides, flight_modules
@@ -70,6 +71,7 @@ class AppConfig:
     groundtruth: Callable[[], Any] | None = None
     log_lossless: bool = False  # lockstep simulation: the logger waits for the disk instead of dropping
     ftp: bool = True  # serve the logs and the state directory (not the signing key) over MAVLink FTP
+    hardware_uid: bytes = b""  # the board's unique id (mavfc.app.board_id) for AUTOPILOT_VERSION; b"": none
 
     @property
     def signing_key_path(self) -> Path:
@@ -112,7 +114,8 @@ class VehicleApp:
         ftp = FtpConfig.for_vehicle(cfg.log_dir, self.state_dir, hidden=hidden) if cfg.ftp else None
         self.mav_type = make_mavlink_module(MavlinkConfig(links=tuple(cfg.links), wall_clock=self.wall,
                                                           mission_factory=mission_factory, log_store=log_store,
-                                                          ftp=ftp, signing_key_path=str(key)))
+                                                          ftp=ftp, signing_key_path=str(key),
+                                                          identity=Identity(hardware_uid=cfg.hardware_uid)))
         # the logger after the flight modules (a tick's samples are all published), the links last
         self.module_types: list[type[Module]] = [*flight_modules(cfg.feedback), *extra_modules, *logging,
                                                  self.mav_type]

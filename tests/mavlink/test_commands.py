@@ -289,6 +289,26 @@ def test_request_message_autopilot_version(vehicle: Vehicle, gcs: Gcs) -> None:
         assert av.uid != 0
 
 
+def test_autopilot_version_carries_the_board_s_own_id() -> None:
+    """A real board's unique id (mavfc.app.board_id) goes out as it is: uid its first 8 bytes, uid2
+    all of it zero-padded (MAVSDK's hardware_uid). The simulator's fixed id: uid2 stays zero."""
+    from mavlink_harness import Gcs as _Gcs
+    from mavlink_harness import Vehicle as _Vehicle
+
+    from mavfc.modules.mavlink.streams_base import Identity
+
+    hw = bytes(range(1, 17))
+    v = _Vehicle(identity=Identity(hardware_uid=hw))
+    g = _Gcs(v.port)
+    try:
+        g.command_long(M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        av = of_type(g.collect(v, 3), "AUTOPILOT_VERSION")[0]
+        assert av.uid == int.from_bytes(hw[:8], "big") and bytes(av.uid2) == hw + b"\0\0"
+    finally:
+        g.close()
+        v.close()
+
+
 def test_request_message_other_ids(vehicle: Vehicle, gcs: Gcs) -> None:
     for mid, result in ((300, M.MAV_RESULT_ACCEPTED), (397, M.MAV_RESULT_UNSUPPORTED),
                         (395, M.MAV_RESULT_UNSUPPORTED), (435, M.MAV_RESULT_UNSUPPORTED),

@@ -52,6 +52,9 @@ class Identity:
     vendor_id: int = 0
     product_id: int = 0
     uid: int = 0x6D61766663000000  # "mavfc" + sysid in the low byte
+    # the board's own unique id (:mod:`mavfc.app.board_id`): b"" = none (the simulator), then the
+    # fixed ``uid`` above is sent and uid2 is zero, as PX4 SITL does
+    hardware_uid: bytes = b""
 
 
 class StreamContext:

@@ -40,10 +40,12 @@ class AutopilotVersion(Encoder):
         ident = self.ctx.identity
         major, minor, patch = ident.custom_version
         custom = [patch & 0xFF, minor & 0xFF, major & 0xFF, 0, 0, 0, 0, 0]
+        hw = ident.hardware_uid[:18]
+        # the board's id as it is (uid: its first 8 bytes; uid2: all of it, zero-padded), else ours + sysid
+        uid = int.from_bytes(hw[:8].ljust(8, b"\0"), "big") if hw else (ident.uid & ~0xFF) | (self.ctx.sysid & 0xFF)
         return M.MAVLink_autopilot_version_message(
             CAPABILITIES | self.ctx.extra_capabilities, ident.flight_sw_version, ident.flight_sw_version, 0, 0,
-            custom, [0] * 8, [0] * 8, ident.vendor_id, ident.product_id,
-            (ident.uid & ~0xFF) | (self.ctx.sysid & 0xFF), [0] * 18)
+            custom, [0] * 8, [0] * 8, ident.vendor_id, ident.product_id, uid, list(hw.ljust(18, b"\0")))
 
 
 class ProtocolVersion(Encoder):
