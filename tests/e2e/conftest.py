@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from mavfc.frames import euler_from_q
 from mavfc.modules.mavlink.config import UdpLinkSpec
 from sim.sil_server import SilServer
 from tests.native_mavsdk import NativeSession
@@ -70,6 +71,11 @@ class Vehicle:
     @property
     def sim_state(self):  # type: ignore[no-untyped-def]
         return self.server.sil.sim.state
+
+    @property
+    def yaw_rad(self) -> float:
+        """The simulated vehicle's true heading (ZYX yaw of its attitude)."""
+        return euler_from_q(self.sim_state.q_wxyz)[2]
 
 
 @pytest.fixture

@@ -26,11 +26,6 @@ WALK = (10.0, 0.0)  # the target starts 10 m north of home
 SPEED = 2.0  # and walks east at this (simulated) speed
 
 
-def _yaw(v: Vehicle) -> float:
-    w, x, y, z = v.sim_state.q_wxyz
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
 def test_follow_me_follows_behind_a_walking_target_facing_it_and_stops_behind_it(vehicle: Vehicle,
                                                                                   native: NativeSession) -> None:
     tel = native.tel
@@ -94,7 +89,7 @@ def _follow(vehicle: Vehicle, tel, fm: FollowMe, walk: _Walk) -> None:  # type: 
         tn, te = walk.now()
         worst = max(worst, math.hypot(n - tn, e - (te - DIST)))
     vn, ve, _ = vehicle.sim_state.velocity_ned
-    yaw_err = math.degrees(abs(math.remainder(_yaw(vehicle) - math.pi / 2, 2 * math.pi)))
+    yaw_err = math.degrees(abs(math.remainder(vehicle.yaw_rad - math.pi / 2, 2 * math.pi)))
     print(f"follow me: {worst:.2f} m from the point 5 m behind, {ve:.2f} m/s east, {yaw_err:.1f} deg off the target")
     assert worst < 0.8  # 0.2-0.4 m measured; the rest is the reports' delivery time on a loaded machine
     assert ve == pytest.approx(SPEED, abs=0.3) and abs(vn) < 0.3

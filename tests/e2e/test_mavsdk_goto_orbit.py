@@ -17,11 +17,6 @@ from mavsdk.plugins.action import Action, OrbitYawBehavior  # noqa: E402
 pytestmark = pytest.mark.e2e
 
 
-def _yaw(v: Vehicle) -> float:
-    w, x, y, z = v.sim_state.q_wxyz
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
 def test_goto_location_flies_to_the_point_at_cruise_speed_and_turns_to_yaw_deg(vehicle: Vehicle,
                                                                                native: NativeSession) -> None:
     tel = native.tel
@@ -42,7 +37,7 @@ def test_goto_location_flies_to_the_point_at_cruise_speed_and_turns_to_yaw_deg(v
 
     wait_for(there, 20, "the Goto point", poll=0.02)
     assert 4.0 < peak[0] < 5.6  # MPC_XY_CRUISE (5 m/s), not MPC_XY_VEL_MAX
-    wait_for(lambda: abs(math.remainder(_yaw(vehicle) - math.pi / 2, 2 * math.pi)) < math.radians(5), 10,
+    wait_for(lambda: abs(math.remainder(vehicle.yaw_rad - math.pi / 2, 2 * math.pi)) < math.radians(5), 10,
              "heading 90 deg (yaw_deg, sent in radians)")
     assert tel.flight_mode() == mavsdk.plugins.telemetry.FlightMode.HOLD
 
@@ -70,5 +65,5 @@ def test_do_orbit_circles_the_centre(vehicle: Vehicle, native: NativeSession) ->
     wait_for(turned_enough, 30, "clockwise progress round the circle", poll=0.02)
     n, e, _ = vehicle.sim_state.position_ned
     to_centre = math.atan2(-e, 8.0 - n)
-    assert abs(math.remainder(_yaw(vehicle) - to_centre, 2 * math.pi)) < math.radians(10)  # facing the centre
+    assert abs(math.remainder(vehicle.yaw_rad - to_centre, 2 * math.pi)) < math.radians(10)  # facing the centre
     assert vehicle.server.sil.bus.latest("vehicle_status").nav_state.name == "ORBIT"

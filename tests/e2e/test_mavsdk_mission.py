@@ -186,15 +186,11 @@ def test_native_mission_raw_with_a_region_of_interest_faces_it(vehicle: Vehicle,
     act.arm()
     raw.start_mission()
 
-    def yaw() -> float:
-        w, x, y, z = vehicle.sim_state.q_wxyz
-        return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
     headings: list[tuple[float, float, float]] = []
 
     def north_of(d: float) -> bool:
         n, e, _ = vehicle.sim_state.position_ned
-        headings.append((n, e, yaw()))
+        headings.append((n, e, vehicle.yaw_rad))
         return n > d
 
     wait_for(lambda: north_of(69.5), 60, "at the last waypoint", poll=0.05)

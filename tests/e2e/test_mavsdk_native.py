@@ -34,9 +34,7 @@ def test_takeoff_goto_rtl_land_disarm(vehicle: Vehicle, native: NativeSession) -
     assert math.hypot(x, y) < 1.0 and abs(z) < 0.05
     # the return leg faced south (towards home); it landed facing the heading it armed with, as PX4
     home_yaw = vehicle.server.sil.ap.bus.latest("home_position").yaw_rad
-    w, qx, qy, qz = vehicle.sim_state.q_wxyz
-    yaw = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    assert abs(math.degrees(math.remainder(yaw - home_yaw, math.tau))) < 5.0
+    assert abs(math.degrees(math.remainder(vehicle.yaw_rad - home_yaw, math.tau))) < 5.0
 
 
 def test_offboard_position_then_velocity(vehicle: Vehicle, native: NativeSession) -> None:

@@ -184,16 +184,12 @@ def test_roi_from_the_fly_view_is_faced_by_the_mission_and_cancel_roi_gives_the_
     roi = (30.0, 30.0)
     st = vehicle.sim_state
 
-    def yaw() -> float:
-        w, x, y, z = st.q_wxyz
-        return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
     log: list[tuple[float, float, float]] = []
 
     def north_of(d: float) -> bool:
         _drain(conn)
         n, e, _ = st.position_ned
-        log.append((n, e, yaw()))
+        log.append((n, e, vehicle.yaw_rad))
         return n > d
 
     wait_for(lambda: north_of(5.0), 30, "on the leg north")
