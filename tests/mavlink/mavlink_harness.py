@@ -112,3 +112,17 @@ def of_type(msgs: Iterable[Any], mtype: str) -> list[Any]:
     return [m for m in msgs if m.get_type() == mtype]
 
 
+
+
+def dropped_then_recovers(v: Vehicle, g: Gcs, bad: Any, good: Any, topic: str, inp: Any, text: str) -> None:
+    """An input decoder (``vision.DecodedInput``) drops ``bad``: nothing reaches ``topic``, the drop
+    is counted and said (a STATUSTEXT containing ``text``); the ``good`` message after it goes through."""
+    sub = v.bus.subscription(topic)
+    g.send(bad)
+    texts = [m.text for m in g.collect(v, 5) if m.get_type() == "STATUSTEXT"]
+    assert sub.latest() is None  # nothing reached the topic
+    assert inp.accepted == 0 and sum(inp.dropped.values()) == 1
+    assert any(text in t for t in texts)
+    g.send(good)
+    v.step(2)
+    assert sub.latest() is not None and inp.accepted == 1

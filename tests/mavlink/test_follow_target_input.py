@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from mavlink_harness import Gcs, Vehicle
+from mavlink_harness import Gcs, Vehicle, dropped_then_recovers
 
 from mavfc.mavlink_dialect import mavlink as M
 
@@ -52,16 +52,8 @@ BAD = [
 
 @pytest.mark.parametrize("name,msg", BAD, ids=[b[0] for b in BAD])
 def test_bad_input_is_dropped_and_counted(vehicle: Vehicle, gcs: Gcs, name, msg) -> None:  # type: ignore[no-untyped-def]
-    sub = vehicle.bus.subscription("follow_target")
-    gcs.send(msg)
-    texts = [m.text for m in gcs.collect(vehicle, 5) if m.get_type() == "STATUSTEXT"]
-    assert sub.latest() is None  # nothing reached the navigator's topic
-    inp = vehicle.mod.incoming.follow
-    assert inp.accepted == 0 and sum(inp.dropped.values()) == 1
-    assert any("FOLLOW_TARGET dropped" in t for t in texts)
-    gcs.send(_target())  # and the next good one still goes through
-    vehicle.step(2)
-    assert sub.latest() is not None and inp.accepted == 1
+    dropped_then_recovers(vehicle, gcs, msg, _target(), "follow_target", vehicle.mod.incoming.follow,
+                          "FOLLOW_TARGET dropped")
 
 
 def test_a_nan_altitude_is_a_report_without_altitude(vehicle: Vehicle, gcs: Gcs) -> None:

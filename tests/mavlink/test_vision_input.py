@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from mavlink_harness import Gcs, Vehicle
+from mavlink_harness import Gcs, Vehicle, dropped_then_recovers
 
 from mavfc import frames
 from mavfc.mavlink_dialect import mavlink as M
@@ -80,16 +80,7 @@ BAD = [
 @pytest.mark.parametrize("name,msg", BAD, ids=[b[0] for b in BAD])
 def test_bad_input_is_dropped_and_counted(rig, name, msg) -> None:  # type: ignore[no-untyped-def]
     v, g = rig
-    sub = v.bus.subscription("vehicle_visual_odometry")
-    g.send(msg)
-    texts = [m.text for m in g.collect(v, 5) if m.get_type() == "STATUSTEXT"]
-    assert sub.latest() is None  # nothing reached the estimator's topic
-    vision = v.mod.incoming.vision
-    assert vision.accepted == 0 and sum(vision.dropped.values()) == 1
-    assert any("dropped" in t for t in texts)
-    g.send(_odometry())  # and the next good one still goes through
-    v.step(2)
-    assert sub.latest() is not None and vision.accepted == 1
+    dropped_then_recovers(v, g, msg, _odometry(), "vehicle_visual_odometry", v.mod.incoming.vision, "dropped")
 
 
 def test_our_own_odometry_echoed_back_is_ignored(vehicle: Vehicle) -> None:
