@@ -6,10 +6,10 @@ follower (:mod:`mavfc.lib.trajectory`), which flies through the waypoints PX4 wo
 (``MPC_XY_TRAJ_P``) and stops where PX4 stops: a hold time, an item's yaw (which it waits for,
 ``MIS_YAW_ERR``), ``MPC_YAW_MODE`` 4, a takeoff, a loiter (an unlimited one, NAV_LOITER_UNLIM,
 for ever), the run's last item. A LAND item lands where it says, an RTL item asks for Return, an
-unknown kind is skipped. A DO_CHANGE_SPEED folded
-into an item applies from the start of the leg to it. While a Region of Interest is in force the
-vehicle faces it instead of the leg (PX4's mission heading), and flies through waypoints as it
-would without one; takeoff and landing keep their heading, as in PX4.
+unknown kind is skipped. A DO_CHANGE_SPEED folded into an item applies from the start of the leg
+to it. While a Region of Interest is in force the vehicle faces it instead of the leg (PX4's
+mission heading), and flies through waypoints as it would without one; takeoff and landing keep
+their heading, as in PX4.
 
 The Region of Interest is the navigator's (``nav.roi_ne``), as PX4's ``vehicle_roi`` is: a
 DO_SET_ROI_LOCATION / DO_SET_ROI_NONE *command* sets or clears it in any mode, and so does the
