@@ -264,6 +264,20 @@ class VehicleLocalPosition(NamedTuple):
     delta_z_m: float = 0.0
 
 
+class VehicleWind(NamedTuple):
+    """Horizontal wind, the velocity of the air in NED, from the rotors' drag (PX4's vehicle_wind,
+    sent as WIND_COV). ``variability_m_s``: RMS of the 1 Hz low-passed wind measurements about the
+    estimate, i.e. how gusty it is (WIND_COV var_horiz)."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    wind_ne_m_s: tuple[float, float]
+    variance_ne_m2_s2: tuple[float, float]  # the filter's
+    variability_m_s: float
+    fused: int  # drag measurements used since boot
+    rejected: int  # drag measurements refused by the gate (or not finite) since boot
+
+
 VISION_VELOCITY_LOCAL_NED, VISION_VELOCITY_BODY_FRD = 0, 1
 
 
@@ -741,6 +755,7 @@ TOPICS: dict[str, type] = {
     "vehicle_local_position": VehicleLocalPosition,
     "vehicle_local_position_groundtruth": VehicleLocalPosition,
     "vehicle_visual_odometry": VehicleVisualOdometry,
+    "vehicle_wind": VehicleWind,
     "vehicle_land_detected": VehicleLandDetected,
     "vehicle_status": VehicleStatus,
     "vehicle_control_mode": VehicleControlMode,

@@ -32,6 +32,7 @@ from mavfc.modules.sensor_monitor import SensorMonitorModule
 from mavfc.modules.sensors import SensorsModule
 from mavfc.modules.truth_estimator import TruthEstimatorModule
 from mavfc.modules.vibration import VibrationModule
+from mavfc.modules.wind_estimator import WindEstimatorModule
 
 FEEDBACKS = ("truth", "sensors", "estimator", "madgwick", "eskf")
 # The no-truth estimation strategies: "madgwick" = AHRS (Madgwick) + position Kalman filter, "eskf" =
@@ -63,6 +64,9 @@ def flight_modules(feedback: str = "sensors") -> list[type[Module]]:
         mods += [PositionEstimatorModule]  # after the AHRS: same sensor_imu pass, this sample's attitude
     mods += [FlightModeManagerModule, NavigatorModule, PosControlModule, AttControlModule, RateControlModule,
              MixerModule, PwmOutModule]  # the output last: it writes this tick's actuator_motors
+    # the wind from the rotors' drag (on vehicle_local_position, after the control chain: nothing in it
+    # waits for the wind), whichever source the position comes from
+    mods += [WindEstimatorModule]
     # 50 Hz, idle until the commander accepts a PREFLIGHT_CALIBRATION (it acts only on the commander's
     # verdicts on vehicle_command_accepted); and the IMU's vibration metrics (25 Hz, every sample in a
     # batch): wherever real sensors feed the loop.

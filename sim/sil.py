@@ -51,12 +51,14 @@ def make_simulator(cfg: SilConfig) -> Simulator:
 
 def site_params(sim: Simulator) -> dict[str, float]:
     """What an operator sets for the flying site and the airframe: the simulated field's
-    declination and, with a rangefinder fitted, its noise from the datasheet (EKF2_RNG_NOISE,
-    EKF2_RNG_SFE), its reading on the ground (EKF2_MIN_RNG), and range fusion always on
-    (EKF2_RNG_CTRL 2), PX4's documented setting for flat terrain, which the simulated ground is.
-    (With PX4's default, 1 = conditional, the range stops above EKF2_RNG_A_VMAX = 1 m/s: the
-    altitude-hold experiment drifts at 2.4 m/s in 3 m/s of wind and then holds on the baro.)"""
-    out = {"ATT_MAG_DECL": sim.params.mag.declination_deg}
+    declination, the airframe's momentum drag coefficient (EKF2_MCOEF, which an operator tunes from
+    a flight as PX4's documentation says; here the simulated airframe's own) and, with a
+    rangefinder fitted, its noise from the datasheet (EKF2_RNG_NOISE, EKF2_RNG_SFE), its reading on
+    the ground (EKF2_MIN_RNG), and range fusion always on (EKF2_RNG_CTRL 2), PX4's documented
+    setting for flat terrain, which the simulated ground is. (With PX4's default, 1 = conditional,
+    the range stops above EKF2_RNG_A_VMAX = 1 m/s: the altitude-hold experiment drifts at 2.4 m/s
+    in 3 m/s of wind and then holds on the baro.)"""
+    out = {"ATT_MAG_DECL": sim.params.mag.declination_deg, "EKF2_MCOEF": round(sim.params.momentum_drag_1_s, 4)}
     rf = sim.params.rangefinder
     if rf is not None:
         out |= {"EKF2_RNG_CTRL": 2, "EKF2_RNG_NOISE": max(0.01, rf.noise_m), "EKF2_RNG_SFE": rf.noise_fraction,

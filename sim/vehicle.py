@@ -171,6 +171,13 @@ class VehicleParams:
         return math.sqrt(self.weight_n / (4.0 * self.motor_constant))
 
     @property
+    def momentum_drag_1_s(self) -> float:
+        """Body x/y specific force per m/s of air speed in hover (PX4's ``EKF2_MCOEF``): four rotors'
+        drag at the hover speed plus the hull's (the mean of x and y), over the mass."""
+        hull = 0.5 * (self.drag_n_per_m_s[0] + self.drag_n_per_m_s[1])
+        return (4.0 * self.hover_omega_rad_s * self.rotor_drag_coefficient + hull) / self.mass_kg
+
+    @property
     def max_roll_accel_rad_s2(self) -> float:
         """Roll acceleration with the left pair at full thrust and the total kept at hover."""
         arm = abs(self.motor_y_m[0])

@@ -22,7 +22,7 @@ PROFILES: dict[str, dict[int, float]] = {
         _ID["Altitude"]: 1, _ID["MissionCurrent"]: 1, _ID["SystemTime"]: 1, _ID["HighresImu"]: 1,
         _ID["AttitudeTarget"]: 2, _ID["PositionTargetLocalNed"]: 1.5, _ID["ServoOutputRaw"]: 1,
         _ID["EstimatorStatus"]: 0.5, _ID["OrbitExecutionStatus"]: 2, _ID["DistanceSensor"]: 0.5,
-        _ID["Vibration"]: 0.1, _ID["GpsGlobalOrigin"]: 0.1,
+        _ID["Vibration"]: 0.1, _ID["GpsGlobalOrigin"]: 0.1, _ID["WindCov"]: 0.5,
     },
     # API / offboard link (PX4 "Onboard"): high rates for MAVSDK scripts.
     "onboard": {
@@ -34,6 +34,7 @@ PROFILES: dict[str, dict[int, float]] = {
         _ID["Odometry"]: 30, _ID["EstimatorStatus"]: 1, _ID["OrbitExecutionStatus"]: 5, _ID["DistanceSensor"]: 10,
         # MAVSDK's telemetry.scaled_pressure() has no rate setter: only a streamed message reaches it
         _ID["ScaledPressure"]: 1, _ID["Vibration"]: 0.5, _ID["GpsGlobalOrigin"]: 0.1,
+        _ID["WindCov"]: 0.5,  # MAVSDK's telemetry.wind() has no rate setter either
     },
     # Telemetry radio: the essentials at low rates (about 600 B/s of a 4.6 kB/s budget at 57600).
     "serial": {

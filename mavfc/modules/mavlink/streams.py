@@ -30,15 +30,14 @@ from mavfc.modules.mavlink.streams_base import (
     clamp_int,
     fresh,
 )
+from mavfc.modules.mavlink.streams_estimator import EstimatorStatus, GpsGlobalOrigin, WindCov
 from mavfc.modules.mavlink.streams_nav import OrbitExecutionStatus
 from mavfc.modules.mavlink.streams_position import (
     Altitude,
     Attitude,
     AttitudeQuaternion,
     DistanceSensor,
-    EstimatorStatus,
     GlobalPositionInt,
-    GpsGlobalOrigin,
     GpsRawInt,
     HighresImu,
     HomePosition,
@@ -81,7 +80,7 @@ __all__ = [
     "OrbitExecutionStatus",
     "PositionTargetLocalNed", "ProtocolVersion", "ServoOutputRaw", "SysStatus", "SystemTime", "VfrHud",
     "ActuatorOutputStatus", "ScaledImu", "ScaledPressure", "Vibration", "GpsGlobalOrigin",
-    "FlightInformation",
+    "FlightInformation", "WindCov",
 ]
 
 ENCODERS: tuple[type[Encoder], ...] = (
@@ -89,6 +88,7 @@ ENCODERS: tuple[type[Encoder], ...] = (
     LocalPositionNed, GpsRawInt, VfrHud, HomePosition, BatteryStatus, Altitude, MissionCurrent,
     SystemTime, Odometry, EstimatorStatus, HighresImu, AttitudeTarget, PositionTargetLocalNed, ServoOutputRaw,
     DistanceSensor, AutopilotVersion, ProtocolVersion, OrbitExecutionStatus, Vibration, GpsGlobalOrigin,
+    WindCov,
     # in no profile: on request (MAVSDK's set_rate_*, info.subscribe_flight_information)
     ScaledImu, ScaledPressure, ActuatorOutputStatus, FlightInformation,
 )

@@ -1,0 +1,177 @@
+"""Wind estimator: horizontal wind from the rotors' drag (PX4 EKF2's drag fusion, as its own module).
+
+TRIGGER: vehicle_local_position. SUBSCRIBES: vehicle_attitude, vehicle_status, vehicle_land_detected.
+PUBLISHES: vehicle_wind. PARAMS: EKF2_DRAG_CTRL, EKF2_MCOEF, EKF2_WIND_NSD, EKF2_DRAG_NOISE (PX4's names).
+
+The maths is :mod:`mavfc.lib.wind_estimator`. Why a module of its own rather than two more states in
+the ESKF: nothing in the control loop uses the wind, so it stays out of the 1 kHz filter (and works
+the same behind either estimation strategy, which both publish the bias-corrected kinematic
+acceleration it needs); PX4's EKF2 only estimates wind when drag fusion is switched on, ours is on by
+default because QGroundControl shows it and MAVSDK reads it.
+
+Rules around the filter:
+
+* **only in flight**: armed, not landed, no ground contact, horizontal estimate valid. On the
+  ground the legs, not drag, hold the vehicle: the window in progress is dropped;
+* **means over a window** (0.1 s): the specific force, the body-frame velocity and the rotation are
+  averaged, one measurement per window, so the filter sees the drag, not the IMU noise;
+* **the estimate ages**: between fusions the covariance grows at ``EKF2_WIND_NSD``; on the ground
+  the last estimate goes out once a second with its grown covariance, so a wind learnt an hour ago
+  is not reported as certain. With ``EKF2_DRAG_CTRL`` 0 nothing is published (WIND_COV stops);
+* **variability** (WIND_COV ``var_horiz``): each window's wind solved on its own, low-passed at
+  1 Hz, RMS about the estimate over ~10 s: how gusty it is.
+
+``EKF2_MCOEF`` is the airframe's: the specific force per m/s of air speed along the rotor plane
+(PX4's, 0.15 1/s by default; SIL sets the simulated airframe's own, ``sim.sil.site_params``). Tune it
+on a real vehicle as PX4's documentation says: hover in calm air, fly at a steady speed, compare.
+"""
+
+from __future__ import annotations
+
+import math
+
+from mavfc.frames import GRAVITY_M_S2
+from mavfc.lib.wind_estimator import DragWindEstimator, body_terms
+from mavfc.modules.base import Module, ModuleContext
+from mavfc.msgs import VehicleWind
+from mavfc.params import Param
+
+WINDOW_US = 100_000  # one drag measurement per 0.1 s (10 Hz)
+AGE_PUBLISH_US = 1_000_000  # not flying: the aged estimate once a second
+_GATE_SIGMA = 5.0
+_LP_TAU_S = 1.0 / (2.0 * math.pi)  # 1 Hz low-pass of the per-window wind (WIND_COV var_horiz)
+_RMS_TAU_S = 10.0
+_MIN_DET = 0.5  # solve a window on its own only below ~45 deg of tilt
+
+
+class WindEstimatorModule(Module):
+    NAME = "wind_estimator"
+    TRIGGER = "vehicle_local_position"
+    SUBSCRIBES = ("vehicle_attitude", "vehicle_status", "vehicle_land_detected")
+    PUBLISHES = ("vehicle_wind",)
+    PARAMS = (
+        Param("EKF2_DRAG_CTRL", 1, 0, 1, "int", "", "Wind from rotor drag: 0 off, 1 on (PX4's default 0; ours "
+              "on: it only informs the ground station)"),
+        Param("EKF2_MCOEF", 0.15, 0.01, 1.0, unit="1/s", description="Momentum drag coefficient: body x/y "
+              "specific force per m/s of air speed along the rotor plane"),
+        Param("EKF2_WIND_NSD", 0.05, 1e-4, 1.0, unit="m/s^2/rtHz", description="Process noise of the wind "
+              "(random walk)"),
+        Param("EKF2_DRAG_NOISE", 0.01, 1e-4, 10.0, unit="(m/s^2)^2", description="Variance of one drag "
+              "measurement: the 0.1 s mean of the accelerometer's x/y (PX4's 2.5 is per raw sample)"),
+    )
+
+    def __init__(self, ctx: ModuleContext) -> None:
+        super().__init__(ctx)
+        self._lpos_sub = self.sub("vehicle_local_position")
+        self._att_sub = self.sub("vehicle_attitude")
+        self._status_sub = self.sub("vehicle_status")
+        self._land_sub = self.sub("vehicle_land_detected")
+        self._pub = self.pub("vehicle_wind")
+        self.est: DragWindEstimator | None = None
+        self._on = False
+        self._clear_window()
+        self._last_predict_us = -1  # sample time the covariance was last aged to
+        self._last_pub_us = -1
+        self._lp: tuple[float, float] | None = None  # 1 Hz low-pass of the per-window wind
+        self._ms = 0.0  # running mean square of (low-passed - estimate)
+
+    def on_params(self) -> None:
+        p = self.p
+        args = (p("EKF2_MCOEF"), p("EKF2_WIND_NSD"), p("EKF2_DRAG_NOISE"), _GATE_SIGMA)
+        if self.est is None:
+            self.est = DragWindEstimator(*args)
+        else:
+            self.est.configure(*args)  # a new coefficient or noise keeps what was learnt
+        self._on = bool(p("EKF2_DRAG_CTRL"))
+        if not self._on:
+            self._clear_window()
+
+    def _clear_window(self) -> None:
+        self._n = 0
+        self._start_us = -1
+        self._sum = [0.0] * 8  # f_x, f_y, vb_x, vb_y, C00, C01, C10, C11
+
+    def _flying(self) -> bool:
+        st, land = self._status_sub.latest(), self._land_sub.latest()
+        return (st is not None and st.armed and land is not None and not land.landed
+                and not land.ground_contact)
+
+    def run(self) -> None:
+        lp = self._lpos_sub.latest()
+        att = self._att_sub.latest()
+        if not self._on or lp is None or att is None or self.est is None:
+            return
+        if not (lp.xy_valid and self._flying()):
+            self._clear_window()
+            self._age(lp.timestamp_sample_us)
+            return
+        fx, fy, vx, vy, c = body_terms(att.q_wxyz, lp.acceleration_ned_m_s2, lp.velocity_ned_m_s, GRAVITY_M_S2)
+        vals = (fx, fy, vx, vy, *c)
+        if not all(math.isfinite(v) for v in vals):
+            return  # a bad sample is left out of the window
+        t = lp.timestamp_sample_us
+        if self._start_us < 0:
+            self._start_us = t
+        s = self._sum
+        for i, v in enumerate(vals):
+            s[i] += v
+        self._n += 1
+        if t - self._start_us < WINDOW_US:
+            return
+        n = float(self._n)
+        m = [v / n for v in s]
+        self._clear_window()
+        self._fuse(t, m)
+
+    def _predict_to(self, t: int) -> float:
+        """Age the estimate to ``t``; the seconds it aged (one window's before the first call)."""
+        est = self.est
+        assert est is not None
+        dt = WINDOW_US * 1e-6 if self._last_predict_us < 0 else (t - self._last_predict_us) * 1e-6
+        if self._last_predict_us >= 0:
+            est.predict(dt)
+        self._last_predict_us = t
+        return dt
+
+    def _fuse(self, t: int, m: list[float]) -> None:
+        est = self.est
+        assert est is not None
+        dt = self._predict_to(t)
+        c_ne = (m[4], m[5], m[6], m[7])
+        if est.fuse((m[0], m[1]), (m[2], m[3]), c_ne):
+            self._variability(dt, m, c_ne)
+            self._publish(t)
+
+    def _age(self, t: int) -> None:
+        """Not flying: once a second, the last estimate with the covariance it has grown since."""
+        if self.est is not None and self.est.fused and t - self._last_pub_us >= AGE_PUBLISH_US:
+            self._predict_to(t)
+            self._publish(t)
+
+    def _publish(self, t: int) -> None:
+        est = self.est
+        assert est is not None
+        self._last_pub_us = t
+        self._pub.publish(VehicleWind(self.clock.now_us(), t, est.wind_ne, est.variance_ne, math.sqrt(self._ms),
+                                      est.fused, est.rejected))
+
+    def _variability(self, dt: float, m: list[float], c_ne: tuple[float, float, float, float]) -> None:
+        """The window's wind on its own (C w = f / c + R^T v), low-passed at 1 Hz; its RMS about the estimate."""
+        est = self.est
+        assert est is not None
+        c00, c01, c10, c11 = c_ne
+        det = c00 * c11 - c01 * c10
+        if not det > _MIN_DET:
+            return
+        z0, z1 = m[0] / est.c + m[2], m[1] / est.c + m[3]
+        w = ((c11 * z0 - c01 * z1) / det, (-c10 * z0 + c00 * z1) / det)
+        if self._lp is None:
+            self._lp = est.wind_ne
+        a = dt / (dt + _LP_TAU_S)
+        lpn, lpe = self._lp
+        lpn, lpe = lpn + a * (w[0] - lpn), lpe + a * (w[1] - lpe)
+        self._lp = (lpn, lpe)
+        wn, we = est.wind_ne
+        e2 = (lpn - wn) ** 2 + (lpe - we) ** 2
+        b = dt / (dt + _RMS_TAU_S)
+        self._ms += b * (e2 - self._ms)
