@@ -37,6 +37,7 @@ from mavfc.stack import FEEDBACKS
 
 from .sil import SilConfig, make_simulator, site_params
 from .sitl import Simulator
+from .sweep import parse_vector3
 
 DEFAULT_HOME = (47.397742, 8.545594, 488.0)
 
@@ -63,6 +64,9 @@ def register_sil(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-
     p.add_argument("--vehicle", default="ardrone", metavar="NAME|PATH",
                    help="simulated airframe: sim/vehicles/NAME.toml or a .toml path (ardrone_rng: with a downward "
                    "rangefinder)")
+    p.add_argument("--wind", default=None, metavar="N,E,D", help="mean wind (air velocity NED, m/s; default calm)")
+    p.add_argument("--gust", type=float, default=0.0, metavar="SIGMA",
+                   help="gust standard deviation per axis, m/s (Gauss-Markov, 2 s correlation time)")
     p.add_argument("--duration", type=float, default=None, help="stop after this many simulated seconds")
     p.add_argument("--host", default="127.0.0.1", help="where the default remotes (QGC, MAVSDK) are")
     p.set_defaults(func=cmd_sil)
@@ -106,13 +110,15 @@ class SilServer:
                  seed: int | None = None, serial: list[SerialLinkSpec] | None = None,
                  state_dir: Path | None = None, param_file: Path | None = None, rate_hz: int = 250,
                  feedback: str = "estimator", host: str = "127.0.0.1", links: tuple[Any, ...] | None = None,
-                 log_dir: Path | None = None, geoid_separation_m: float = 47.4, vehicle: str = "ardrone") -> None:
+                 log_dir: Path | None = None, geoid_separation_m: float = 47.4, vehicle: str = "ardrone",
+                 wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0), wind_gust_sigma_m_s: float = 0.0) -> None:
         """``log_dir``: the flight logs (ground truth included, nothing dropped: lockstep time waits
         for the disk); None, the default for tests and tools, logs nothing."""
         self.instance = instance
         self.speed = speed
         self.cfg = SilConfig(rate_hz=rate_hz, seed=instance if seed is None else seed, feedback=feedback,
-                             home=home or DEFAULT_HOME, geoid_separation_m=geoid_separation_m, vehicle=vehicle)
+                             home=home or DEFAULT_HOME, geoid_separation_m=geoid_separation_m, vehicle=vehicle,
+                             wind_ned_m_s=wind_ned_m_s, wind_gust_sigma_m_s=wind_gust_sigma_m_s)
         self.sim = make_simulator(self.cfg)
         self.clock = LockstepClock()
         self.wall = WallClock()
@@ -184,11 +190,14 @@ def cmd_sil(args: argparse.Namespace) -> int:
         speed = parse_speed(args.speed)
         home = parse_home(args.home)
         serial = [parse_serial(s) for s in args.serial]
+        wind = parse_vector3(args.wind, "--wind") if args.wind is not None else (0.0, 0.0, 0.0)
+        if not (math.isfinite(args.gust) and args.gust >= 0.0):
+            raise ValueError(f"--gust {args.gust}: must be a finite standard deviation >= 0 m/s")
         server = SilServer(args.instance, speed, home, args.seed, serial,
                            Path(args.state_dir) if args.state_dir else None,
                            Path(args.param_file) if args.param_file else None, args.rate, args.feedback, args.host,
                            log_dir=Path(args.log_dir) if args.log_dir else None, geoid_separation_m=args.geoid_sep,
-                           vehicle=args.vehicle)
+                           vehicle=args.vehicle, wind_ned_m_s=wind, wind_gust_sigma_m_s=args.gust)
     except (ValueError, OSError, KeyError) as exc:  # a bad option, a port already in use
         print(f"mavfc sil: {exc}", file=sys.stderr)
         return 2
@@ -196,6 +205,8 @@ def cmd_sil(args: argparse.Namespace) -> int:
     api = 14540 + n if n <= 9 else 14549
     print(f"mavfc sil: instance {n}, sysid {n + 1}, speed {args.speed}, home {home}, state in {server.state_dir}, "
           f"logs in {args.log_dir or '(none)'}")
+    if any(wind) or args.gust:
+        print(f"  wind {wind[0]:g},{wind[1]:g},{wind[2]:g} m/s NED, gusts {args.gust:g} m/s")
     print(f"  {kernels.summary()}")
     print(f"  QGroundControl: UDP, listens on 14550 by default (vehicle port {18570 + n})")
     print(f"  MAVSDK: System().connect('udpin://0.0.0.0:{api}')  (vehicle port {14580 + n})")

@@ -288,6 +288,10 @@ TABLE: tuple[LoggedTopic, ...] = (
                 "float gyro_vibration_metric;float gyro_coning_vibration",
                 None, expr="m.timestamp_us, *m.accel_clipping, m.accel_vibration_m_s2, m.gyro_vibration_rad_s, "
                            "m.gyro_coning_rad2_s2"),
+    LoggedTopic("vehicle_wind", "wind",  # PX4's wind topic (Flight Review, pyulog's wind plots)
+                "uint64_t timestamp;uint64_t timestamp_sample;float windspeed_north;float windspeed_east;"
+                "float variance_north;float variance_east",
+                None, expr="m.timestamp_us, m.timestamp_sample_us, *m.wind_ne_m_s, *m.variance_ne_m2_s2"),
     LoggedTopic("sensor_mag", "vehicle_magnetometer",
                 "uint64_t timestamp;uint64_t timestamp_sample;float[3] magnetometer_ga",
                 None, expr="m.timestamp_us, m.timestamp_sample_us, *m.field_frd_gauss"),

@@ -121,6 +121,7 @@ class WindEstimatorModule(Module):
         n = float(self._n)
         m = [v / n for v in s]
         self._clear_window()
+        self._start_us = t  # back to back: the next window is the samples after this one
         self._fuse(t, m)
 
     def _predict_to(self, t: int) -> float:

@@ -36,7 +36,8 @@ def free_tcp_port() -> int:
 
 
 class Vehicle:
-    def __init__(self, state_dir: Path, client_port: int, speed: float = SPEED) -> None:
+    def __init__(self, state_dir: Path, client_port: int, speed: float = SPEED,
+                 wind_ned_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
         self.client_port = client_port
         self.state_dir = state_dir
         # The vehicle's own link binds an ephemeral port, which the OS may pick from the ports just
@@ -49,7 +50,7 @@ class Vehicle:
             pass
         try:
             self.server = SilServer(instance=0, speed=speed, state_dir=state_dir, links=(
-                UdpLinkSpec(0, ("127.0.0.1", client_port), "127.0.0.1", profile="onboard"),))
+                UdpLinkSpec(0, ("127.0.0.1", client_port), "127.0.0.1", profile="onboard"),), wind_ned_m_s=wind_ned_m_s)
         finally:
             hold.close()
         self._stop = threading.Event()

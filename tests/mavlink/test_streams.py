@@ -388,6 +388,31 @@ def test_vibration_as_px4_fills_it(vehicle: Vehicle, gcs: Gcs) -> None:
     assert PROFILES["onboard"][M.MAVLINK_MSG_ID_VIBRATION] == 0.5
 
 
+def test_wind_cov_from_the_wind_estimate(vehicle: Vehicle, gcs: Gcs) -> None:
+    """WIND_COV (QGroundControl's wind values, MAVSDK's telemetry.wind): north/east as estimated,
+    no vertical wind, horiz_accuracy the filter's 1-sigma, var_horiz the gust variability, wind_alt
+    AMSL; PX4's 0.5 Hz on both links; nothing from an estimate that has stopped coming."""
+    from mavfc.modules.mavlink.scheduler import PROFILES
+    from mavfc.msgs import VehicleLocalPosition, VehicleWind
+
+    assert PROFILES["normal"][M.MAVLINK_MSG_ID_WIND_COV] == 0.5
+    assert PROFILES["onboard"][M.MAVLINK_MSG_ID_WIND_COV] == 0.5
+    gcs.command_long(M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_WIND_COV, 100_000)
+    assert not of_type(gcs.collect(vehicle, 30), "WIND_COV")  # no estimate yet
+    t = vehicle.now()
+    vehicle.publish("vehicle_local_position", VehicleLocalPosition(t, t, (0.0, 0.0, -12.0), (0.0, 0.0, 0.0),
+                                                                   ref_alt_amsl_m=488.0))
+    vehicle.publish("vehicle_wind", VehicleWind(t, t - 300, (3.0, -4.0), (0.09, 0.16), 0.4, 120, 1))
+    w = _last(gcs.collect(vehicle, 30), "WIND_COV")
+    assert (w.wind_x, w.wind_y, w.wind_z) == pytest.approx((3.0, -4.0, 0.0))
+    assert (w.horiz_accuracy, w.var_horiz, w.wind_alt) == pytest.approx((0.5, 0.4, 500.0))
+    assert w.time_usec == t - 300
+    vehicle.publish("vehicle_local_position", VehicleLocalPosition(t, t, (0.0, 0.0, -12.0), (0.0, 0.0, 0.0)))
+    assert math.isnan(_last(gcs.collect(vehicle, 30), "WIND_COV").wind_alt)  # no absolute height
+    vehicle.publish("vehicle_wind", VehicleWind(t - 4_000_000, t - 4_000_000, (3.0, -4.0), (0.09, 0.16), 0.4, 120, 1))
+    assert not of_type(gcs.collect(vehicle, 30), "WIND_COV")  # drag fusion switched off: stale
+
+
 def test_flight_information_on_request(vehicle: Vehicle, gcs: Gcs) -> None:
     """FLIGHT_INFORMATION as PX4 fills it (MAVSDK's info.subscribe_flight_information asks for it):
     arming and takeoff times on the boot clock (0 while disarmed), the flight number."""
