@@ -15,7 +15,9 @@ the estimator's error against the simulator's truth over the same span as its ac
 last 5 s; for the trajectory, the flight through the square), as ``info`` metrics:
 ``est_h_error_*`` / ``est_v_error_*`` (position, horizontal and vertical) and
 ``est_tilt_error_max`` (the angle between the estimated and the true body z axis). They split a
-miss into estimation and control: the truth error is at most their sum.
+miss into estimation and control: the truth error is at most their sum. With wind on, also
+``est_wind_error_max`` / ``_rms``: the wind estimate (:mod:`mavfc.modules.wind_estimator`) against
+the air's velocity at that instant, gusts included.
 """
 
 from __future__ import annotations
@@ -151,12 +153,16 @@ class _EstimateLog:
     def __init__(self, sil: Sil) -> None:
         self._lpos = sil.bus.subscription("vehicle_local_position")
         self._att = sil.bus.subscription("vehicle_attitude")
+        self._wind = sil.bus.subscription("vehicle_wind")
 
     def __call__(self, sil: Sil, row: dict[str, float]) -> None:
-        lp, att = self._lpos.latest(), self._att.latest()
+        lp, att, wind = self._lpos.latest(), self._att.latest(), self._wind.latest()
         nan = math.nan
         ex, ey, ez = lp.position_ned_m if lp is not None else (nan, nan, nan)
         row["est_x"], row["est_y"], row["est_z"] = ex, ey, ez
+        tw = sil.sim.wind.value  # this instant's air velocity, gust included
+        row["est_wind_err"] = (nan if wind is None else
+                               math.hypot(wind.wind_ne_m_s[0] - tw[0], wind.wind_ne_m_s[1] - tw[1]))
         if att is None:
             row["est_tilt_err_deg"] = nan
             return
@@ -185,6 +191,13 @@ def _estimate_metrics(run: Run, rows: list[dict[str, float]]) -> None:
         Metric(name, "est_v_error_rms", rms(ev), "m", None, None, "info"),
         Metric(name, "est_tilt_error_max", max(et), "deg", None, None, "info"),
     ]
+    cfg = run.cfg
+    if any(cfg.wind_ned_m_s) or cfg.wind_gust_sigma_m_s > 0.0:  # the wind estimate against the wind blowing
+        ew = [r["est_wind_err"] for r in rows if math.isfinite(r["est_wind_err"])]
+        run.metrics += [
+            Metric(name, "est_wind_error_max", max(ew) if ew else math.nan, "m/s", None, None, "info"),
+            Metric(name, "est_wind_error_rms", rms(ew) if ew else math.nan, "m/s", None, None, "info"),
+        ]
 
 
 def _fly(run: Run, setup: Callable[[Pilot], None], step: Callable[[Pilot], None],

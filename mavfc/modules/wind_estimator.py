@@ -13,8 +13,9 @@ Rules around the filter:
 
 * **only in flight**: armed, not landed, no ground contact, horizontal estimate valid. On the
   ground the legs, not drag, hold the vehicle: the window in progress is dropped;
-* **means over a window** (0.1 s): the specific force, the body-frame velocity and the rotation are
-  averaged, one measurement per window, so the filter sees the drag, not the IMU noise;
+* **means over a window** (0.1 s): the acceleration and velocity are averaged and rotated into the
+  body frame with the window's middle attitude, one measurement per window, so the filter sees the
+  drag, not the IMU noise, and the loop pays six additions per sample;
 * **the estimate ages**: between fusions the covariance grows at ``EKF2_WIND_NSD``; on the ground
   the last estimate goes out once a second with its grown covariance, so a wind learnt an hour ago
   is not reported as certain. With ``EKF2_DRAG_CTRL`` 0 nothing is published (WIND_COV stops);
@@ -89,7 +90,8 @@ class WindEstimatorModule(Module):
     def _clear_window(self) -> None:
         self._n = 0
         self._start_us = -1
-        self._sum = [0.0] * 8  # f_x, f_y, vb_x, vb_y, C00, C01, C10, C11
+        self._sum = [0.0] * 6  # acceleration NED, velocity NED
+        self._q_mid: tuple[float, float, float, float] | None = None
 
     def _flying(self) -> bool:
         st, land = self._status_sub.latest(), self._land_sub.latest()
@@ -97,32 +99,42 @@ class WindEstimatorModule(Module):
                 and not land.ground_contact)
 
     def run(self) -> None:
+        """Per sample only sums (this runs at EST_POS_RATE_HZ in the loop); the rotation into the
+        body frame is done once per window, with the attitude of the window's middle sample (the
+        error is second order in the attitude's change over 0.1 s)."""
         lp = self._lpos_sub.latest()
-        att = self._att_sub.latest()
-        if not self._on or lp is None or att is None or self.est is None:
+        if not self._on or lp is None:
             return
-        if not (lp.xy_valid and self._flying()):
-            self._clear_window()
-            self._age(lp.timestamp_sample_us)
-            return
-        fx, fy, vx, vy, c = body_terms(att.q_wxyz, lp.acceleration_ned_m_s2, lp.velocity_ned_m_s, GRAVITY_M_S2)
-        vals = (fx, fy, vx, vy, *c)
-        if not all(math.isfinite(v) for v in vals):
-            return  # a bad sample is left out of the window
         t = lp.timestamp_sample_us
+        if self._n == 0 and not (lp.xy_valid and self._flying()):  # checked when a window opens and closes
+            self._start_us = -1
+            self._age(t)
+            return
         if self._start_us < 0:
             self._start_us = t
-        s = self._sum
-        for i, v in enumerate(vals):
-            s[i] += v
+        a, v, s = lp.acceleration_ned_m_s2, lp.velocity_ned_m_s, self._sum
+        s[0] += a[0]
+        s[1] += a[1]
+        s[2] += a[2]
+        s[3] += v[0]
+        s[4] += v[1]
+        s[5] += v[2]
         self._n += 1
-        if t - self._start_us < WINDOW_US:
+        age = t - self._start_us
+        if self._q_mid is None and age >= WINDOW_US // 2:
+            att = self._att_sub.latest()
+            self._q_mid = att.q_wxyz if att is not None else (math.nan,) * 4  # type: ignore[assignment]
+        if age < WINDOW_US:
             return
-        n = float(self._n)
-        m = [v / n for v in s]
+        n, q = float(self._n), self._q_mid
+        flying = lp.xy_valid and self._flying()
         self._clear_window()
         self._start_us = t  # back to back: the next window is the samples after this one
-        self._fuse(t, m)
+        if not flying or q is None:
+            return  # landed, or the estimate lost, within the window: dropped
+        fx, fy, vx, vy, c = body_terms(q, (s[0] / n, s[1] / n, s[2] / n), (s[3] / n, s[4] / n, s[5] / n),
+                                       GRAVITY_M_S2)
+        self._fuse(t, [fx, fy, vx, vy, *c])  # a non-finite window is refused there, and counted
 
     def _predict_to(self, t: int) -> float:
         """Age the estimate to ``t``; the seconds it aged (one window's before the first call)."""
