@@ -5,6 +5,7 @@
     params    dump / load / diff / set parameters (plain NAME VALUE files and QGroundControl .params)
     attitude  a live attitude indicator in the browser (http://127.0.0.1:8080)
     plot      tracking and step-response plots, and a tracking-error summary, from a ULog
+    drag      the airframe's drag coefficient (EKF2_MCOEF) and the mean wind, fitted to a ULog
 
 Every subcommand that talks to a vehicle takes ``--url`` (MAVProxy connection strings; default
 ``udpin:0.0.0.0:14550``, where ``mavfc sil``'s GCS link sends, like QGroundControl; use
@@ -25,6 +26,7 @@ SUBCOMMANDS = {
     "params": ("gcs_tools.params", "dump, load, diff and set parameters"),
     "attitude": ("gcs_tools.attitude", "live attitude indicator web page"),
     "plot": ("gcs_tools.plot", "plots and tracking-error summary from a ULog"),
+    "drag": ("gcs_tools.drag", "fit the airframe's drag coefficient (EKF2_MCOEF) and the wind to a ULog"),
 }
 NEEDS_VEHICLE = {"command", "mission", "params"}
 
