@@ -50,6 +50,9 @@ Quat = tuple[float, float, float, float]
 Vec4 = tuple[float, float, float, float]
 
 INTEGRATORS = ("semi_implicit", "rk4")
+# [assume] how fast the landing gear rocks a tilted touchdown level: 3 rad/s takes a 3.6 deg hover
+# tilt (3 m/s of wind) out in 21 ms, which the IMU's 42 Hz filter passes most of.
+LEVEL_RATE_RAD_S = 3.0
 _sqrt, _log, _cos, _sin, _TWO_PI = math.sqrt, math.log, math.cos, math.sin, math.tau  # random.TWOPI
 
 
@@ -302,12 +305,36 @@ class Dynamics:
                 s = (vh - dv) / vh
                 vx *= s
                 vy *= s
-            if qx != 0.0 or qy != 0.0:  # level, keep heading
-                yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-                qw, qx, qy, qz = math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)
+            wx = wy = wz = 0.0
+            if qx != 0.0 or qy != 0.0:
+                # A tilted touchdown rocks level about the horizontal axis that takes the body z axis
+                # to the vertical, at up to LEVEL_RATE_RAD_S, with the body rate the gyro then reads.
+                # (Snapped level in one step, the rotation was invisible to the IMU, so the estimate
+                # kept the hover's tilt: after a landing in 3 m/s of wind it read 0.5 m/s^2 and slid.)
+                r02 = 2.0 * (qx * qz + qw * qy)
+                r12 = 2.0 * (qy * qz - qw * qx)
+                r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+                sin_t = math.sqrt(r02 * r02 + r12 * r12)
+                if sin_t < 1e-9:  # level but for rounding: as it is, heading kept
+                    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+                    qw, qx, qy, qz = math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)
+                else:
+                    ux, uy = r12 / sin_t, -r02 / sin_t  # the world axis (horizontal): z_b x down
+                    a = min(math.atan2(sin_t, r22), LEVEL_RATE_RAD_S * dt)
+                    # the body rate of that rotation, R^T u a / dt
+                    r00, r10 = 1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy + qw * qz)
+                    r01, r11 = 2.0 * (qx * qy - qw * qz), 1.0 - 2.0 * (qx * qx + qz * qz)
+                    k = a / dt
+                    wx, wy, wz = (r00 * ux + r10 * uy) * k, (r01 * ux + r11 * uy) * k, (r02 * ux + r12 * uy) * k
+                    c, sn = math.cos(0.5 * a), math.sin(0.5 * a)
+                    ex, ey = ux * sn, uy * sn  # q <- (c, ex, ey, 0) (x) q
+                    qw, qx, qy, qz = (c * qw - ex * qx - ey * qy, c * qx + ex * qw + ey * qz,
+                                      c * qy - ex * qz + ey * qw, c * qz + ex * qy - ey * qx)
+                    n = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+                    qw, qx, qy, qz = qw * n, qx * n, qy * n, qz * n
             dvz = gear * dt
             vz = vz - dvz if vz > dvz else 0.0  # the gear's give (see the docstring above)
-            return (px, py, 0.0, vx, vy, vz, qw, qx, qy, qz, 0.0, 0.0, 0.0)
+            return (px, py, 0.0, vx, vy, vz, qw, qx, qy, qz, wx, wy, wz)
 
         return ground
 

@@ -61,6 +61,16 @@ class DragWindEstimator:
     def variance_ne(self) -> tuple[float, float]:
         return self._p[0], self._p[3]
 
+    def snapshot(self) -> tuple[tuple[float, float], tuple[float, float, float, float]]:
+        """The estimate and its covariance, to go back to (:meth:`restore`)."""
+        p = self._p
+        return self.wind_ne, (p[0], p[1], p[2], p[3])
+
+    def restore(self, snap: tuple[tuple[float, float], tuple[float, float, float, float]]) -> None:
+        """Back to a :meth:`snapshot` (the counts since boot are kept)."""
+        self.wind_ne, p = snap
+        self._p = list(p)
+
     def predict(self, dt_s: float) -> None:
         """The wind random walk over ``dt_s`` (also while nothing is fused: the estimate ages)."""
         if dt_s > 0.0 and math.isfinite(dt_s):

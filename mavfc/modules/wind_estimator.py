@@ -19,6 +19,10 @@ Rules around the filter:
 * **the estimate ages**: between fusions the covariance grows at ``EKF2_WIND_NSD``; on the ground
   the last estimate goes out once a second with its grown covariance, so a wind learnt an hour ago
   is not reported as certain. With ``EKF2_DRAG_CTRL`` 0 nothing is published (WIND_COV stops);
+* **a landing's last seconds are undone**: between touchdown and the land detector's verdict
+  (``LNDMC_TRIG_TIME`` of stillness, 1 s by default, plus the thrust ramp-down) the legs hold the
+  vehicle against the wind, and the windows of that time read a calm that is not there; when the
+  vehicle is declared landed the estimate goes back to the one of ``ROLLBACK_US`` (3 s) before;
 * **variability** (WIND_COV ``var_horiz``): each window's wind solved on its own, low-passed at
   1 Hz, RMS about the estimate over ~10 s: how gusty it is.
 
@@ -30,6 +34,8 @@ on a real vehicle as PX4's documentation says: hover in calm air, fly at a stead
 from __future__ import annotations
 
 import math
+from collections import deque
+from typing import Any
 
 from mavfc.frames import GRAVITY_M_S2
 from mavfc.lib.wind_estimator import DragWindEstimator, body_terms
@@ -39,6 +45,7 @@ from mavfc.params import Param
 
 WINDOW_US = 100_000  # one drag measurement per 0.1 s (10 Hz)
 AGE_PUBLISH_US = 1_000_000  # not flying: the aged estimate once a second
+ROLLBACK_US = 3_000_000  # at a landing, back to the estimate of this long before (see the docstring)
 _GATE_SIGMA = 5.0
 _LP_TAU_S = 1.0 / (2.0 * math.pi)  # 1 Hz low-pass of the per-window wind (WIND_COV var_horiz)
 _RMS_TAU_S = 10.0
@@ -72,6 +79,8 @@ class WindEstimatorModule(Module):
         self._on = False
         self._clear_window()
         self._last_predict_us = -1  # sample time the covariance was last aged to
+        self._history: deque[tuple[int, Any]] = deque(maxlen=2 * ROLLBACK_US // WINDOW_US)  # (t, snapshot)
+        self._was_flying = False
         self._last_pub_us = -1
         self._lp: tuple[float, float] | None = None  # 1 Hz low-pass of the per-window wind
         self._ms = 0.0  # running mean square of (low-passed - estimate)
@@ -108,8 +117,10 @@ class WindEstimatorModule(Module):
         t = lp.timestamp_sample_us
         if self._n == 0 and not (lp.xy_valid and self._flying()):  # checked when a window opens and closes
             self._start_us = -1
+            self._on_ground_again(t)
             self._age(t)
             return
+        self._was_flying = True
         if self._start_us < 0:
             self._start_us = t
         a, v, s = lp.acceleration_ned_m_s2, lp.velocity_ned_m_s, self._sum
@@ -136,6 +147,19 @@ class WindEstimatorModule(Module):
                                        GRAVITY_M_S2)
         self._fuse(t, [fx, fy, vx, vy, *c])  # a non-finite window is refused there, and counted
 
+    def _on_ground_again(self, t: int) -> None:
+        """The first sample after a flight ended by a landing: undo its last ROLLBACK_US."""
+        if not self._was_flying:
+            return
+        self._was_flying = False
+        land = self._land_sub.latest()
+        if self.est is None or not self._history or land is None or not (land.landed or land.ground_contact):
+            return  # not a landing (disarmed in the air, the estimate lost): nothing to undo
+        older = [snap for ts, snap in self._history if ts <= t - ROLLBACK_US]
+        self.est.restore(older[-1] if older else self._history[0][1])
+        self._history.clear()
+        self._last_pub_us = -1  # out at once
+
     def _predict_to(self, t: int) -> float:
         """Age the estimate to ``t``; the seconds it aged (one window's before the first call)."""
         est = self.est
@@ -152,6 +176,7 @@ class WindEstimatorModule(Module):
         dt = self._predict_to(t)
         c_ne = (m[4], m[5], m[6], m[7])
         if est.fuse((m[0], m[1]), (m[2], m[3]), c_ne):
+            self._history.append((t, est.snapshot()))
             self._variability(dt, m, c_ne)
             self._publish(t)
 

@@ -150,3 +150,17 @@ def test_covariance_stays_symmetric_and_positive() -> None:
         p = est._p
         assert p[1] == p[2]
         assert p[0] > 0 and p[3] > 0 and p[0] * p[3] - p[1] * p[2] > 0
+
+
+def test_restore_goes_back_to_a_snapshot_and_keeps_the_counts() -> None:
+    est = DragWindEstimator(C, 0.05, 0.01)
+    q = q_from_euler(0.0, 0.0, 0.3)
+    for _ in range(50):
+        est.predict(0.1)
+        est.fuse(*_measurement((2.0, 1.0), q, (0.0, 0.0, 0.0)))
+    snap = est.snapshot()
+    for _ in range(20):
+        est.predict(0.1)
+        est.fuse(*_measurement((0.0, 0.0), q, (0.0, 0.0, 0.0)))
+    est.restore(snap)
+    assert est.snapshot() == snap and est.fused == 70

@@ -91,10 +91,33 @@ def test_on_the_ground_the_last_wind_ages_and_goes_out_once_a_second() -> None:
     b.published = 0
     b.fly(10.0, wind=(0.0, 0.0))  # the landed vehicle's accelerometer says nothing of the wind
     w = b.wind.latest()
-    assert b.published == pytest.approx(10, abs=1)
-    assert w.wind_ne_m_s == flown.wind_ne_m_s and w.fused == flown.fused
+    assert b.published == pytest.approx(11, abs=1)  # at the landing, then once a second
+    assert w.wind_ne_m_s == pytest.approx(flown.wind_ne_m_s, abs=1e-3) and w.fused == flown.fused
     grown = 0.05 ** 2 * 10.0  # EKF2_WIND_NSD^2 x 10 s
     assert w.variance_ne_m2_s2[0] == pytest.approx(flown.variance_ne_m2_s2[0] + grown, rel=0.15)
+
+
+def test_a_landing_undoes_the_windows_the_legs_held() -> None:
+    """Between touchdown and the land detector's verdict the legs hold the vehicle against the wind:
+    those windows read calm. Declared landed, the estimate goes back to the one before."""
+    b = Bench()
+    b.fly(20.0)
+    b.fly(2.0, wind=(0.0, 0.0))  # touched down, not yet declared landed: the drag reads nothing
+    held = b.wind.latest()
+    assert math.hypot(held.wind_ne_m_s[0] - WIND[0], held.wind_ne_m_s[1] - WIND[1]) > 0.3  # pulled
+    b.set_state(armed=True, landed=True)
+    b.fly(0.5, wind=(0.0, 0.0))
+    assert b.wind.latest().wind_ne_m_s == pytest.approx(WIND, abs=0.01)
+
+
+def test_disarmed_in_the_air_is_no_landing_to_undo() -> None:
+    b = Bench()
+    b.fly(20.0)
+    b.fly(2.0, wind=(1.0, 0.0))  # the wind changes: followed
+    moved = b.wind.latest().wind_ne_m_s
+    b.set_state(armed=False, landed=False)  # a forced disarm in flight: nothing held it
+    b.fly(1.5, wind=(1.0, 0.0))
+    assert b.wind.latest().wind_ne_m_s == moved
 
 
 def test_switched_off_it_publishes_nothing() -> None:

@@ -254,3 +254,31 @@ def test_plant_imports_nothing_from_mavfc() -> None:
 def test_sim_uses_only_the_allowed_mavfc_modules(path: str) -> None:
     allowed = {"mavfc.hal.base", "mavfc.frames", "mavfc.msgs"}
     assert {m for m in _imported_modules(path) if m.split(".")[0] == "mavfc"} <= allowed
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_a_tilted_touchdown_levels_with_a_rotation_the_gyro_reads(integrator: str) -> None:
+    """Touching down tilted (the hover tilt in wind), the airframe rocks level within tens of
+    milliseconds, and the body rates over it are the rotation: an estimator integrating the gyro
+    ends level too (snapped level in one step, it kept the tilt and read the gravity as motion)."""
+    from mavfc.frames import euler_from_q, q_from_euler, q_mul
+
+    sim = Simulator(SimulatorConfig(integrator=integrator, sensor_noise=False))
+    sim.reset((0.0, 0.0, -0.02), velocity_ned=(0.0, 0.0, 0.4))
+    q0 = q_from_euler(math.radians(4.0), math.radians(-2.5), 1.0)
+    sim.state.q_wxyz = q0
+    traj = run_open_loop(sim, (0.0, 0.0, 0.0, 0.0), 0.3, armed=False)
+    roll, pitch, yaw = euler_from_q(traj[-1].q_wxyz)
+    assert abs(roll) < 1e-9 and abs(pitch) < 1e-9 and yaw == pytest.approx(1.0, abs=0.01)
+    t_level = next(i for i, t in enumerate(traj) if t.q_wxyz[1] == 0.0 == t.q_wxyz[2]) * 1e-3
+    assert t_level < 0.1
+    # the truth's body rates, integrated from the tilted attitude, give the level one
+    q = q0
+    for t in traj[1:]:
+        wx, wy, wz = t.rates_frd_rad_s
+        a = math.sqrt(wx * wx + wy * wy + wz * wz) * 1e-3
+        if a > 0.0:
+            s = math.sin(0.5 * a) / (a / 1e-3)
+            q = q_mul(q, (math.cos(0.5 * a), wx * s, wy * s, wz * s))
+    r, p, _ = euler_from_q(q)
+    assert abs(math.degrees(r)) < 0.05 and abs(math.degrees(p)) < 0.05
