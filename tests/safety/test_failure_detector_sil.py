@@ -2,7 +2,13 @@
 (as MAVSDK's Failure plugin does against PX4 SITL) flips the quadcopter, and the commander stops the
 motors as PX4 does: lockdown right after takeoff, termination later, only the text with the
 circuit breaker set. (The simulator's ground levels a landed vehicle, so the pre-arm refusal of a
-vehicle on its back is tested with the commander alone, tests/modules.)"""
+vehicle on its back is tested with the commander alone, tests/modules.)
+
+The flip has to be seen in the air, before the ground rocks the airframe level again (with a
+rotation the gyro reads, so the estimate levels too): the vehicle takes off to 4 m, and the
+detector trips at 30 deg held 0.1 s (the thresholds are parameters; what is tested is the
+commander's verdict). From PX4's 2.5 m with 60 deg held 0.3 s, the motor cut reaches the ground
+at 69 deg of roll, 0.07 s after crossing 60 deg."""
 
 from __future__ import annotations
 
@@ -14,6 +20,8 @@ from sil_link import LinkedSil
 from mavfc.mavlink_dialect import mavlink as M
 
 MOTOR, OFF, OK = M.FAILURE_UNIT_SYSTEM_MOTOR, M.FAILURE_TYPE_OFF, M.FAILURE_TYPE_OK
+FLIP = {"FD_FAIL_R": 30, "FD_FAIL_P": 30, "FD_FAIL_R_TTRI": 0.1, "FD_FAIL_P_TTRI": 0.1, "MIS_TAKEOFF_ALT": 4.0,
+        "MPC_TKO_SPEED": 3.0}
 
 
 @pytest.fixture
@@ -21,7 +29,7 @@ def vehicle() -> Iterator[object]:
     made: list[LinkedSil] = []
 
     def make(params: dict[str, float] | None = None) -> LinkedSil:
-        v = LinkedSil({"SYS_FAILURE_EN": 1, **(params or {})})
+        v = LinkedSil({"SYS_FAILURE_EN": 1, **FLIP, **(params or {})})
         made.append(v)
         return v
 
