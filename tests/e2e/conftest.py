@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import socket
 import threading
 import time
@@ -101,6 +102,15 @@ def native(vehicle: Vehicle) -> Iterator[NativeSession]:
         s.tel = s.plugin(Telemetry)
         wait_for(s.tel.health_all_ok, 10, "health all ok")
         yield s
+
+
+async def first_of(gen, pred, timeout: float):  # type: ignore[no-untyped-def]
+    """mavsdk-grpc: the first item of the async stream ``gen`` that satisfies ``pred``, within ``timeout`` s."""
+    async def run():  # type: ignore[no-untyped-def]
+        async for x in gen:
+            if pred(x):
+                return x
+    return await asyncio.wait_for(run(), timeout)
 
 
 def wait_for(pred, timeout: float, what: str, poll: float = 0.05):  # type: ignore[no-untyped-def]

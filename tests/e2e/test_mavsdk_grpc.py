@@ -7,17 +7,9 @@ import asyncio
 
 import pytest
 
-from tests.e2e.conftest import Vehicle, free_tcp_port
+from tests.e2e.conftest import Vehicle, first_of, free_tcp_port
 
 mavsdk_grpc = pytest.importorskip("mavsdk_grpc")
-
-
-async def _first(gen, pred, timeout: float):  # type: ignore[no-untyped-def]
-    async def run():  # type: ignore[no-untyped-def]
-        async for x in gen:
-            if pred(x):
-                return x
-    return await asyncio.wait_for(run(), timeout)
 
 
 def test_grpc_takeoff_hold_land_and_params(vehicle: Vehicle) -> None:
@@ -25,8 +17,8 @@ def test_grpc_takeoff_hold_land_and_params(vehicle: Vehicle) -> None:
         drone = mavsdk_grpc.System(port=free_tcp_port())
         try:
             await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{vehicle.client_port}"), 10)
-            await _first(drone.core.connection_state(), lambda s: s.is_connected, 10)
-            await _first(drone.telemetry.health_all_ok(), bool, 15)
+            await first_of(drone.core.connection_state(), lambda s: s.is_connected, 10)
+            await first_of(drone.telemetry.health_all_ok(), bool, 15)
             # parameters: float and int, set and read back
             await drone.param.set_param_float("MPC_XY_CRUISE", 1.5)
             assert await drone.param.get_param_float("MPC_XY_CRUISE") == pytest.approx(1.5)
@@ -35,12 +27,12 @@ def test_grpc_takeoff_hold_land_and_params(vehicle: Vehicle) -> None:
             await drone.action.set_takeoff_altitude(3.0)
             await drone.action.arm()
             await drone.action.takeoff()
-            await _first(drone.telemetry.position(), lambda p: abs(p.relative_altitude_m - 3.0) < 0.2, 20)
+            await first_of(drone.telemetry.position(), lambda p: abs(p.relative_altitude_m - 3.0) < 0.2, 20)
             await drone.action.hold()
-            fm = await _first(drone.telemetry.flight_mode(), lambda f: f.name == "HOLD", 5)
+            fm = await first_of(drone.telemetry.flight_mode(), lambda f: f.name == "HOLD", 5)
             assert fm.name == "HOLD"
             await drone.action.land()
-            await _first(drone.telemetry.armed(), lambda a: not a, 40)
+            await first_of(drone.telemetry.armed(), lambda a: not a, 40)
         finally:
             drone._stop_mavsdk_server()
 
@@ -56,14 +48,14 @@ def test_grpc_goto_offboard_position_velocity_then_rtl(vehicle: Vehicle) -> None
         drone = mavsdk_grpc.System(port=free_tcp_port())
         try:
             await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{vehicle.client_port}"), 10)
-            await _first(drone.telemetry.health_all_ok(), bool, 15)
+            await first_of(drone.telemetry.health_all_ok(), bool, 15)
             await drone.action.arm()
             await drone.action.takeoff()
-            await _first(drone.telemetry.position(), lambda p: p.relative_altitude_m > 2.2, 20)
-            home = await _first(drone.telemetry.home(), lambda h: True, 5)
+            await first_of(drone.telemetry.position(), lambda p: p.relative_altitude_m > 2.2, 20)
+            home = await first_of(drone.telemetry.home(), lambda h: True, 5)
             await drone.action.goto_location(home.latitude_deg + 5.0 / 111_195.0, home.longitude_deg,
                                              home.absolute_altitude_m + 3.0, 0.0)
-            await _first(drone.telemetry.position_velocity_ned(),
+            await first_of(drone.telemetry.position_velocity_ned(),
                          lambda pv: abs(pv.position.north_m - 5.0) < 0.4, 20)
             await drone.offboard.set_position_ned(PositionNedYaw(0.0, 3.0, -3.0, 0.0))
             await drone.offboard.start()
@@ -81,7 +73,7 @@ def test_grpc_goto_offboard_position_velocity_then_rtl(vehicle: Vehicle) -> None
             assert abs(vehicle.sim_state.velocity_ned[0] - 1.0) < 0.3
             await drone.offboard.stop()
             await drone.action.return_to_launch()
-            await _first(drone.telemetry.armed(), lambda a: not a, 60)
+            await first_of(drone.telemetry.armed(), lambda a: not a, 60)
         finally:
             drone._stop_mavsdk_server()
 
@@ -99,7 +91,7 @@ def test_grpc_params_survive_restart(tmp_path) -> None:  # type: ignore[no-untyp
         drone = mavsdk_grpc.System(port=free_tcp_port())
         try:
             await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{v.client_port}"), 10)
-            await _first(drone.core.connection_state(), lambda s: s.is_connected, 10)
+            await first_of(drone.core.connection_state(), lambda s: s.is_connected, 10)
             if write:
                 await drone.param.set_param_float("MC_ROLL_P", 7.25)
                 await drone.param.set_param_int("NAV_DLL_ACT", 2)
@@ -127,14 +119,14 @@ def test_grpc_raw_gps_and_ground_truth_on_request(vehicle: Vehicle) -> None:
         drone = mavsdk_grpc.System(port=free_tcp_port())
         try:
             await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{vehicle.client_port}"), 10)
-            await _first(drone.core.connection_state(), lambda s: s.is_connected, 10)
-            raw = await _first(drone.telemetry.raw_gps(), lambda r: r.latitude_deg != 0.0, 10)
+            await first_of(drone.core.connection_state(), lambda s: s.is_connected, 10)
+            raw = await first_of(drone.telemetry.raw_gps(), lambda r: r.latitude_deg != 0.0, 10)
             assert raw.altitude_ellipsoid_m - raw.absolute_altitude_m == pytest.approx(cfg.geoid_separation_m,
                                                                                        abs=0.002)
             assert raw.horizontal_uncertainty_m > 0 and raw.vertical_uncertainty_m > 0
             assert raw.velocity_uncertainty_m_s > 0 and 0 < raw.hdop < 10 and 0 < raw.vdop < 10
             await drone.telemetry.set_rate_ground_truth(10.0)
-            gt = await _first(drone.telemetry.ground_truth(), lambda g: g.latitude_deg != 0.0, 10)
+            gt = await first_of(drone.telemetry.ground_truth(), lambda g: g.latitude_deg != 0.0, 10)
             lat, lon, alt = local_ned_to_global(vehicle.sim_state.position_ned, cfg.home_lat_deg, cfg.home_lon_deg,
                                                 cfg.home_alt_m)
             assert (gt.latitude_deg, gt.longitude_deg) == pytest.approx((lat, lon), abs=1e-6)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.e2e.conftest import Vehicle, free_tcp_port, free_udp_port, wait_for
+from tests.e2e.conftest import Vehicle, first_of, free_tcp_port, free_udp_port, wait_for
 from tests.native_mavsdk import NativeSession
 
 WIND = (2.4, 1.8, 0.0)  # air moving north-north-east at 3 m/s
@@ -60,17 +60,10 @@ def test_grpc_wind_while_hovering(windy: Vehicle) -> None:
         try:
             await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{windy.client_port}"), 10)
 
-            async def first(gen, pred, timeout: float):  # type: ignore[no-untyped-def]
-                async def run():  # type: ignore[no-untyped-def]
-                    async for x in gen:
-                        if pred(x):
-                            return x
-                return await asyncio.wait_for(run(), timeout)
-
-            await first(drone.telemetry.health_all_ok(), bool, 15)
+            await first_of(drone.telemetry.health_all_ok(), bool, 15)
             await drone.action.arm()
             await drone.action.takeoff()
-            w = await first(drone.telemetry.wind(), lambda x: _close(x.wind_x_ned_m_s, x.wind_y_ned_m_s), 40)
+            w = await first_of(drone.telemetry.wind(), lambda x: _close(x.wind_x_ned_m_s, x.wind_y_ned_m_s), 40)
             print(f"\ngrpc: wind {w.wind_x_ned_m_s:.2f}, {w.wind_y_ned_m_s:.2f} m/s")
             assert 0.0 < w.horizontal_wind_speed_accuracy_m_s < 0.5
         finally:

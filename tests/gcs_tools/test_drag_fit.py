@@ -22,33 +22,12 @@ SQUARE = [(12.0, 0.0), (12.0, 12.0), (0.0, 12.0), (0.0, 0.0)]
 
 def _flight(tmp_path: Path, wind: tuple[float, float, float], legs: list[tuple[float, float]],
             hover_s: float = 8.0) -> tuple[Path, float]:
-    """Take off, hover, fly ``legs`` in POSCTL (6 s each), land-less forced disarm; the log and the
+    """Take off to 3 m, hover, fly ``legs`` in POSCTL (6 s each), forced disarm: the log, and the
     airframe's true coefficient."""
-    from mavfc.modules.logger import LoggerConfig, LoggerModule
-    from mavfc.msgs import CommandId, NavState
-    from sim.experiments import Pilot
-    from sim.sil import Sil, SilConfig
+    from tests.log.sil_flight import fly, make_sil
 
-    cfg = LoggerConfig(log_dir=tmp_path / "logs")
-    sil = Sil(SilConfig(feedback="eskf", wind_ned_m_s=wind, seed=3), extra_modules=[LoggerModule.configure(cfg)])
-    pilot = Pilot(sil)
-    n = [0]
-
-    def tick(_s: object) -> None:
-        n[0] += 1
-        if n[0] % 25 == 0:
-            pilot.refresh()
-
-    sil.run_for(0.5)
-    pilot.set(position_ned_m=(0.0, 0.0, -3.0), yaw_rad=0.0)
-    pilot.mode(NavState.POSCTL)
-    pilot.arm()
-    sil.run_for(hover_s, tick)
-    for north, east in legs:
-        pilot.set(position_ned_m=(north, east, -3.0), yaw_rad=0.0)
-        sil.run_for(6.0, tick)
-    pilot.command(CommandId.ARM_DISARM, 0.0, 21196.0)
-    sil.run_for(0.2)
+    sil, pilot, _ = make_sil(tmp_path / "logs", feedback="eskf", sil_config={"wind_ned_m_s": wind, "seed": 3})
+    fly(sil, pilot, hover_s=hover_s, alt_m=3.0, legs=legs)
     sil.ap.module("logger").close()
     logs = sorted((tmp_path / "logs").rglob("*.ulg"))
     assert logs, "the logger wrote no file"
