@@ -205,6 +205,16 @@ class SensorGps(NamedTuple):
     vdop: float = NAN
 
 
+class GpsInjectData(NamedTuple):
+    """Corrections for the GPS receiver (RTCM from GPS_RTCM_DATA), written to it as they came (PX4's
+    gps_inject_data). ``flags``: the MAVLink message's (fragment and sequence numbers)."""
+
+    timestamp_us: int
+    timestamp_sample_us: int
+    data: bytes
+    flags: int = 0
+
+
 ROTATION_DOWNWARD_FACING = 25  # PX4 distance_sensor orientation = MAV_SENSOR_ROTATION_PITCH_270
 
 
@@ -747,6 +757,7 @@ TOPICS: dict[str, type] = {
     "sensor_mag": SensorMag,
     "sensor_baro": SensorBaro,
     "sensor_gps": SensorGps,
+    "gps_inject_data": GpsInjectData,
     "distance_sensor": DistanceSensor,
     "vehicle_attitude": VehicleAttitude,
     "vehicle_attitude_groundtruth": VehicleAttitude,
@@ -797,6 +808,7 @@ TOPICS: dict[str, type] = {
 QUEUED_TOPICS: dict[str, int] = {
     "sensor_imu": 64,
     "vehicle_command": 16,
+    "gps_inject_data": 16,  # every fragment, in order (up to four per GPS_RTCM_DATA message)
     "vehicle_command_ack": 16,
     "vehicle_command_accepted": 16,
     "statustext": 16,

@@ -48,6 +48,7 @@ Vec4 = tuple[float, float, float, float]
 T = TypeVar("T")
 
 US_PER_S = 1_000_000
+RTCM_KEEP = 65536  # bytes of GPS corrections the simulator keeps for inspection
 _new_record = tuple.__new__
 _ZERO4: Vec4 = (0.0, 0.0, 0.0, 0.0)
 _SIM_DEVICES = ("imu", "mag", "baro", "gps", "motors")
@@ -189,7 +190,9 @@ class Simulator:
         self._hal = Hal(imu=self._imu_src, mag=self._mag_src, baro=self._baro_src, gps=self._gps_src,
                         rangefinder=self._rng_src if rf is not None else None, truth=self._truth_src,
                         battery=self._bat_src, motors=_MotorSink(self), health=self.health,
-                        groundtruth=self.truth)
+                        groundtruth=self.truth, gps_inject=self.gps_inject)
+        self.gps_rtcm = bytearray()  # the corrections the receiver was sent (the last RTCM_KEEP bytes)
+        self.gps_rtcm_bytes = 0
 
         self._t_us = 0
         self._cmd: Vec4 = _ZERO4
@@ -232,6 +235,15 @@ class Simulator:
     def motor_command(self) -> Vec4:
         """The command the plant is currently given (zeros while disarmed)."""
         return self._cmd
+
+    def gps_inject(self, data: bytes) -> int:
+        """RTCM corrections for the simulated receiver (``Hal.gps_inject``): kept for a test or a
+        tool to read. They do not change the fix: there is no RTK model."""
+        self.gps_rtcm += data
+        if len(self.gps_rtcm) > RTCM_KEEP:
+            del self.gps_rtcm[:-RTCM_KEEP]
+        self.gps_rtcm_bytes += len(data)
+        return len(data)
 
     def reset(self, position_ned: Vec3 = (0.0, 0.0, 0.0), yaw_rad: float = 0.0, *,
               velocity_ned: Vec3 = (0.0, 0.0, 0.0), rotor_speed_rad_s: float = 0.0) -> None:

@@ -87,6 +87,7 @@ class GpsReceiver:
         self.naks = 0
         self.config_attempts = 0
         self.io_errors = 0
+        self.injected_bytes = 0  # RTCM corrections written (inject)
         # configuration state
         self.configured = False
         self._candidate = -1
@@ -110,6 +111,19 @@ class GpsReceiver:
         except OSError:
             self.io_errors += 1
 
+    def inject(self, data: bytes) -> int:
+        """RTK/DGPS corrections (RTCM 3) to the receiver, which takes them on the same UART input
+        (CFG-PRT enables RTCM 3 in, as PX4's driver does); the bytes written. An NMEA receiver is
+        sent them too: one that has no correction input ignores them."""
+        if not data:
+            return 0
+        errors = self.io_errors
+        self._write(data)
+        if self.io_errors != errors:
+            return 0
+        self.injected_bytes += len(data)
+        return len(data)
+
     def _start_attempt(self) -> None:
         """Step 1 of an attempt: the port change, sent at the candidate rate. Step 2 (our own
         switch to ``baud``) waits until those bytes are on the wire, step 3 (:meth:`_send_config`)
@@ -122,7 +136,7 @@ class GpsReceiver:
         self._set_baud(candidate)
         if self.protocol == "ubx":
             msg = UBXMessage("CFG", "CFG-PRT", SET, portID=1, charLen=3, parity=4, nStopBits=0,
-                             baudRate=self.baud, inUBX=1, inNMEA=1, outUBX=1, outNMEA=0).serialize()
+                             baudRate=self.baud, inUBX=1, inNMEA=1, inRTCM3=1, outUBX=1, outNMEA=0).serialize()
         else:
             msg = nmea_sentence(f"PMTK251,{self.baud}")
         self._write(msg)

@@ -142,6 +142,9 @@ class Hal:
     # Every device's health (drivers count bus errors, declare a stuck or failed sensor); the
     # app's health monitor publishes it as ``sensor_health`` for pre-arm checks and SYS_STATUS.
     health: Callable[[], tuple[DeviceHealth, ...]] | None = None
+    # Where RTK/DGPS corrections (RTCM bytes) for the GPS receiver go; returns the bytes it took.
+    # None where the GPS takes none (HIL's HIL_GPS): the corrections are then dropped.
+    gps_inject: Callable[[bytes], int] | None = None
     # A simulator's ground truth now (SIL, HIL): logged and offered as HIL_STATE_QUATERNION on
     # request, never fed to control. None on a vehicle; a motion-capture rig belongs on ``truth``.
     groundtruth: Callable[[], TruthState | None] | None = None

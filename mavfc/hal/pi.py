@@ -187,8 +187,10 @@ class PiHal:
 
     def hal(self) -> Hal:
         d = self.devices
-        return Hal(imu=d.get("imu"), mag=d.get("mag"), baro=d.get("baro"), gps=d.get("gps"),
-                   rangefinder=d.get("rangefinder"), motors=d.get("motors"), health=self.health, shutdown=self.shutdown)
+        gps = d.get("gps")
+        return Hal(imu=d.get("imu"), mag=d.get("mag"), baro=d.get("baro"), gps=gps,
+                   rangefinder=d.get("rangefinder"), motors=d.get("motors"), health=self.health, shutdown=self.shutdown,
+                   gps_inject=gps.inject if gps is not None else None)
 
 
 def build_pi_hal(hw: HardwareConfig, *, open_i2c: OpenI2c, open_serial: OpenSerial, clock: Clock,

@@ -1,4 +1,6 @@
-"""Slow sensors: magnetometer, barometer, GPS, rangefinder and battery, polled from the HAL at ``SENS_RATE_HZ``.
+"""Slow sensors: magnetometer, barometer, GPS, rangefinder and battery, polled from the HAL at ``SENS_RATE_HZ``;
+and the GPS's corrections (``gps_inject_data``, RTCM from GPS_RTCM_DATA) written to it, since this
+module owns the receiver.
 
 Kept apart from the IMU module so the gyro-rate path does not pay for devices that update at
 5-100 Hz.
@@ -53,6 +55,7 @@ class SensorsModule(Module):
     NAME = "sensors"
     TRIGGER = None
     RATE_PARAM = "SENS_RATE_HZ"
+    SUBSCRIBES = ("gps_inject_data",)
     PUBLISHES = ("sensor_mag", "sensor_baro", "sensor_gps", "distance_sensor", "battery_status")
     PARAMS = (
         Param("SENS_RATE_HZ", 100, 10, 500, "int", "Hz", "Polling rate of magnetometer, barometer, GPS, battery"),
@@ -70,6 +73,8 @@ class SensorsModule(Module):
         self._gps_pub = self.pub("sensor_gps")
         self._rng_pub = self.pub("distance_sensor")
         self._bat_pub = self.pub("battery_status")
+        self._inject_sub = self.sub("gps_inject_data")
+        self.injected_bytes = 0  # RTCM corrections written to the GPS since boot
         self.mag_correction = Correction()
         self._mag: Affine | None = None  # None: identity
 
@@ -88,6 +93,10 @@ class SensorsModule(Module):
         if hal.baro is not None and (b := hal.baro.read()) is not None:
             self._baro_pub.publish(SensorBaro(now, b.timestamp_sample_us, b.pressure_pa, b.temperature_c,
                                               pressure_altitude_m(b.pressure_pa)))
+        if self._inject_sub.updated():  # corrections to the receiver, in order (none taken: dropped)
+            for rec in self._inject_sub.drain():
+                if hal.gps_inject is not None:
+                    self.injected_bytes += hal.gps_inject(rec.data)
         if hal.gps is not None and (g := hal.gps.read()) is not None:
             self._gps_pub.publish(SensorGps(now, g.timestamp_sample_us, g.lat_deg, g.lon_deg, g.alt_amsl_m,
                                             g.vel_ned_m_s, g.fix_type, g.satellites, g.eph_m, g.epv_m,

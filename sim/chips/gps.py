@@ -14,6 +14,8 @@ for real:
   arrive as garbage and are ignored; bytes the receiver sends at a baud the host is not set to
   reach the host as garbage. Output drains at ``baud / 10`` bytes per second on ``clock_us``, so
   a fast rate at 9600 baud overruns as it would.
+* RTCM 3 corrections written to it (RTK / DGPS) are framed and CRC-checked and counted
+  (``rtcm_frames``, ``rtcm_bad``); they do not change the solution (no RTK model).
 
 ``feed()`` returns the simulator's current GPS solution (:class:`mavfc.hal.base.GpsSample`, as the
 GPS model delivers it, latency included), or ``None`` when the receiver has no fix. It is polled
@@ -40,6 +42,24 @@ _GPS_EPOCH = dt.datetime(1980, 1, 6, tzinfo=dt.timezone.utc)
 TX_BUFFER = 4096  # bytes (u-blox M8: 4 kB per port)
 
 
+def crc24q(data: bytes) -> int:
+    """RTCM 3's CRC-24Q (polynomial 0x1864CFB, initial 0), over preamble, length and message."""
+    crc = 0
+    for b in data:
+        crc ^= b << 16
+        for _ in range(8):
+            crc <<= 1
+            if crc & 0x1000000:
+                crc ^= 0x1864CFB
+    return crc & 0xFFFFFF
+
+
+def rtcm3_frame(message: bytes) -> bytes:
+    """One RTCM 3 frame around ``message`` (at most 1023 bytes), as a base station sends it."""
+    head = bytes((0xD3, (len(message) >> 8) & 0x03, len(message) & 0xFF)) + message
+    return head + crc24q(head).to_bytes(3, "big")
+
+
 class EmulatedGpsSerial:
     def __init__(self, feed: Callable[[], GpsSample | None], clock_us: Callable[[], int], protocol: str = "ubx",
                  *, factory_baud: int = 9600, seed: int = 0) -> None:
@@ -57,6 +77,8 @@ class EmulatedGpsSerial:
         self.nav_pvt = False
         self.nmea_sentences = {"RMC", "VTG", "GGA", "GSA"}
         self._rx = bytearray()  # host -> receiver, waiting to be parsed
+        self.rtcm_frames = 0  # RTCM 3 corrections received whole (a u-blox takes them on UART1 in)
+        self.rtcm_bad = 0  # RTCM 3 frames with a bad CRC (a lost fragment), dropped as the receiver does
         self._tx: list[tuple[int, bytes]] = []  # (baud it is sent at, bytes) receiver -> host, not yet on the wire
         self._host = bytearray()  # bytes that reached the host's UART
         self._tx_credit = 0.0
@@ -149,7 +171,19 @@ class EmulatedGpsSerial:
     def _handle_input(self) -> None:
         buf = self._rx
         while buf:
-            if buf[0] == 0xB5:
+            if buf[0] == 0xD3:  # RTCM 3: preamble, 10-bit length, message, CRC-24Q
+                if len(buf) < 3:
+                    return
+                end = 3 + (((buf[1] & 0x03) << 8) | buf[2]) + 3
+                if len(buf) < end:
+                    return
+                frame = bytes(buf[:end])
+                del buf[:end]
+                if crc24q(frame[:-3]) == int.from_bytes(frame[-3:], "big"):
+                    self.rtcm_frames += 1
+                else:
+                    self.rtcm_bad += 1
+            elif buf[0] == 0xB5 and (len(buf) < 2 or buf[1] == 0x62):
                 if len(buf) < 6:
                     return
                 end = 8 + (buf[4] | (buf[5] << 8))

@@ -19,6 +19,7 @@ def test_declared_topics_exist_and_inputs_have_publishers():
                 "telemetry_status", "sensor_health",  # sensor_health: the app's HAL health monitor
                 "geofence", "rally_points",  # the MAVLink module's mission store
                 "follow_target",  # the MAVLink module's FOLLOW_TARGET input (Follow Me)
+                "gps_inject_data",  # the MAVLink module's GPS_RTCM_DATA input (RTK corrections)
                 "loop_status"}  # published by the loop itself (mavfc.loop.Autopilot)
     for m in mods:
         for t in (m.TRIGGER, *m.SUBSCRIBES, *m.PUBLISHES):

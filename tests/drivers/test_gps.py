@@ -5,7 +5,7 @@ import math
 
 import pynmea2
 import pytest
-from pyubx2 import GET, UBXMessage
+from pyubx2 import GET, SET, UBXMessage
 
 from mavfc.clock import LockstepClock
 from mavfc.drivers.gps import GpsReceiver, nmea_sentence, ubx_fix_type
@@ -339,3 +339,36 @@ def test_nmea_2d_fix_and_dgps_quality_map_to_mavlink_fix_types():
     assert {s.fix_type for s in run(clock, drv, 2.0)[3:]} == {2}  # GSA mode 2 -> 2D
     fix["t"] = 4
     assert run(clock, drv, 1.0)[-1].fix_type == 4  # GGA quality 2 (DGPS) -> GPS_FIX_TYPE_DGPS
+
+
+def test_rtcm_corrections_reach_the_receiver_and_the_fixes_go_on():
+    """GPS_RTCM_DATA's bytes, written as they came: the receiver (RTCM 3 input enabled by CFG-PRT,
+    as PX4 does) frames and checks them; a frame that lost a fragment fails its CRC there; UBX
+    configuration and fixes are unaffected."""
+    import random
+
+    from pyubx2 import UBXReader
+
+    from sim.chips.gps import crc24q, rtcm3_frame
+
+    assert crc24q(b"123456789") == 0xCDE703  # the CRC-24Q check value
+    clock, port, drv = make("ubx", rate_hz=5.0, baud=115200, boot_baud=9600)
+    run(clock, drv, 2.0)
+    assert drv.configured
+    rng = random.Random(2)
+    frames = [rtcm3_frame(bytes(rng.randrange(256) for _ in range(n))) for n in (19, 300, 600)]
+    stream = b"".join(frames)
+    for i in range(0, len(stream), 180):  # as GPS_RTCM_DATA fragments arrive
+        assert drv.inject(stream[i:i + 180]) == len(stream[i:i + 180])
+    broken = rtcm3_frame(bytes(40))
+    drv.inject(broken[:20] + broken[30:])  # a fragment lost: 10 bytes short, eating into the next frame
+    drv.inject(rtcm3_frame(b"\x3e\xd0") * 3)  # the first of these is eaten, the rest resynchronise
+    samples = run(clock, drv, 2.0)
+    assert (port.rtcm_frames, port.rtcm_bad) == (3 + 1, 1)
+    assert drv.injected_bytes == len(stream) + (46 - 10) + 3 * 8
+    assert 9 <= len(samples) <= 11 and drv.checksum_errors == 0
+    # CFG-PRT turns RTCM 3 input on (PX4's driver does too), beside UBX and NMEA
+    recording = _Scripted(b"")
+    GpsReceiver(recording, clock=LockstepClock(), protocol="ubx")
+    prt = UBXReader.parse(recording.written[0], msgmode=SET)
+    assert (prt.identity, prt.inUBX, prt.inNMEA, prt.inRTCM3) == ("CFG-PRT", 1, 1, 1)

@@ -25,6 +25,7 @@ from mavfc.modules.mavlink.links import Link
 from mavfc.modules.mavlink.log_proto import IDS as LOG_IDS
 from mavfc.modules.mavlink.modes import nav_state_from_px4, split_custom_mode
 from mavfc.modules.mavlink.params_proto import ParamProtocol
+from mavfc.modules.mavlink.rtcm_in import RtcmInput
 from mavfc.modules.mavlink.vision import VisionInput
 from mavfc.msgs import NAN, CommandId, ManualControlSetpoint, VehicleCommand
 
@@ -133,6 +134,8 @@ class Incoming:
         self.table[M.MAVLINK_MSG_ID_FOLLOW_TARGET] = self.follow.on_follow_target
         self.distance = DistanceInput(host)  # a companion's rangefinder (distance_in.py)
         self.table[M.MAVLINK_MSG_ID_DISTANCE_SENSOR] = self.distance.on_distance_sensor
+        self.rtcm = RtcmInput(host)  # RTK corrections for the GPS (rtcm_in.py)
+        self.table[M.MAVLINK_MSG_ID_GPS_RTCM_DATA] = self.rtcm.on_gps_rtcm_data
         self.data_streams = DataStreamRequests(host, self._for_us)  # MAVProxy's stream groups (data_streams.py)
         self.table[M.MAVLINK_MSG_ID_REQUEST_DATA_STREAM] = self.data_streams.on_request_data_stream
         self.local_commands: dict[int, Callable[[Link, _LocalCommand], int | None]] = {

@@ -106,7 +106,7 @@ class MavlinkModule(Module):
                                                              "vehicle_attitude"} | set(_MISSION_SUBS)))
     PUBLISHES = tuple(dict.fromkeys(("vehicle_command", "manual_control_setpoint", "offboard_setpoint",
                                      "statustext", "telemetry_status", "vehicle_visual_odometry",
-                                     "distance_sensor", "follow_target") + _MISSION_PUBS))
+                                     "distance_sensor", "follow_target", "gps_inject_data") + _MISSION_PUBS))
     PARAMS = PARAMS + _MISSION_PARAMS
     CONFIG: ClassVar[MavlinkConfig] = MavlinkConfig()
 
