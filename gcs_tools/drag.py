@@ -144,20 +144,9 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
 
 
 def run(a: argparse.Namespace, _v: object = None) -> int:
-    from gcs_tools.link import GcsError
+    from gcs_tools.ulog_files import read_or_fail
 
-    log = Path(a.log)
-    if not log.is_file():
-        raise GcsError(f"{log}: no such file")
-    try:
-        from pyulog.exceptions import ULogException
-    except ImportError:  # pyulog missing: read_samples says so
-        ULogException = ValueError  # noqa: N806
-    try:
-        samples = read_samples(log)
-    except (ULogException, ValueError, OSError, KeyError, IndexError) as exc:
-        raise GcsError(f"{log}: cannot read it as a ULog with position and attitude: {exc}") from None
-    r = fit(samples, a.calm)
+    r = fit(read_or_fail(a.log, read_samples), a.calm)
     if a.json:
         json.dump(r, sys.stdout, indent=2)
         print()

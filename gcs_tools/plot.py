@@ -254,15 +254,10 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
 
 
 def run(a: argparse.Namespace, _v: object = None) -> int:
-    from gcs_tools.link import GcsError
+    from gcs_tools.ulog_files import read_or_fail
 
     log = Path(a.log)
-    if not log.is_file():
-        raise GcsError(f"{log}: no such file (logs are in `mavfc sil --log-dir`, ./logs by default)")
-    try:
-        result = analyse(log)
-    except (ValueError, OSError, KeyError) as exc:
-        raise GcsError(f"{log}: cannot read it as a ULog: {exc}") from None
+    result = read_or_fail(log, analyse, " (logs are in `mavfc sil --log-dir`, ./logs by default)")
     print(summary_text(result["errors"], result["steps"], result["notes"]))
     if not a.no_png:
         out = Path(a.out) if a.out else log.with_name(log.stem + "_plots")

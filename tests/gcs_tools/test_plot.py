@@ -109,6 +109,9 @@ def test_plot_cli_writes_the_figures(tmp_path: Path, capsys: pytest.CaptureFixtu
 def test_plot_says_what_is_missing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plot", str(tmp_path / "nope.ulg")]) == 1
     assert "nope.ulg: no such file" in capsys.readouterr().err
+    (tmp_path / "junk.ulg").write_bytes(b"not a log")  # was a pyulog traceback
+    assert main(["plot", str(tmp_path / "junk.ulg")]) == 1
+    assert "junk.ulg: cannot read it as a ULog" in capsys.readouterr().err
     samples, _ = _flight()
     only = {n: (v if n in ("vehicle_attitude", "vehicle_attitude_setpoint") else []) for n, v in samples.items()}
     write_ulog(tmp_path / "partial.ulg", only)
