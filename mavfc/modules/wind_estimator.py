@@ -27,8 +27,8 @@ Rules around the filter:
   1 Hz, RMS about the estimate over ~10 s: how gusty it is.
 
 ``EKF2_MCOEF`` is the airframe's: the specific force per m/s of air speed along the rotor plane
-(PX4's, 0.15 1/s by default; SIL sets the simulated airframe's own, ``sim.sil.site_params``). Tune it
-on a real vehicle as PX4's documentation says: hover in calm air, fly at a steady speed, compare.
+(PX4's, 0.15 1/s by default; SIL sets the simulated airframe's own, ``sim.sil.site_params``). On a
+real vehicle fit it to a flight's log with ``mavfc-gcs drag LOG.ulg`` (legs in several directions).
 """
 
 from __future__ import annotations
