@@ -40,6 +40,7 @@ SWITCH_PAUSE_US = 20_000  # the receiver applies a port change after the message
 KNOTS_TO_M_S = 1852.0 / 3600.0
 NMEA_UERE_M = 2.5  # HDOP -> eph: NMEA has no accuracy estimate (GST aside); a typical UERE
 CANDIDATE_BAUDS = (9600, 38400, 57600, 115200, 230400)
+INJECT_BURST_BYTES = 2048  # corrections allowed to wait in the UART's buffer (Linux's holds 4 KiB)
 PMTK_OUTPUT = "0,1,1,1,1,0,0,0,0,0,0,0,0,0,0,0,0,0,0"  # GLL off, RMC, VTG, GGA, GSA on, GSV off
 
 
@@ -88,6 +89,9 @@ class GpsReceiver:
         self.config_attempts = 0
         self.io_errors = 0
         self.injected_bytes = 0  # RTCM corrections written (inject)
+        self.injected_dropped = 0  # ... and dropped: more than the line carries
+        self._inject_credit = float(INJECT_BURST_BYTES)
+        self._inject_t_us = -1
         # configuration state
         self.configured = False
         self._candidate = -1
@@ -114,13 +118,28 @@ class GpsReceiver:
     def inject(self, data: bytes) -> int:
         """RTK/DGPS corrections (RTCM 3) to the receiver, which takes them on the same UART input
         (CFG-PRT enables RTCM 3 in, as PX4's driver does); the bytes written. An NMEA receiver is
-        sent them too: one that has no correction input ignores them."""
+        sent them too: one that has no correction input ignores them.
+
+        Never more than the line carries: a byte budget refilled at ``baud / 10`` bytes a second
+        (at most INJECT_BURST_BYTES waiting) drops a message that does not fit, whole, and counts
+        it. Why: this runs in the control loop, and a write into a full UART buffer blocks (a
+        stream of 2 kB/s into a receiver left at 9600 baud would fill Linux's 4 KiB in 4 s)."""
         if not data:
+            return 0
+        now = self.clock.now_us()
+        if self._inject_t_us >= 0:
+            baud = getattr(self.port, "baudrate", self.baud) or self.baud
+            self._inject_credit = min(INJECT_BURST_BYTES,
+                                      self._inject_credit + (now - self._inject_t_us) * 1e-6 * baud / 10.0)
+        self._inject_t_us = now
+        if len(data) > self._inject_credit:
+            self.injected_dropped += len(data)
             return 0
         errors = self.io_errors
         self._write(data)
         if self.io_errors != errors:
             return 0
+        self._inject_credit -= len(data)
         self.injected_bytes += len(data)
         return len(data)
 

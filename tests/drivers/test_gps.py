@@ -372,3 +372,20 @@ def test_rtcm_corrections_reach_the_receiver_and_the_fixes_go_on():
     GpsReceiver(recording, clock=LockstepClock(), protocol="ubx")
     prt = UBXReader.parse(recording.written[0], msgmode=SET)
     assert (prt.identity, prt.inUBX, prt.inNMEA, prt.inRTCM3) == ("CFG-PRT", 1, 1, 1)
+
+
+def test_corrections_beyond_what_the_line_carries_are_dropped_not_queued():
+    """A receiver left at 9600 baud carries 960 B/s: a 2 kB/s corrections stream must not fill the
+    UART buffer (a write into a full one blocks the control loop). What does not fit is dropped,
+    whole messages, and counted."""
+    clock, port, drv = make("ubx", rate_hz=1.0, baud=9600, boot_baud=9600)
+    run(clock, drv, 1.0)
+    sent = 0
+    for _ in range(50):  # 5 s of 2 kB/s, in 200-byte messages at 10 Hz
+        clock.advance_us(100_000)
+        drv.inject(bytes(200))
+        sent += 200
+        drv.read()
+    assert drv.injected_bytes + drv.injected_dropped == sent
+    assert drv.injected_bytes <= 2048 + 960 * 5 + 200  # the burst and the line's rate
+    assert drv.injected_dropped > 3000
