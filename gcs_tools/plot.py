@@ -8,7 +8,8 @@ tracking errors (max / RMS) with each step's rise time and overshoot.
 It reads PX4's topic and field names (so PX4 logs work too): ``vehicle_attitude`` (q[0..3]),
 ``vehicle_attitude_setpoint`` (q_d[0..3]), ``vehicle_angular_velocity`` (xyz[0..2]),
 ``vehicle_rates_setpoint`` (roll, pitch, yaw), ``vehicle_local_position`` (x, y, z) and
-``vehicle_local_position_setpoint`` (x, y, z). A missing topic skips its figure and says so.
+``vehicle_local_position_setpoint`` (x, y, z). A missing topic skips its figure and says so. With
+PX4's ``wind`` topic (windspeed_north / _east) in the log, also ``wind.png`` and the mean wind.
 
 Errors are measured at each measurement sample against the setpoint in force at that time (the
 latest setpoint sample, zero-order hold), only while setpoints are being published and finite
@@ -57,7 +58,7 @@ def read_log(path: str | Path) -> tuple[dict[str, Series], list[str]]:
         raise GcsError("plot needs pyulog: pip install pyulog") from None
     names = ["vehicle_attitude", "vehicle_attitude_setpoint", "vehicle_angular_velocity", "vehicle_rates_setpoint",
              "vehicle_local_position", "vehicle_local_position_setpoint"]
-    log = ULog(str(path), names)
+    log = ULog(str(path), [*names, "wind"])  # wind: optional (the drag estimate; a PX4 MC log may not have it)
     t0 = log.start_timestamp
     data = {d.name: d.data for d in log.data_list if d.multi_id == 0}
     out: dict[str, Series] = {}
@@ -85,6 +86,9 @@ def read_log(path: str | Path) -> tuple[dict[str, Series], list[str]]:
             out["position"] = Series(t(d), {a: d[a].astype(float) for a in ("x", "y", "z")})
         elif name == "vehicle_local_position_setpoint":
             out["position_sp"] = Series(t(d), {a: d[a].astype(float) for a in ("x", "y", "z")})
+        elif name == "wind" and "windspeed_north" in d:
+            n, e = d["windspeed_north"].astype(float), d["windspeed_east"].astype(float)
+            out["wind"] = Series(t(d), {"north": n, "east": e, "speed": np.hypot(n, e)})
     for n in names:
         if n not in data:
             notes.append(f"{n}: not in the log (or no samples)")
@@ -170,6 +174,17 @@ def summary_text(errors: dict[str, dict[str, float]], steps: dict[str, dict[str,
     return "\n".join(lines)
 
 
+def wind_summary(series: dict[str, Series]) -> dict[str, float] | None:
+    """The logged wind estimate (PX4's ``wind`` topic): its mean vector, the direction the air goes,
+    and the largest speed; None without one."""
+    w = series.get("wind")
+    if w is None or w.t_s.size == 0:
+        return None
+    n, e = float(np.mean(w.values["north"])), float(np.mean(w.values["east"]))
+    return {"north_m_s": n, "east_m_s": e, "speed_m_s": math.hypot(n, e),
+            "towards_deg": math.degrees(math.atan2(e, n)) % 360.0, "max_speed_m_s": float(np.max(w.values["speed"]))}
+
+
 def _figure(series: dict[str, Series], group: str, axes: tuple[str, ...], unit: str, out: Path) -> Path | None:
     import matplotlib.pyplot as plt
 
@@ -220,6 +235,20 @@ def make_plots(series: dict[str, Series], steps: dict[str, dict[str, Any] | None
         fig.savefig(out / "trajectory.png", dpi=110)
         plt.close(fig)
         paths.append(out / "trajectory.png")
+    wind = series.get("wind")
+    if wind is not None and wind.t_s.size:
+        fig, ax = plt.subplots(figsize=(9, 3.2))
+        for axis in ("north", "east", "speed"):
+            ax.plot(wind.t_s, wind.values[axis], label=axis, lw=1.2, ls="-" if axis == "speed" else "--")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("wind (m/s, where the air goes)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+        ax.set_title("wind estimate (from the rotors' drag)")
+        fig.tight_layout()
+        fig.savefig(out / "wind.png", dpi=110)
+        plt.close(fig)
+        paths.append(out / "wind.png")
     found = [(g, s) for g, s in steps.items() if s]
     if found:
         fig, axs = plt.subplots(len(found), 1, figsize=(8, 2.8 * len(found)), squeeze=False)
@@ -243,7 +272,8 @@ def make_plots(series: dict[str, Series], steps: dict[str, dict[str, Any] | None
 def analyse(path: str | Path) -> dict[str, Any]:
     series, notes = read_log(path)
     steps = {g: largest_step(series, g) for g in ("attitude", "rates", "position")}
-    return {"series": series, "errors": tracking_errors(series), "steps": steps, "notes": notes}
+    return {"series": series, "errors": tracking_errors(series), "steps": steps, "notes": notes,
+            "wind": wind_summary(series)}
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
@@ -259,12 +289,15 @@ def run(a: argparse.Namespace, _v: object = None) -> int:
     log = Path(a.log)
     result = read_or_fail(log, analyse, " (logs are in `mavfc sil --log-dir`, ./logs by default)")
     print(summary_text(result["errors"], result["steps"], result["notes"]))
+    if (w := result["wind"]) is not None:
+        print(f"wind (estimated): mean {w['speed_m_s']:.2f} m/s towards {w['towards_deg']:.0f} deg "
+              f"(north {w['north_m_s']:.2f}, east {w['east_m_s']:.2f}), at most {w['max_speed_m_s']:.2f} m/s")
     if not a.no_png:
         out = Path(a.out) if a.out else log.with_name(log.stem + "_plots")
         for p in make_plots(result["series"], result["steps"], out):
             print(f"wrote {p}")
     if a.json:
-        json.dump({"errors": result["errors"], "steps": result["steps"], "notes": result["notes"]}, sys.stdout,
-                  indent=2)
+        json.dump({"errors": result["errors"], "steps": result["steps"], "notes": result["notes"],
+                   "wind": result["wind"]}, sys.stdout, indent=2)
         print()
     return 0

@@ -54,4 +54,7 @@ def test_plot_a_mavfc_sil_flight(tmp_path: Path, capsys: pytest.CaptureFixture[s
     out = capsys.readouterr().out
     assert "step position.x" in out and "position.x" in out
     assert {p.name for p in (tmp_path / "figs").iterdir()} == {"attitude.png", "rates.png", "position.png",
-                                                               "trajectory.png", "step_response.png"}
+                                                               "trajectory.png", "step_response.png", "wind.png"}
+    # the drag wind estimate is in every mavfc log (in still air here: near zero)
+    assert result["wind"] is not None and result["wind"]["max_speed_m_s"] < 0.5
+    assert "wind (estimated): mean" in out
