@@ -20,7 +20,7 @@ from sim.sil_server import SilServer
 from tests.app.square_flight import HOME, SquareResult, fly_square
 from tests.e2e.conftest import free_udp_port
 
-SPEED = 4.0
+SPEED = 6.0  # the GCS and the truth samples are on the wall clock: 6x keeps ~330 truth samples a square
 MARGIN_M = 0.1
 PAPER_M = 0.4
 EXAMPLE = Path(__file__).resolve().parents[2] / "mavfc" / "app" / "examples" / "paper-build.toml"

@@ -29,7 +29,9 @@ def _close(wn: float, we: float) -> bool:
     return math.hypot(wn - WIND[0], we - WIND[1]) < 0.3
 
 
-def test_native_wind_while_hovering(windy: Vehicle) -> None:
+def test_native_then_grpc_read_the_wind_while_hovering(windy: Vehicle) -> None:
+    """One flight, two clients (one vehicle start instead of two): MAVSDK 4.1 takes off and reads the
+    wind, then mavsdk-grpc connects to the hovering vehicle and reads it too."""
     pytest.importorskip("mavsdk")
     from mavsdk.plugins.action import Action
     from mavsdk.plugins.telemetry import Telemetry
@@ -51,22 +53,16 @@ def test_native_wind_while_hovering(windy: Vehicle) -> None:
         home = tel.home().absolute_altitude_m
         assert w.wind_altitude_msl_m == pytest.approx(home + 2.5, abs=1.0)  # the takeoff height
 
-
-def test_grpc_wind_while_hovering(windy: Vehicle) -> None:
     mavsdk_grpc = pytest.importorskip("mavsdk_grpc")
 
     async def main() -> None:
         drone = mavsdk_grpc.System(port=free_tcp_port())
         try:
             await asyncio.wait_for(drone.connect(system_address=f"udpin://127.0.0.1:{windy.client_port}"), 10)
-
-            await first_of(drone.telemetry.health_all_ok(), bool, 15)
-            await drone.action.arm()
-            await drone.action.takeoff()
-            w = await first_of(drone.telemetry.wind(), lambda x: _close(x.wind_x_ned_m_s, x.wind_y_ned_m_s), 40)
-            print(f"\ngrpc: wind {w.wind_x_ned_m_s:.2f}, {w.wind_y_ned_m_s:.2f} m/s")
+            w = await first_of(drone.telemetry.wind(), lambda x: _close(x.wind_x_ned_m_s, x.wind_y_ned_m_s), 20)
+            print(f"grpc: wind {w.wind_x_ned_m_s:.2f}, {w.wind_y_ned_m_s:.2f} m/s")
             assert 0.0 < w.horizontal_wind_speed_accuracy_m_s < 0.5
         finally:
             drone._stop_mavsdk_server()
 
-    asyncio.run(asyncio.wait_for(main(), 90))
+    asyncio.run(asyncio.wait_for(main(), 60))
