@@ -19,7 +19,7 @@ from .sweep import (
     SweepError,
     parse_params,
     parse_seeds,
-    parse_vector3,
+    parse_wind,
     sil_config,
     spec_description,
     sweep,
@@ -83,16 +83,14 @@ def _experiment_options(args: argparse.Namespace) -> dict[str, object]:
     """The RunSpec fields shared by every run (ValueError with a user-facing message if bad)."""
     if args.rate <= 0:
         raise ValueError(f"--rate {args.rate}: must be a positive number of Hz")
-    if not (math.isfinite(args.gust) and args.gust >= 0.0):
-        raise ValueError(f"--gust {args.gust}: must be a finite standard deviation >= 0 m/s")
-    wind = parse_vector3(args.wind, "--wind") if args.wind is not None else (0.0, 0.0, 0.0)
+    wind, gust = parse_wind(args.wind, args.gust)
     try:
         load_vehicle(args.vehicle)
     except (OSError, KeyError, ValueError) as exc:
         raise ValueError(f"--vehicle {args.vehicle}: {exc}") from exc
     return {"vehicle": args.vehicle, "rate_hz": args.rate, "profile": args.profile, "feedback": args.feedback,
             "baseline": args.profile == "default" and not args.no_baseline,
-            "wind_ned_m_s": wind, "wind_gust_sigma_m_s": args.gust,
+            "wind_ned_m_s": wind, "wind_gust_sigma_m_s": gust,
             "params": parse_params(args.param, args.feedback)}
 
 

@@ -37,7 +37,7 @@ from mavfc.stack import FEEDBACKS
 
 from .sil import SilConfig, make_simulator, site_params
 from .sitl import Simulator
-from .sweep import parse_vector3
+from .sweep import parse_wind
 
 DEFAULT_HOME = (47.397742, 8.545594, 488.0)
 
@@ -190,14 +190,12 @@ def cmd_sil(args: argparse.Namespace) -> int:
         speed = parse_speed(args.speed)
         home = parse_home(args.home)
         serial = [parse_serial(s) for s in args.serial]
-        wind = parse_vector3(args.wind, "--wind") if args.wind is not None else (0.0, 0.0, 0.0)
-        if not (math.isfinite(args.gust) and args.gust >= 0.0):
-            raise ValueError(f"--gust {args.gust}: must be a finite standard deviation >= 0 m/s")
+        wind, gust = parse_wind(args.wind, args.gust)
         server = SilServer(args.instance, speed, home, args.seed, serial,
                            Path(args.state_dir) if args.state_dir else None,
                            Path(args.param_file) if args.param_file else None, args.rate, args.feedback, args.host,
                            log_dir=Path(args.log_dir) if args.log_dir else None, geoid_separation_m=args.geoid_sep,
-                           vehicle=args.vehicle, wind_ned_m_s=wind, wind_gust_sigma_m_s=args.gust)
+                           vehicle=args.vehicle, wind_ned_m_s=wind, wind_gust_sigma_m_s=gust)
     except (ValueError, OSError, KeyError) as exc:  # a bad option, a port already in use
         print(f"mavfc sil: {exc}", file=sys.stderr)
         return 2
@@ -205,8 +203,8 @@ def cmd_sil(args: argparse.Namespace) -> int:
     api = 14540 + n if n <= 9 else 14549
     print(f"mavfc sil: instance {n}, sysid {n + 1}, speed {args.speed}, home {home}, state in {server.state_dir}, "
           f"logs in {args.log_dir or '(none)'}")
-    if any(wind) or args.gust:
-        print(f"  wind {wind[0]:g},{wind[1]:g},{wind[2]:g} m/s NED, gusts {args.gust:g} m/s")
+    if any(wind) or gust:
+        print(f"  wind {wind[0]:g},{wind[1]:g},{wind[2]:g} m/s NED, gusts {gust:g} m/s")
     print(f"  {kernels.summary()}")
     print(f"  QGroundControl: UDP, listens on 14550 by default (vehicle port {18570 + n})")
     print(f"  MAVSDK: System().connect('udpin://0.0.0.0:{api}')  (vehicle port {14580 + n})")

@@ -87,6 +87,14 @@ def parse_vector3(text: str, what: str = "--wind") -> tuple[float, float, float]
     return vec  # type: ignore[return-value]
 
 
+def parse_wind(wind: str | None, gust: float) -> tuple[tuple[float, float, float], float]:
+    """``--wind N,E,D`` (None: calm) and ``--gust SIGMA`` -> (mean wind, gust sigma), checked
+    (ValueError with a clear message otherwise): what ``mavfc experiment`` and ``mavfc sil`` share."""
+    if not (math.isfinite(gust) and gust >= 0.0):
+        raise ValueError(f"--gust {gust}: must be a finite standard deviation >= 0 m/s")
+    return (parse_vector3(wind, "--wind") if wind is not None else (0.0, 0.0, 0.0)), gust
+
+
 def parse_params(items: Sequence[str], feedback: str) -> tuple[tuple[str, float], ...]:
     """``["NAME=VALUE", ...]`` (``--param``, repeatable) -> parameter overrides for every run, checked
     against the flight stack that ``feedback`` flies: a name it does not declare, a value out of the

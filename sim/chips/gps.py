@@ -21,7 +21,8 @@ for real:
 GPS model delivers it, latency included), or ``None`` when the receiver has no fix. It is polled
 on every port access (keep it cheap): a solution with a new ``timestamp_sample_us`` goes out at
 the next due epoch, and the epochs lock onto the model's, so the receiver adds only the line's
-time to the model's latency. Messages are generated with pyubx2 and pynmea2, not by hand.
+time to the model's latency. Messages are generated with pyubx2 and pynmea2, not by hand, and
+RTCM 3 frames are checked with pyrtcm's CRC-24Q.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ import random
 from collections.abc import Callable
 
 import pynmea2
+from pyrtcm import calc_crc24q
 from pyubx2 import GET, SET, UBXMessage, UBXReader
 
 from mavfc.drivers.gps import KNOTS_TO_M_S, NMEA_UERE_M, nmea_sentence
@@ -42,22 +44,11 @@ _GPS_EPOCH = dt.datetime(1980, 1, 6, tzinfo=dt.timezone.utc)
 TX_BUFFER = 4096  # bytes (u-blox M8: 4 kB per port)
 
 
-def crc24q(data: bytes) -> int:
-    """RTCM 3's CRC-24Q (polynomial 0x1864CFB, initial 0), over preamble, length and message."""
-    crc = 0
-    for b in data:
-        crc ^= b << 16
-        for _ in range(8):
-            crc <<= 1
-            if crc & 0x1000000:
-                crc ^= 0x1864CFB
-    return crc & 0xFFFFFF
-
-
 def rtcm3_frame(message: bytes) -> bytes:
-    """One RTCM 3 frame around ``message`` (at most 1023 bytes), as a base station sends it."""
+    """One RTCM 3 frame around ``message`` (at most 1023 bytes), as a base station sends it: the
+    preamble, the 10-bit length, the message and its CRC-24Q (pyrtcm's)."""
     head = bytes((0xD3, (len(message) >> 8) & 0x03, len(message) & 0xFF)) + message
-    return head + crc24q(head).to_bytes(3, "big")
+    return head + calc_crc24q(head).to_bytes(3, "big")
 
 
 class EmulatedGpsSerial:
@@ -179,7 +170,7 @@ class EmulatedGpsSerial:
                     return
                 frame = bytes(buf[:end])
                 del buf[:end]
-                if crc24q(frame[:-3]) == int.from_bytes(frame[-3:], "big"):
+                if calc_crc24q(frame[:-3]) == int.from_bytes(frame[-3:], "big"):
                     self.rtcm_frames += 1
                 else:
                     self.rtcm_bad += 1

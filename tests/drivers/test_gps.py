@@ -347,11 +347,12 @@ def test_rtcm_corrections_reach_the_receiver_and_the_fixes_go_on():
     configuration and fixes are unaffected."""
     import random
 
+    from pyrtcm import calc_crc24q
     from pyubx2 import UBXReader
 
-    from sim.chips.gps import crc24q, rtcm3_frame
+    from sim.chips.gps import rtcm3_frame
 
-    assert crc24q(b"123456789") == 0xCDE703  # the CRC-24Q check value
+    assert calc_crc24q(b"123456789") == 0xCDE703  # the CRC-24Q check value (the emulator's CRC)
     clock, port, drv = make("ubx", rate_hz=5.0, baud=115200, boot_baud=9600)
     run(clock, drv, 2.0)
     assert drv.configured
