@@ -109,11 +109,13 @@ class GpsReceiver:
         self._start_attempt()
 
     # ------------------------------------------------------------------ configuration
-    def _write(self, data: bytes) -> None:
+    def _write(self, data: bytes) -> bool:
         try:
             self.port.write(data)
         except OSError:
             self.io_errors += 1
+            return False
+        return True
 
     def inject(self, data: bytes) -> int:
         """RTK/DGPS corrections (RTCM 3) to the receiver, which takes them on the same UART input
@@ -135,9 +137,7 @@ class GpsReceiver:
         if len(data) > self._inject_credit:
             self.injected_dropped += len(data)
             return 0
-        errors = self.io_errors
-        self._write(data)
-        if self.io_errors != errors:
+        if not self._write(data):
             return 0
         self._inject_credit -= len(data)
         self.injected_bytes += len(data)

@@ -93,10 +93,9 @@ class SensorsModule(Module):
         if hal.baro is not None and (b := hal.baro.read()) is not None:
             self._baro_pub.publish(SensorBaro(now, b.timestamp_sample_us, b.pressure_pa, b.temperature_c,
                                               pressure_altitude_m(b.pressure_pa)))
-        if self._inject_sub.updated():  # corrections to the receiver, in order (none taken: dropped)
-            for rec in self._inject_sub.drain():
-                if hal.gps_inject is not None:
-                    self.injected_bytes += hal.gps_inject(rec.data)
+        for rec in self._inject_sub.drain():  # corrections to the receiver, in order (none taken: dropped)
+            if hal.gps_inject is not None:
+                self.injected_bytes += hal.gps_inject(rec.data)
         if hal.gps is not None and (g := hal.gps.read()) is not None:
             self._gps_pub.publish(SensorGps(now, g.timestamp_sample_us, g.lat_deg, g.lon_deg, g.alt_amsl_m,
                                             g.vel_ned_m_s, g.fix_type, g.satellites, g.eph_m, g.epv_m,

@@ -38,7 +38,7 @@ from collections import deque
 from typing import Any
 
 from mavfc.frames import GRAVITY_M_S2
-from mavfc.lib.wind_estimator import DragWindEstimator, body_terms
+from mavfc.lib.wind_estimator import DragWindEstimator, Mat2, body_terms
 from mavfc.modules.base import Module, ModuleContext
 from mavfc.msgs import VehicleWind
 from mavfc.params import Param
@@ -50,6 +50,8 @@ _GATE_SIGMA = 5.0
 _LP_TAU_S = 1.0 / (2.0 * math.pi)  # 1 Hz low-pass of the per-window wind (WIND_COV var_horiz)
 _RMS_TAU_S = 10.0
 _MIN_DET = 0.5  # solve a window on its own only below ~45 deg of tilt
+
+Vec2 = tuple[float, float]
 
 
 class WindEstimatorModule(Module):
@@ -145,7 +147,7 @@ class WindEstimatorModule(Module):
             return  # landed, or the estimate lost, within the window: dropped
         fx, fy, vx, vy, c = body_terms(q, (s[0] / n, s[1] / n, s[2] / n), (s[3] / n, s[4] / n, s[5] / n),
                                        GRAVITY_M_S2)
-        self._fuse(t, [fx, fy, vx, vy, *c])  # a non-finite window is refused there, and counted
+        self._fuse(t, (fx, fy), (vx, vy), c)  # a non-finite window is refused there, and counted
 
     def _on_ground_again(self, t: int) -> None:
         """The first sample after a flight ended by a landing: undo its last ROLLBACK_US."""
@@ -170,14 +172,13 @@ class WindEstimatorModule(Module):
         self._last_predict_us = t
         return dt
 
-    def _fuse(self, t: int, m: list[float]) -> None:
+    def _fuse(self, t: int, drag: Vec2, vel_body: Vec2, c_ne: Mat2) -> None:
         est = self.est
         assert est is not None
         dt = self._predict_to(t)
-        c_ne = (m[4], m[5], m[6], m[7])
-        if est.fuse((m[0], m[1]), (m[2], m[3]), c_ne):
+        if est.fuse(drag, vel_body, c_ne):
             self._history.append((t, est.snapshot()))
-            self._variability(dt, m, c_ne)
+            self._variability(dt, drag, vel_body, c_ne)
             self._publish(t)
 
     def _age(self, t: int) -> None:
@@ -193,7 +194,7 @@ class WindEstimatorModule(Module):
         self._pub.publish(VehicleWind(self.clock.now_us(), t, est.wind_ne, est.variance_ne, math.sqrt(self._ms),
                                       est.fused, est.rejected))
 
-    def _variability(self, dt: float, m: list[float], c_ne: tuple[float, float, float, float]) -> None:
+    def _variability(self, dt: float, drag: Vec2, vel_body: Vec2, c_ne: Mat2) -> None:
         """The window's wind on its own (C w = f / c + R^T v), low-passed at 1 Hz; its RMS about the estimate."""
         est = self.est
         assert est is not None
@@ -201,7 +202,7 @@ class WindEstimatorModule(Module):
         det = c00 * c11 - c01 * c10
         if not det > _MIN_DET:
             return
-        z0, z1 = m[0] / est.c + m[2], m[1] / est.c + m[3]
+        z0, z1 = drag[0] / est.c + vel_body[0], drag[1] / est.c + vel_body[1]
         w = ((c11 * z0 - c01 * z1) / det, (-c10 * z0 + c00 * z1) / det)
         if self._lp is None:
             self._lp = est.wind_ne
