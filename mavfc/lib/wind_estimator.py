@@ -55,7 +55,6 @@ class DragWindEstimator:
         self._p: list[float] = [self._init_var, 0.0, 0.0, self._init_var]  # P, row-major
         self.fused = 0
         self.rejected = 0
-        self.innovation: tuple[float, float] = (0.0, 0.0)  # of the last measurement offered (m/s^2)
 
     @property
     def variance_ne(self) -> tuple[float, float]:
@@ -96,7 +95,6 @@ class DragWindEstimator:
             return False
         px, py = self.predicted_drag(vel_body_xy, c_ne)
         y0, y1 = drag_xy[0] - px, drag_xy[1] - py
-        self.innovation = (y0, y1)
         c = self.c
         h00, h01, h10, h11 = (c * v for v in c_ne)  # H = c C
         p00, p01, p10, p11 = self._p
